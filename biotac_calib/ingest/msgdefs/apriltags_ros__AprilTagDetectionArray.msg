@@ -1,0 +1,1 @@
+apriltags_ros/AprilTagDetection[] detections

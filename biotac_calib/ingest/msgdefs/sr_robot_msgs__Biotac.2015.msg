@@ -1,0 +1,6 @@
+int16 pac0
+int16 pac1
+int16 pdc
+int16 tac
+int16 tdc
+int16[] electrodes

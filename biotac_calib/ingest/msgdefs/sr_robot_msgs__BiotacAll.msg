@@ -1,0 +1,2 @@
+std_msgs/Header header
+sr_robot_msgs/Biotac[5] tactiles

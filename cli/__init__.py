@@ -1,0 +1,1 @@
+"""The biotac-calib command line (installed as ``biotac_calib_cli``)."""
