@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 from biotac_calib.errors import MessageDefinitionError
 
 if TYPE_CHECKING:
-    from rosbags.interfaces import Typestore
+    from rosbags.typesys.store import Typestore
 
 BIOTAC_ALL = "sr_robot_msgs/msg/BiotacAll"
 BIOTAC = "sr_robot_msgs/msg/Biotac"

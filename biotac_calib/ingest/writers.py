@@ -16,7 +16,8 @@ from biotac_calib.errors import UsageError
 from biotac_calib.ingest.types import make_typestore
 
 if TYPE_CHECKING:
-    from rosbags.interfaces import Connection, Typestore
+    from rosbags.interfaces import Connection
+    from rosbags.typesys.store import Typestore
 
 FORMATS = ("bag", "mcap", "mcap-folder", "sqlite3")
 """``bag`` ROS1 file; ``mcap`` standalone ROS2 .mcap file; ``mcap-folder`` and ``sqlite3``
@@ -94,11 +95,12 @@ class RecordingWriter:
         else:
             from rosbags.rosbag2 import StoragePlugin
             from rosbags.rosbag2 import Writer as Writer2
+            from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 
             plugin = StoragePlugin.SQLITE3 if self.fmt == "sqlite3" else StoragePlugin.MCAP
             w2 = Writer2(self._inner, version=9, storage_plugin=plugin)
             if self._compression == "zstd":
-                w2.set_compression(Writer2.CompressionMode.FILE, Writer2.CompressionFormat.ZSTD)
+                w2.set_compression(CompressionMode.FILE, CompressionFormat.ZSTD)
             elif self._compression != "none":
                 raise UsageError(f"ROS2 compression must be none or zstd, not {self._compression}")
             self._writer = w2

@@ -1,0 +1,381 @@
+"""``read_recording``: recording file(s) in, a typed columnar ``Recording`` out."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from biotac_calib.errors import RecordingError, TopicError, UsageError
+from biotac_calib.ingest import types as T  # noqa: N812
+from biotac_calib.ingest.containers import RawBatch, Source
+from biotac_calib.ingest.decode import Columns, decode_batch
+from biotac_calib.ingest.recording import (
+    FINGERS,
+    Recording,
+    SensorStream,
+    TagPoses,
+    TopicInfo,
+    Wrench,
+)
+
+TACTILE_TYPES = (T.BIOTAC_ALL, T.BIOTAC_HAND)
+TAG_TYPES = (T.APRILTAGS_ARRAY, T.APRILTAG_ARRAY)
+DEFAULT_TACTILE_TOPICS = ("/rh/tactile", "/lh/tactile", "/biotac_pub")
+DEFAULT_WRENCH_TOPIC = "/wireless_ft/wrench_3"
+DEFAULT_TAG_TOPIC = "/tag_detections"
+TIME_SOURCES = ("header", "log")
+
+UNPLUGGED_PDC = -9784
+UNPLUGGED_TAC = 32518
+
+_TAG_FRAME = re.compile(r"tag[_-]?(\d+)$")
+
+
+def _topic_list(topics: Sequence[TopicInfo]) -> str:
+    return ", ".join(f"{t.name} [{t.msgtype}]" for t in topics) or "none"
+
+
+def _pick_topics(
+    topics: Sequence[TopicInfo], requested: Sequence[str] | None, types: Sequence[str], what: str, flag: str
+) -> list[TopicInfo]:
+    by_name = {t.name: t for t in topics}
+    if requested:
+        picked = []
+        for name in requested:
+            if name not in by_name:
+                raise TopicError(
+                    f"no topic {name} in the recording (topics: {_topic_list(topics)}); "
+                    f"pick one with {flag}"
+                )
+            info = by_name[name]
+            if info.msgtype not in types:
+                raise TopicError(
+                    f"topic {name} has type {info.msgtype}, not a {what} type ({', '.join(types)})"
+                )
+            picked.append(info)
+        return picked
+    return [t for t in topics if t.msgtype in types]
+
+
+def _stamps(cols: Columns, log_ns: np.ndarray, *, time_source: str, topic: str,
+            warnings: list[str]) -> np.ndarray:
+    """Header stamps (or log times) as int64 ns; zero stamps fall back to log time."""
+    if time_source == "log" or not cols.has("header.stamp.sec"):
+        t = log_ns.astype(np.int64)
+    else:
+        sec = cols.get("header.stamp.sec").astype(np.int64)
+        nsec = cols.get("header.stamp.nanosec").astype(np.int64)
+        t = sec * 1_000_000_000 + nsec
+        zero = t == 0
+        # A recorder that never filled the header leaves every stamp zero; a stray zero
+        # stamp among real ones is data, and shows up below as time going backwards.
+        if zero.mean() > 0.5:
+            warnings.append(
+                f"{topic}: {int(zero.sum())} of {t.size} header stamps are zero; "
+                "using the bag receive time for this topic"
+            )
+            t = log_ns.astype(np.int64)
+    _check_monotonic(t, topic, time_source)
+    return t
+
+
+def _check_monotonic(t: np.ndarray, topic: str, time_source: str) -> None:
+    back = np.flatnonzero(np.diff(t) < 0)
+    if back.size:
+        i = int(back[0]) + 1
+        other = "log" if time_source == "header" else "header"
+        raise RecordingError(
+            f"{topic}: {time_source} timestamps go backwards at message {i} "
+            f"({t[i - 1] / 1e9:.6f} s -> {t[i] / 1e9:.6f} s, {back.size} times); "
+            f"try --time-source {other}"
+        )
+
+
+def _int16(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a.astype(np.int16, copy=False))
+
+
+def _electrodes(cols: Columns, path: str, sensor: str, topic: str) -> np.ndarray:
+    if path in cols.ragged:
+        _, counts = cols.ragged[path]
+        found = sorted({int(c) for c in np.unique(counts)})
+        raise RecordingError(
+            f"{topic}: sensor {sensor} has mixed electrode counts ({', '.join(map(str, found))}) "
+            "between messages; a BioTac and a BioTac SP cannot share one stream - split the "
+            "recording in time"
+        )
+    e = cols.get(path)
+    if e.shape[1] not in (19, 24):
+        raise RecordingError(
+            f"{topic}: sensor {sensor} has {e.shape[1]} electrodes per sample; expected 19 "
+            "(BioTac) or 24 (BioTac SP)"
+        )
+    return _int16(e)
+
+
+def _pac(cols: Columns, path: str | None, fallback: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    if path is not None and cols.has(path):
+        values, counts = cols.values_and_counts(path)
+    else:
+        values = np.stack(fallback, axis=1).reshape(-1)
+        counts = np.full(cols.n, len(fallback), np.int64)
+    offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    return _int16(values), offsets
+
+
+def _is_unplugged(pdc: np.ndarray, tac: np.ndarray, electrodes: np.ndarray) -> bool:
+    if pdc.size == 0:
+        return False
+    dead = (pdc == UNPLUGGED_PDC) & (tac == UNPLUGGED_TAC) & ~electrodes.any(axis=1)
+    return bool(dead.mean() > 0.5)
+
+
+def _biotac_all_streams(cols: Columns, t_ns: np.ndarray, topic: str, msgtype: str,
+                        prefix: str) -> tuple[list[SensorStream], list[str]]:
+    streams, unplugged = [], []
+    for i, finger in enumerate(FINGERS):
+        base = f"tactiles.{i}."
+        if not cols.has(base + "pdc"):
+            continue
+        sid = f"{prefix}{finger}"
+        electrodes = _electrodes(cols, base + "electrodes", sid, topic)
+        pdc, tac, tdc = (_int16(cols.get(base + k)) for k in ("pdc", "tac", "tdc"))
+        pac0, pac1 = _int16(cols.get(base + "pac0")), _int16(cols.get(base + "pac1"))
+        if _is_unplugged(pdc, tac, electrodes):
+            unplugged.append(sid)
+            continue
+        pac_values, pac_offsets = _pac(cols, base + "pac", [pac0, pac1])
+        streams.append(SensorStream(
+            id=sid, topic=topic, msgtype=msgtype, t_ns=t_ns.copy(), electrodes=electrodes,
+            pdc=pdc, tdc=tdc, tac=tac, pac0=pac0, pac1=pac1, pac_values=pac_values,
+            pac_offsets=pac_offsets,
+        ))
+    return streams, unplugged
+
+
+def _biotac_hand_streams(cols: Columns, t_ns: np.ndarray, topic: str, msgtype: str,
+                         serials: list[str]) -> tuple[list[SensorStream], list[str]]:
+    streams, unplugged = [], []
+    j = 0
+    while cols.has(f"bt_data.{j}.pdc_data"):
+        base = f"bt_data.{j}."
+        positions = np.unique(cols.get(base + "bt_position"))
+        if positions.size != 1:
+            raise RecordingError(
+                f"{topic}: bt_data[{j}] changes bt_position between messages "
+                f"({', '.join(map(str, positions[:4]))}); cannot tell the sensors apart"
+            )
+        sid = f"bt{int(positions[0])}"
+        electrodes = _electrodes(cols, base + "electrode_data", sid, topic)
+        pdc, tac, tdc = (_int16(cols.get(base + k)) for k in ("pdc_data", "tac_data", "tdc_data"))
+        pac_all = cols.get(base + "pac_data")
+        if _is_unplugged(pdc, tac, electrodes):
+            unplugged.append(sid)
+            j += 1
+            continue
+        pac_values, pac_offsets = _pac(cols, base + "pac_data", [])
+        streams.append(SensorStream(
+            id=sid, topic=topic, msgtype=msgtype, t_ns=t_ns.copy(), electrodes=electrodes,
+            pdc=pdc, tdc=tdc, tac=tac, pac0=_int16(pac_all[:, 0]), pac1=_int16(pac_all[:, 1]),
+            pac_values=pac_values, pac_offsets=pac_offsets,
+            serial=serials[j] if j < len(serials) else None,
+        ))
+        j += 1
+    return streams, unplugged
+
+
+def _decode(src: Source, topic: str, msgtype: str, batch: RawBatch) -> Columns:
+    src.require_definition(topic, msgtype)
+    return decode_batch(
+        batch.data, batch.starts, batch.lengths, msgtype=msgtype, fielddefs=src.fielddefs,
+        cdr=src.is2, deserialize=lambda raw: src.deserialize(raw, msgtype),
+    )
+
+
+def _first_message(src: Source, msgtype: str, batch: RawBatch) -> Any:
+    raw = batch.data[batch.starts[0] : batch.starts[0] + batch.lengths[0]].tobytes()
+    return src.deserialize(raw, msgtype)
+
+
+def _stamp_ns(stamp: Any) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def _read_tags(src: Source, info: TopicInfo, time_source: str, warnings: list[str]) -> dict[int, TagPoses]:
+    """Tag poses from an AprilTag detection array topic or /tf (low rate: generic decoding)."""
+    batch = src.raw(info.name)
+    src.require_definition(info.name, info.msgtype)
+    rows: dict[int, list[tuple[int, str, tuple[float, ...]]]] = {}
+    zero_stamps = 0
+    for k in range(len(batch)):
+        raw = batch.data[batch.starts[k] : batch.starts[k] + batch.lengths[k]].tobytes()
+        msg = src.deserialize(raw, info.msgtype)
+        log_t = int(batch.log_ns[k])
+        found: list[tuple[int, Any, Any]] = []  # tag id, header, pose
+        if info.msgtype == T.TF_MESSAGE:
+            for tf in msg.transforms:
+                m = _TAG_FRAME.search(tf.child_frame_id)
+                if m:
+                    tr = tf.transform
+                    found.append((int(m.group(1)), tf.header,
+                                  (tr.translation, tr.rotation)))
+        else:
+            for det in msg.detections:
+                ids = det.id if info.msgtype == T.APRILTAG_ARRAY else [det.id]
+                if len(ids) != 1:
+                    continue  # tag bundles carry no single id
+                if info.msgtype == T.APRILTAG_ARRAY:
+                    header, pose = det.pose.header, det.pose.pose.pose
+                else:
+                    header, pose = det.pose.header, det.pose.pose
+                found.append((int(ids[0]), header, (pose.position, pose.orientation)))
+        for tag_id, header, (p, q) in found:
+            t = _stamp_ns(header.stamp)
+            if time_source == "log" or t == 0:
+                zero_stamps += time_source != "log"
+                t = log_t
+            rows.setdefault(tag_id, []).append(
+                (t, header.frame_id, (p.x, p.y, p.z, q.x, q.y, q.z, q.w))
+            )
+    if zero_stamps:
+        warnings.append(f"{info.name}: {zero_stamps} tag stamps are zero; used the receive time")
+    tags: dict[int, TagPoses] = {}
+    for tag_id in sorted(rows):
+        entries = sorted(rows[tag_id], key=lambda r: r[0])
+        values = np.array([e[2] for e in entries], np.float64)
+        tags[tag_id] = TagPoses(
+            tag_id=tag_id, frame_id=entries[0][1],
+            t_ns=np.array([e[0] for e in entries], np.int64),
+            translation_m=values[:, :3].copy(), quaternion_xyzw=values[:, 3:].copy(),
+        )
+    return tags
+
+
+def read_recording(
+    paths: Sequence[Path | str],
+    *,
+    tactile_topics: Sequence[str] | None = None,
+    wrench_topic: str | None = None,
+    tag_topic: str | None = None,
+    time_source: str = "header",
+    msg_dirs: Sequence[Path] = (),
+    require_tactile: bool = True,
+) -> Recording:
+    """Read BioTac, wrench and AprilTag data from one recording (or split ROS1 bags).
+
+    Args:
+        paths: ``.bag`` file(s), a ROS2 bag folder, or a ``.mcap`` / ``.db3`` file.
+        tactile_topics: BioTac topics to read (default: every topic of a BioTac type).
+        wrench_topic: ``geometry_msgs/WrenchStamped`` topic (default: /wireless_ft/wrench_3,
+            else the only wrench topic).
+        tag_topic: AprilTag detection array or ``/tf`` topic (default: /tag_detections, else
+            the only detection topic, else /tf if it carries tag frames).
+        time_source: ``header`` (message stamps; zero stamps fall back to log time with a
+            warning) or ``log`` (bag receive time).
+        msg_dirs: Folders of extra ``.msg`` definitions.
+        require_tactile: Raise when there is no BioTac topic.
+
+    Returns:
+        The recording; unplugged sensors are listed in ``unplugged``, not in ``sensors``.
+
+    Raises:
+        RecordingError: Unreadable, empty, corrupt or inconsistent input.
+        TopicError: A requested topic is missing or of the wrong type.
+        MessageDefinitionError: A needed message type has no definition.
+    """
+    if time_source not in TIME_SOURCES:
+        raise UsageError(f"--time-source must be header or log, not {time_source!r}")
+    warnings: list[str] = []
+    with Source([Path(p) for p in paths], msg_dirs=msg_dirs) as src:
+        topics = src.topics()
+        names = ", ".join(str(p) for p in paths)
+        if sum(t.count for t in topics) == 0:
+            raise RecordingError(f"{names} holds no messages (empty recording)")
+        tactile = _pick_topics(topics, tactile_topics, TACTILE_TYPES, "BioTac", "--tactile-topic")
+        if not tactile and require_tactile:
+            raise TopicError(
+                f"no BioTac topic in {names} (topics: {_topic_list(topics)}); BioTac data is "
+                f"{' or '.join(TACTILE_TYPES)}: pick a topic with --tactile-topic (and give its "
+                "definition with --msg-dir)"
+            )
+        sensors: dict[str, SensorStream] = {}
+        unplugged: list[str] = []
+        fast = generic = 0
+        for info in tactile:
+            if info.count == 0:
+                raise RecordingError(f"{info.name} holds no messages")
+            batch = src.raw(info.name)
+            cols = _decode(src, info.name, info.msgtype, batch)
+            fast += cols.n - cols.generic_rows
+            generic += cols.generic_rows
+            t_ns = _stamps(cols, batch.log_ns, time_source=time_source, topic=info.name,
+                           warnings=warnings)
+            if info.msgtype == T.BIOTAC_ALL:
+                prefix = "lh_" if info.name.startswith("/lh") else ""
+                found, dead = _biotac_all_streams(cols, t_ns, info.name, info.msgtype, prefix)
+            else:
+                first = _first_message(src, info.msgtype, batch)
+                serials = [d.bt_serial for d in first.bt_data]
+                found, dead = _biotac_hand_streams(cols, t_ns, info.name, info.msgtype, serials)
+            for stream in found:
+                if stream.id in sensors:
+                    raise RecordingError(
+                        f"sensor {stream.id} appears on {sensors[stream.id].topic} and "
+                        f"{stream.topic}; read one of them with --tactile-topic"
+                    )
+                sensors[stream.id] = stream
+            unplugged += dead
+            if dead:
+                warnings.append(f"unplugged sensor(s) left out: {', '.join(dead)}")
+
+        wrench = _read_wrench(src, topics, wrench_topic, time_source, warnings)
+        tags: dict[int, TagPoses] = {}
+        tag_info = _pick_tag_topic(topics, tag_topic)
+        if tag_info is not None:
+            tags = _read_tags(src, tag_info, time_source, warnings)
+        return Recording(
+            sources=src.sources(), topics=topics, sensors=sensors, unplugged=tuple(unplugged),
+            wrench=wrench, tags=tags, time_source=time_source, warnings=tuple(warnings),
+            decoded_fast=fast, decoded_generic=generic,
+        )
+
+
+def _read_wrench(src: Source, topics: Sequence[TopicInfo], wrench_topic: str | None,
+                 time_source: str, warnings: list[str]) -> Wrench | None:
+    candidates = _pick_topics(topics, [wrench_topic] if wrench_topic else None,
+                              (T.WRENCH_STAMPED,), "wrench", "--wrench-topic")
+    if not candidates:
+        return None
+    if len(candidates) > 1:
+        preferred = [c for c in candidates if c.name == DEFAULT_WRENCH_TOPIC]
+        if not preferred:
+            warnings.append(
+                f"several wrench topics ({', '.join(c.name for c in candidates)}); using "
+                f"{candidates[0].name}, pick another with --wrench-topic"
+            )
+        candidates = preferred or candidates[:1]
+    info = candidates[0]
+    if info.count == 0:
+        return None
+    batch = src.raw(info.name)
+    cols = _decode(src, info.name, info.msgtype, batch)
+    t_ns = _stamps(cols, batch.log_ns, time_source=time_source, topic=info.name, warnings=warnings)
+    force = np.stack([cols.get(f"wrench.force.{a}") for a in "xyz"], axis=1).astype(np.float64)
+    torque = np.stack([cols.get(f"wrench.torque.{a}") for a in "xyz"], axis=1).astype(np.float64)
+    frame = _first_message(src, info.msgtype, batch).header.frame_id
+    return Wrench(topic=info.name, frame_id=frame, t_ns=t_ns, force_n=force, torque_nm=torque)
+
+
+def _pick_tag_topic(topics: Sequence[TopicInfo], tag_topic: str | None) -> TopicInfo | None:
+    if tag_topic:
+        return _pick_topics(topics, [tag_topic], (*TAG_TYPES, T.TF_MESSAGE), "tag", "--tag-topic")[0]
+    detections = [t for t in topics if t.msgtype in TAG_TYPES and t.count]
+    if detections:
+        preferred = [t for t in detections if t.name == DEFAULT_TAG_TOPIC]
+        return (preferred or detections)[0]
+    tf = [t for t in topics if t.msgtype == T.TF_MESSAGE and t.name == "/tf" and t.count]
+    return tf[0] if tf else None
