@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -55,3 +55,48 @@ def _root(
 ) -> None:
     """Calibrate SynTouch BioTac tactile sensors from ROS recordings."""
     STATE["debug"] = debug
+
+
+TactileTopicOpt = Annotated[
+    list[str] | None,
+    typer.Option("--tactile-topic", help="BioTac topic(s) to read (default: every BioTac topic)."),
+]
+WrenchTopicOpt = Annotated[
+    str | None, typer.Option("--wrench-topic", help="WrenchStamped topic (default /wireless_ft/wrench_3).")
+]
+TagTopicOpt = Annotated[
+    str | None, typer.Option("--tag-topic", help="AprilTag detections or /tf topic (default /tag_detections).")
+]
+
+
+def read(
+    recordings: list[Path] | None,
+    *,
+    msg_dir: list[Path] | None = None,
+    time_source: str = "header",
+    tactile_topic: list[str] | None = None,
+    wrench_topic: str | None = None,
+    tag_topic: str | None = None,
+    default: str | None = None,
+    require_tactile: bool = True,
+) -> Any:
+    """Read the recording(s) a command was given, or the built-in sample ``default``."""
+    from biotac_calib.errors import UsageError
+    from biotac_calib.ingest import read_recording
+
+    paths = list(recordings or [])
+    if not paths:
+        if default is None:
+            raise UsageError("no recording given: pass a .bag, .mcap, .db3 file or ROS2 bag folder")
+        from biotac_calib.sim.builtin import sample_recording
+
+        path = sample_recording(default)
+        info(f"no recording given: using the built-in sample {path}")
+        paths = [path]
+    rec = read_recording(
+        paths, tactile_topics=tactile_topic, wrench_topic=wrench_topic, tag_topic=tag_topic,
+        time_source=time_source, msg_dirs=tuple(msg_dir or ()), require_tactile=require_tactile,
+    )
+    for warning in rec.warnings:
+        info(f"warning: {warning}")
+    return rec

@@ -8,36 +8,29 @@ from __future__ import annotations
 
 import sys
 
-import click
-import typer
+import typer  # noqa: F401  (the app's framework; commands are imported below)
 
 from biotac_calib_cli import cmd_inspect  # noqa: F401  (registers commands)
 from biotac_calib_cli._app import STATE, app
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns (and exits with) the exit code."""
+    """Run the command line; returns (and, called without argv, exits with) the exit code."""
     from biotac_calib.errors import BiotacCalibError
 
-    args = sys.argv[1:] if argv is None else argv
-    command = typer.main.get_command(app)
+    args = sys.argv[1:] if argv is None else list(argv)
     try:
-        command.main(args=args, prog_name="biotac-calib", standalone_mode=False)
+        app(args=args, prog_name="biotac-calib")
         code = 0
-    except click.exceptions.Exit as exc:
-        code = exc.exit_code
-    except click.ClickException as exc:
-        exc.show()
-        code = exc.exit_code
-    except click.exceptions.Abort:
-        print("aborted", file=sys.stderr)
-        code = 1
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     except BiotacCalibError as exc:
         if STATE["debug"] or "--debug" in args:
             raise
         print(f"error: {exc}", file=sys.stderr)
         code = exc.exit_code
     except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
         code = 130
     if argv is None:
         sys.exit(code)

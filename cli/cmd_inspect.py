@@ -1,0 +1,87 @@
+"""``biotac-calib inspect`` and ``biotac-calib export``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from biotac_calib_cli._app import (
+    MsgDirOpt,
+    RecordingArg,
+    TactileTopicOpt,
+    TagTopicOpt,
+    TimeSourceOpt,
+    WrenchTopicOpt,
+    app,
+    info,
+    read,
+)
+
+
+@app.command("inspect")
+def inspect_cmd(
+    recordings: RecordingArg = None,
+    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    msg_dir: MsgDirOpt = None,
+    time_source: TimeSourceOpt = "header",
+    tactile_topic: TactileTopicOpt = None,
+    wrench_topic: WrenchTopicOpt = None,
+    tag_topic: TagTopicOpt = None,
+) -> None:
+    """Show container, topics, BioTac sensors, wrench and tag streams and gaps."""
+    from biotac_calib.errors import UsageError
+    from biotac_calib.ingest.summary import summarize
+
+    if not recordings:
+        raise UsageError("inspect needs a recording: biotac-calib inspect RECORDING")
+    rec = read(recordings, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
+               wrench_topic=wrench_topic, tag_topic=tag_topic, require_tactile=False)
+    summary = summarize(rec)
+    if json_out:
+        print(json.dumps(summary, indent=2, sort_keys=True))
+        return
+    for src in summary["sources"]:
+        print(f"recording: {src['path']} ({src['container']}, {src['size_bytes'] / 1e6:.1f} MB)")
+    print(f"duration: {summary['duration_s']:.2f} s   time source: {summary['time_source']}")
+    print("topics:")
+    for t in summary["topics"]:
+        print(f"  {t['name']:<28} {t['type']:<44} {t['count']:>8} msgs {t['rate_hz']:>8.1f} Hz")
+    print("sensors:" if summary["sensors"] else "sensors: none")
+    for s in summary["sensors"]:
+        serial = f"  serial {s['serial']}" if s["serial"] else ""
+        print(f"  {s['id']:<6} {s['topic']:<20} {s['count']:>8} samples {s['rate_hz']:>7.1f} Hz "
+              f"{s['electrodes']:>3} electrodes{serial}")
+    print(f"unplugged: {', '.join(summary['unplugged']) or 'none'}")
+    w = summary["wrench"]
+    print(f"wrench: {w['topic']} ({w['count']} samples, {w['rate_hz']:.1f} Hz, frame {w['frame_id']!r})"
+          if w else "wrench: none")
+    tags = summary["tags"]
+    print("tags: " + (", ".join(f"id {k} ({v['count']} poses, {v['rate_hz']:.1f} Hz)"
+                                for k, v in tags.items()) or "none"))
+    gaps = summary["gaps"]
+    if gaps:
+        for g in gaps:
+            print(f"gap: {g['topic']} {g['duration_s']:.3f} s at {g['at_s']:.3f} s")
+    else:
+        print("gaps: none")
+
+
+@app.command("export")
+def export_cmd(
+    recording: Annotated[Path, typer.Argument(help="Recording to export.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="FILE.csv or FILE.parquet.")],
+    units: Annotated[bool, typer.Option("--units", help="Add physical-unit columns.")] = False,
+    msg_dir: MsgDirOpt = None,
+    time_source: TimeSourceOpt = "header",
+    tactile_topic: TactileTopicOpt = None,
+) -> None:
+    """Write one tidy table (time, sensor, channels) as CSV or Parquet."""
+    from biotac_calib.ingest.export import export_table, table_format
+
+    fmt = table_format(output)  # checked before reading: a usage error costs no decoding
+    rec = read([recording], msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic)
+    rows = export_table(rec, output, units=units, fmt=fmt)
+    info(f"wrote {output} ({rows} rows, {len(rec.sensors)} sensors)")
