@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import sqlite3
 import struct
+import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,7 +39,11 @@ if TYPE_CHECKING:
 IntArray = npt.NDArray[np.int64]
 U8Array = npt.NDArray[np.uint8]
 
-_ROS1_MSG_HEADER_LEN = 38  # op=\x02, conn=<u32>, time=<u64>: 8 + 13 + 17 bytes
+_ROS1_MSG_HEADER_LEN = 38
+_ROS1_BUILTINS: dict[str, Any] = {
+    name: ([], [("sec", (1, ("int32", 0))), ("nanosec", (1, ("uint32", 0)))])
+    for name in ("builtin_interfaces/msg/Time", "builtin_interfaces/msg/Duration")
+}  # op=\x02, conn=<u32>, time=<u64>: 8 + 13 + 17 bytes
 
 
 @dataclass
@@ -258,6 +263,8 @@ class Source:
                 self.__exit__(None, None, None)
                 raise
             self._connections = [c for r in self._ros1 for c in r.connections]
+            # ROS1 `time`/`duration` are builtins that no embedded definition spells out.
+            self.fielddefs.update(_ROS1_BUILTINS)
             for conn in self._connections:
                 if conn.msgdef.data:
                     try:
@@ -442,6 +449,12 @@ class Source:
             raise RecordingError(
                 f"{topic}: the recording is truncated or corrupt ({type(exc).__name__}: {exc})"
             ) from None
+        expected = sum(c.msgcount for c in conns)
+        if len(batch) != expected:
+            raise RecordingError(
+                f"{topic}: the index lists {expected} messages but {len(batch)} could be read: "
+                "the recording is truncated or corrupt"
+            )
         if len(batch) and np.any(np.diff(batch.log_ns) < 0):
             batch = batch.take(np.argsort(batch.log_ns, kind="stable"))
         return batch
@@ -588,12 +601,17 @@ def _raw_mcap(path: Path, topic: str) -> RawBatch | None:
             if len(record) != ci.chunk_length or record[0] != 0x06:
                 raise RecordingError(f"{path}: chunk at {ci.chunk_start_offset} is truncated")
             pos = 9 + 24  # opcode, record length, start/end time, uncompressed size
-            pos += 4  # uncompressed crc
+            (crc,) = struct.unpack_from("<I", record, pos)
+            pos += 4
             (clen,) = struct.unpack_from("<I", record, pos)
             compression = record[pos + 4 : pos + 4 + clen].decode()
             pos += 4 + clen
             (rlen,) = struct.unpack_from("<Q", record, pos)
             blob = _decompress(compression, record[pos + 8 : pos + 8 + rlen], ci.uncompressed_size)
+            if crc and zlib.crc32(blob) != crc:
+                raise RecordingError(
+                    f"{path}: chunk at {ci.chunk_start_offset} fails its CRC check: the file is corrupt"
+                )
             buf = np.frombuffer(blob, np.uint8)
             for cid in wanted:
                 f.seek(ci.message_index_offsets[cid])

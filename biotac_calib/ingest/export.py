@@ -70,4 +70,4 @@ def export_table(rec: Recording, path: Path, *, units: bool = False, fmt: str | 
             table.to_csv(tmp, index=False, float_format=CSV_FLOAT_FORMAT)
         else:
             table.to_parquet(tmp, index=False)
-    return int(len(table))
+    return len(table)

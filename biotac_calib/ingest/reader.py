@@ -40,7 +40,8 @@ def _topic_list(topics: Sequence[TopicInfo]) -> str:
 
 
 def _pick_topics(
-    topics: Sequence[TopicInfo], requested: Sequence[str] | None, types: Sequence[str], what: str, flag: str
+    topics: Sequence[TopicInfo], requested: Sequence[str] | None, types: Sequence[str] | None,
+    what: str, flag: str,
 ) -> list[TopicInfo]:
     by_name = {t.name: t for t in topics}
     if requested:
@@ -52,13 +53,35 @@ def _pick_topics(
                     f"pick one with {flag}"
                 )
             info = by_name[name]
-            if info.msgtype not in types:
+            if types is not None and info.msgtype not in types:
                 raise TopicError(
                     f"topic {name} has type {info.msgtype}, not a {what} type ({', '.join(types)})"
                 )
             picked.append(info)
         return picked
-    return [t for t in topics if t.msgtype in types]
+    return [t for t in topics if types is None or t.msgtype in types]
+
+
+def _tactile_kind(src: Source, info: TopicInfo) -> str:
+    """``all`` (BiotacAll layout), ``hand`` (BioTacHand layout) for a tactile topic.
+
+    Forks of the Shadow and Penn messages live in other packages; a type counts by its
+    fields (``tactiles`` or ``bt_data``), so ``--tactile-topic`` plus ``--msg-dir`` reads them.
+    """
+    if info.msgtype == T.BIOTAC_ALL:
+        return "all"
+    if info.msgtype == T.BIOTAC_HAND:
+        return "hand"
+    src.require_definition(info.name, info.msgtype)
+    names = {name for name, _ in src.fielddefs[info.msgtype][1]}
+    if "tactiles" in names:
+        return "all"
+    if "bt_data" in names:
+        return "hand"
+    raise TopicError(
+        f"topic {info.name} has type {info.msgtype}, not a BioTac type ({', '.join(TACTILE_TYPES)} "
+        "or a type with their fields)"
+    )
 
 
 def _stamps(cols: Columns, log_ns: np.ndarray, *, time_source: str, topic: str,
@@ -295,7 +318,8 @@ def read_recording(
         names = ", ".join(str(p) for p in paths)
         if sum(t.count for t in topics) == 0:
             raise RecordingError(f"{names} holds no messages (empty recording)")
-        tactile = _pick_topics(topics, tactile_topics, TACTILE_TYPES, "BioTac", "--tactile-topic")
+        tactile = _pick_topics(topics, tactile_topics, None, "BioTac", "--tactile-topic") \
+            if tactile_topics else [t for t in topics if t.msgtype in TACTILE_TYPES]
         if not tactile and require_tactile:
             raise TopicError(
                 f"no BioTac topic in {names} (topics: {_topic_list(topics)}); BioTac data is "
@@ -308,13 +332,14 @@ def read_recording(
         for info in tactile:
             if info.count == 0:
                 raise RecordingError(f"{info.name} holds no messages")
+            kind = _tactile_kind(src, info)
             batch = src.raw(info.name)
             cols = _decode(src, info.name, info.msgtype, batch)
             fast += cols.n - cols.generic_rows
             generic += cols.generic_rows
             t_ns = _stamps(cols, batch.log_ns, time_source=time_source, topic=info.name,
                            warnings=warnings)
-            if info.msgtype == T.BIOTAC_ALL:
+            if kind == "all":
                 prefix = "lh_" if info.name.startswith("/lh") else ""
                 found, dead = _biotac_all_streams(cols, t_ns, info.name, info.msgtype, prefix)
             else:
