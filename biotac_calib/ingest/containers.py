@@ -164,6 +164,11 @@ class _Ros1Index(Reader1):
                     f"{self.path}: the bag has no index (truncated while recording?); "
                     "run `rosbag reindex` on it"
                 )
+            if index_pos >= self.path.stat().st_size:
+                raise RecordingError(
+                    f"{self.path}: the bag is truncated (its index lies past the end of the file); "
+                    "run `rosbag reindex` on it"
+                )
             self.bio.seek(index_pos)
             self.connections = [self.read_connection() for _ in range(conn_count)]
             self.chunk_infos = [self.read_chunk_info() for _ in range(chunk_count)]
