@@ -456,6 +456,23 @@ def segment_presses(
     return press
 
 
+def wrench_bias(force_n: npt.ArrayLike, *, idle_n: float, min_samples: int = 20
+                ) -> FloatArray | None:
+    """Constant F/T bias: the median force of the idle samples (|f - bias| < ``idle_n``).
+
+    Two passes, starting from zero bias; None (no tare) when fewer than ``min_samples``
+    samples look idle, e.g. a bias larger than ``idle_n`` or no free time between presses.
+    """
+    f = np.asarray(force_n, dtype=np.float64)
+    bias = np.zeros(3)
+    for _ in range(2):
+        idle = np.linalg.norm(f - bias, axis=1) < idle_n
+        if int(idle.sum()) < min_samples:
+            return None
+        bias = np.median(f[idle], axis=0)
+    return np.asarray(bias)
+
+
 # --------------------------------------------------------------------------- ground truth
 
 
@@ -512,6 +529,7 @@ class Truth:
         valid: Samples fit for scoring: aligned, in a press, force >= ``min_force_n``, tip within
             ``max_offset_mm`` of the surface.
         presses: The presses.
+        wrench_bias_n: F/T bias subtracted (F/T frame), zeros when not tared.
         counts: Sample counts: ``samples``, ``outside_overlap``, ``tag_gap``, ``wrench_gap``,
             ``aligned``, ``in_press``, ``below_force``, ``off_surface``, ``valid``.
         min_force_n: Force threshold used.
@@ -529,6 +547,7 @@ class Truth:
     press_id: IntArray
     valid: BoolArray
     presses: tuple[Press, ...]
+    wrench_bias_n: tuple[float, float, float] = (0.0, 0.0, 0.0)
     counts: dict[str, int] = field(default_factory=dict)
     min_force_n: float = 0.3
     max_offset_mm: float = 5.0
@@ -541,6 +560,7 @@ class Truth:
         t0 = int(self.t_ns[0]) if len(self) else 0
         return {
             "counts": dict(self.counts),
+            "wrench_bias_n": [round(v, 5) for v in self.wrench_bias_n],
             "presses": [
                 {"index": p.index, "start_s": round((p.start_ns - t0) / 1e9, 3),
                  "stop_s": round((p.stop_ns - t0) / 1e9, 3), "samples": p.samples,
@@ -595,6 +615,7 @@ def ground_truth(
     max_gap_periods: float = 3.0,
     release_fraction: float = 0.5,
     min_press_s: float = 0.1,
+    tare_wrench: bool = True,
 ) -> Truth:
     """Contact point and force per tactile sample from the rig (thesis 3.3).
 
@@ -609,6 +630,8 @@ def ground_truth(
         release_fraction: A press ends when the force drops below this fraction of
             ``min_force_n`` (hysteresis).
         min_press_s: Shorter presses are discarded.
+        tare_wrench: Subtract the F/T bias (``wrench_bias`` with the release threshold as the
+            idle limit) before anything else.
 
     Returns:
         The ``Truth``.
@@ -640,7 +663,10 @@ def ground_truth(
                                    max_gap_periods=max_gap_periods)
     p_pos, p_q = interpolate_poses(pr.t_ns, pr.translation_m, pr.quaternion_xyzw, t,
                                    max_gap_periods=max_gap_periods)
-    force = interpolate_vectors(wr.t_ns, wr.force_n, t, max_gap_periods=max_gap_periods)
+    bias = (wrench_bias(wr.force_n, idle_n=release_fraction * min_force_n) if tare_wrench
+            else None)
+    f_ft = np.asarray(wr.force_n) - (bias if bias is not None else 0.0)
+    force = interpolate_vectors(wr.t_ns, f_ft, t, max_gap_periods=max_gap_periods)
     inside = b_pos.inside & p_pos.inside & force.inside
     tags_ok = b_pos.ok & p_pos.ok
     aligned = inside & tags_ok & force.ok
@@ -712,6 +738,8 @@ def ground_truth(
         sensor_id=sensor_id, t_ns=t, contact_mm=contact, tip_mm=tip_mm, tip_offset_mm=offset,
         force_biotac_n=force_bt, normal_force_n=normal_force, force_magnitude_n=magnitude,
         press_id=press, valid=valid, presses=tuple(presses), counts=counts,
+        wrench_bias_n=(0.0, 0.0, 0.0) if bias is None else (float(bias[0]), float(bias[1]),
+                                                            float(bias[2])),
         min_force_n=float(min_force_n), max_offset_mm=float(max_offset_mm),
     )
 
@@ -894,3 +922,120 @@ def tag_poses_from_images(
                       quaternion_xyzw=np.array([r[2] for r in rs]).reshape(-1, 4))
         for tag, rs in sorted(rows.items())
     }
+
+
+IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
+CAMERA_INFO = "sensor_msgs/msg/CameraInfo"
+
+
+def decode_image(msg: Any, msgtype: str) -> npt.NDArray[np.uint8]:
+    """A ``sensor_msgs/Image`` (mono8/16, bgr8, rgb8, bgra8, rgba8) or ``CompressedImage`` as grey.
+
+    Raises:
+        RecordingError: An encoding this tool cannot read.
+    """
+    import cv2
+
+    data = np.asarray(msg.data, dtype=np.uint8)
+    if msgtype.endswith("CompressedImage"):
+        img = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE)
+        if img is None:
+            raise RecordingError(f"a CompressedImage ({msg.format}) cannot be decoded")
+        return np.asarray(img, dtype=np.uint8)
+    enc = str(msg.encoding).lower()
+    h, w, step = int(msg.height), int(msg.width), int(msg.step)
+    channels = {"mono8": 1, "8uc1": 1, "bgr8": 3, "rgb8": 3, "8uc3": 3, "bgra8": 4, "rgba8": 4,
+                "mono16": 2, "16uc1": 2}
+    if enc not in channels:
+        raise RecordingError(f"image encoding {msg.encoding!r} is not supported (mono8, mono16, "
+                             "bgr8, rgb8, bgra8, rgba8); record rectified mono or colour images")
+    rows = data[: h * step].reshape(h, step)
+    if channels[enc] == 2:
+        big = bool(getattr(msg, "is_bigendian", 0))
+        px = rows[:, : 2 * w].copy().view(">u2" if big else "<u2").reshape(h, w)
+        return np.asarray((px >> 8).astype(np.uint8))
+    px = rows[:, : channels[enc] * w].reshape(h, w, channels[enc]) if channels[enc] > 1 \
+        else rows[:, :w]
+    if channels[enc] == 1:
+        return np.ascontiguousarray(px)
+    code = {"bgr8": cv2.COLOR_BGR2GRAY, "8uc3": cv2.COLOR_BGR2GRAY, "rgb8": cv2.COLOR_RGB2GRAY,
+            "bgra8": cv2.COLOR_BGRA2GRAY, "rgba8": cv2.COLOR_RGBA2GRAY}[enc]
+    return np.asarray(cv2.cvtColor(np.ascontiguousarray(px), code), dtype=np.uint8)
+
+
+def tag_poses_from_camera(
+    paths: Sequence[Path | str],
+    *,
+    camera_info_topic: str,
+    image_topic: str | None = None,
+    tag_size_m: float | Mapping[int, float],
+    family: str = "16h5",
+    time_source: str = "header",
+    msg_dirs: Sequence[Path] = (),
+) -> dict[int, TagPoses]:
+    """Detect the tags in a recording's camera images (no detections recorded).
+
+    The intrinsics come from the first ``sensor_msgs/CameraInfo`` on ``camera_info_topic``
+    (``K``/``k``, ``D``/``d``); the images from ``image_topic`` (default: the image topic beside
+    the camera info, ``.../image_raw`` or ``.../image_rect``, else the only image topic). Reading
+    goes through the ingest layer's ``Source``.
+
+    Raises:
+        TopicError: The camera info or image topic is missing.
+    """
+    from biotac_calib.ingest.containers import Source
+
+    with Source([Path(p) for p in paths], msg_dirs=msg_dirs) as src:
+        topics = {t.name: t for t in src.topics()}
+        ci = topics.get(camera_info_topic)
+        if ci is None or ci.msgtype != CAMERA_INFO or ci.count == 0:
+            have = ", ".join(n for n, t in topics.items() if t.msgtype == CAMERA_INFO) or "none"
+            raise TopicError(f"no sensor_msgs/CameraInfo on {camera_info_topic} (camera info "
+                             f"topics: {have}); pick one with --camera-info")
+        images = [t for t in topics.values() if t.msgtype in IMAGE_TYPES and t.count]
+        if image_topic is not None:
+            chosen = [t for t in images if t.name == image_topic]
+        else:
+            ns = camera_info_topic.rsplit("/", 1)[0]
+            near = [t for t in images if t.name.rsplit("/", 1)[0] == ns]
+            chosen = near if len(near) >= 1 else images
+            chosen = sorted(chosen, key=lambda t: ("rect" not in t.name, t.name))[:1]
+        if not chosen:
+            have = ", ".join(t.name for t in images) or "none"
+            raise TopicError(f"no camera image topic {image_topic or ''} (image topics: {have}); "
+                             "pick one with --image-topic")
+        img_info = chosen[0]
+        src.require_definition(ci.name, ci.msgtype)
+        src.require_definition(img_info.name, img_info.msgtype)
+        cb = src.raw(ci.name)
+        cam = src.deserialize(cb.data[cb.starts[0] : cb.starts[0] + cb.lengths[0]].tobytes(),
+                              ci.msgtype)
+        K = np.asarray(getattr(cam, "k", getattr(cam, "K", None)), dtype=np.float64).reshape(3, 3)
+        D = np.asarray(getattr(cam, "d", getattr(cam, "D", [])), dtype=np.float64)
+        batch = src.raw(img_info.name)
+        stamps: list[int] = []
+
+        def frames() -> Iterable[npt.NDArray[np.uint8]]:
+            for k in range(len(batch)):
+                raw = batch.data[batch.starts[k] : batch.starts[k] + batch.lengths[k]].tobytes()
+                msg = src.deserialize(raw, img_info.msgtype)
+                st = msg.header.stamp
+                t = int(st.sec) * 1_000_000_000 + int(st.nanosec)
+                stamps.append(int(batch.log_ns[k]) if time_source == "log" or t == 0 else t)
+                yield decode_image(msg, img_info.msgtype)
+
+        frame_id = ""
+        rows: dict[int, list[tuple[int, FloatArray, FloatArray]]] = {}
+        for img in frames():
+            for tag, trans, quat in detect_tags(img, camera_matrix=K, dist_coeffs=D,
+                                                tag_size_m=tag_size_m, family=family):
+                rows.setdefault(tag, []).append((stamps[-1], trans, quat))
+        frame_id = str(getattr(getattr(cam, "header", None), "frame_id", "")) or "camera"
+    out: dict[int, TagPoses] = {}
+    for tag, rs in sorted(rows.items()):
+        rs.sort(key=lambda r: r[0])
+        out[tag] = TagPoses(tag_id=tag, frame_id=frame_id,
+                            t_ns=np.array([r[0] for r in rs], dtype=np.int64),
+                            translation_m=np.array([r[1] for r in rs]).reshape(-1, 3),
+                            quaternion_xyzw=np.array([r[2] for r in rs]).reshape(-1, 4))
+    return out

@@ -1,0 +1,181 @@
+"""Plots of the contact-point evaluation (thesis figs. 3.18-3.20). Agg backend, atomic PNGs.
+
+The skin is drawn unrolled: horizontal the x axis of the BioTac frame (mm, fingertip right),
+vertical the arc length around the x axis from the pad centre, ``r * atan2(y, -z)`` (mm; the
+sides at about +/-11 mm).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import numpy as np
+import numpy.typing as npt
+
+from biotac_calib.files import atomic_path
+from biotac_calib.geometry import ELECTRODE_SURFACE_MM, SKIN_RADIUS_MM
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from biotac_calib.fit.exponent import SweepResult
+
+COLORS = {"original": "tab:red", "improved": "tab:blue"}
+LABELS = {"original": "original (eq. 3.8)", "improved": "improved (eq. 3.11)"}
+
+
+def save_png(fig: Figure, path: str | Path, *, dpi: int = 120) -> Path:
+    """Save ``fig`` as PNG atomically and close it."""
+    target = Path(path)
+    try:
+        with atomic_path(target) as tmp:
+            fig.savefig(tmp, format="png", dpi=dpi)
+    finally:
+        plt.close(fig)
+    return target
+
+
+def unroll(points_mm: npt.ArrayLike, radius_mm: float = SKIN_RADIUS_MM
+           ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """(x, arc) of skin points: x, and the arc length around the x axis from the pad centre."""
+    p = np.asarray(points_mm, dtype=np.float64).reshape(-1, 3)
+    return p[:, 0], radius_mm * np.arctan2(p[:, 1], -p[:, 2])
+
+
+def plot_error_vs_exponent(result: SweepResult, path: str | Path, *, title: str | None = None
+                           ) -> Path:
+    """Fig. 3.18: mean distance error over the exponent n for both methods, minima marked."""
+    fig, ax = plt.subplots(figsize=(7.0, 4.2), constrained_layout=True)
+    for name, m in result.methods.items():
+        c = COLORS.get(name)
+        ax.plot(result.exponents, m.mean_mm, color=c, lw=2, label=f"{LABELS.get(name, name)} mean")
+        ax.plot(result.exponents, m.median_mm, color=c, lw=1, ls=":", label=f"{name} median")
+        ax.plot([m.best_n], [m.best_mean_mm], "o", color=c, ms=8, mfc="white", mew=2)
+        held = (f", held-out {m.heldout_mean_mm:.2f} mm" if np.isfinite(m.heldout_mean_mm)
+                else "")
+        ax.annotate(f"n = {m.best_n:g}: {m.best_mean_mm:.2f} mm{held}",
+                    (m.best_n, m.best_mean_mm), textcoords="offset points", xytext=(8, 10),
+                    color=c, fontsize=9)
+    ax.set_xlabel("exponent n")
+    ax.set_ylabel("distance error (mm)")
+    ax.set_title(title or f"Contact error vs. exponent ({result.samples} samples, "
+                          f"{result.presses} presses)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return save_png(fig, path)
+
+
+def _draw_electrodes(ax: plt.Axes, radius_mm: float) -> None:
+    ex, ea = unroll(ELECTRODE_SURFACE_MM * (radius_mm / SKIN_RADIUS_MM), radius_mm)
+    ax.scatter(ex, ea, s=60, facecolors="none", edgecolors="0.5", lw=1.2, zorder=3)
+    for i, (x, a) in enumerate(zip(ex, ea, strict=True)):
+        ax.annotate(str(i + 1), (x, a), fontsize=6, color="0.35", ha="center", va="center")
+
+
+def plot_error_on_surface(
+    truth_contact_mm: npt.ArrayLike,
+    errors_mm: Mapping[str, npt.ArrayLike],
+    best_n: Mapping[str, float],
+    path: str | Path,
+    *,
+    radius_mm: float = SKIN_RADIUS_MM,
+    vmax_mm: float | None = None,
+    max_points: int = 20000,
+    seed: int = 0,
+) -> Path:
+    """Fig. 3.19: error at the true contact on the (unrolled) skin and its histogram, per method.
+
+    Both rows share one colour scale; the histogram bars carry the colours of the map.
+
+    Args:
+        truth_contact_mm: m x 3 true contacts.
+        errors_mm: Per method, m errors at its best exponent.
+        best_n: Per method, that exponent (for the titles).
+        path: PNG file.
+        radius_mm: Skin radius.
+        vmax_mm: Top of the colour scale (default: the 99th percentile over all methods).
+        max_points: Scatter at most this many points (a seeded subset).
+        seed: Seed of the subset.
+    """
+    truth = np.asarray(truth_contact_mm, dtype=np.float64).reshape(-1, 3)
+    errs = {k: np.asarray(v, dtype=np.float64) for k, v in errors_mm.items()}
+    allv = np.concatenate([e[np.isfinite(e)] for e in errs.values()]) if errs else np.zeros(1)
+    top = float(vmax_mm if vmax_mm is not None else max(np.percentile(allv, 99), 1e-6))
+    cmap = plt.get_cmap("viridis")
+    norm = matplotlib.colors.Normalize(0.0, top)
+    rng = np.random.default_rng(seed)
+    sel = (np.sort(rng.choice(truth.shape[0], max_points, replace=False))
+           if truth.shape[0] > max_points else np.arange(truth.shape[0]))
+    x, arc = unroll(truth[sel], radius_mm)
+    fig, axes = plt.subplots(len(errs), 2, figsize=(11, 3.4 * len(errs)), squeeze=False,
+                             gridspec_kw={"width_ratios": [2.2, 1]}, constrained_layout=True)
+    bins = np.linspace(0.0, top, 31)
+    for row, (name, e) in enumerate(errs.items()):
+        ax, hx = axes[row]
+        ok = np.isfinite(e[sel])
+        ax.scatter(x[ok], arc[ok], c=e[sel][ok], cmap=cmap, norm=norm, s=4, lw=0)
+        _draw_electrodes(ax, radius_mm)
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("arc from pad centre (mm)")
+        ax.set_title(f"{LABELS.get(name, name)}, n = {best_n.get(name, float('nan')):g}")
+        ax.set_aspect("equal", adjustable="datalim")
+        finite = e[np.isfinite(e)]
+        counts, edges = np.histogram(np.clip(finite, 0, top), bins=bins)
+        centres = 0.5 * (edges[1:] + edges[:-1])
+        hx.bar(centres, counts, width=np.diff(edges), color=cmap(norm(centres)), edgecolor="none")
+        mean = float(finite.mean()) if finite.size else float("nan")
+        hx.axvline(mean, color="k", lw=1, ls="--")
+        hx.set_title(f"mean {mean:.2f} mm, median {np.median(finite) if finite.size else 0:.2f} mm",
+                     fontsize=9)
+        hx.set_xlabel("distance error (mm, clipped at the scale top)")
+        hx.set_ylabel("samples")
+    fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap), ax=axes[:, 0].tolist(),
+                 label="error (mm)", shrink=0.8)
+    return save_png(fig, path)
+
+
+def plot_electrode_sum_histograms(
+    electrode_sum: npt.ArrayLike,
+    errors_mm: npt.ArrayLike,
+    path: str | Path,
+    *,
+    threshold_mm: float = 4.0,
+    method: str = "original",
+    exponent: float | None = None,
+) -> Path:
+    """Fig. 3.20: histograms of the sum of the 19 normalized electrodes, error below / above 4 mm.
+
+    Args:
+        electrode_sum: m sums of the normalized electrodes.
+        errors_mm: m distance errors of ``method`` at ``exponent``.
+        path: PNG file.
+        threshold_mm: The split.
+        method: Method name for the title.
+        exponent: Its exponent for the title.
+    """
+    s = np.asarray(electrode_sum, dtype=np.float64)
+    e = np.asarray(errors_mm, dtype=np.float64)
+    ok = np.isfinite(s) & np.isfinite(e)
+    low, high = s[ok & (e < threshold_mm)], s[ok & (e >= threshold_mm)]
+    both = np.concatenate([low, high]) if (low.size + high.size) else np.zeros(1)
+    lo, hi = np.percentile(both, [0.5, 99.5]) if both.size > 1 else (-1.0, 1.0)
+    bins = np.linspace(lo, hi if hi > lo else lo + 1.0, 41)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharex=True, constrained_layout=True)
+    for ax, vals, label, color in ((axes[0], low, f"error < {threshold_mm:g} mm", "tab:green"),
+                                   (axes[1], high, f"error >= {threshold_mm:g} mm", "tab:red")):
+        ax.hist(np.clip(vals, bins[0], bins[-1]), bins=bins, color=color, alpha=0.85)
+        med = float(np.median(vals)) if vals.size else float("nan")
+        ax.axvline(0.0, color="k", lw=0.8)
+        ax.set_title(f"{label}: {vals.size} samples, median sum {med:.1f}", fontsize=10)
+        ax.set_xlabel("sum of the 19 normalized electrodes (counts)")
+        ax.set_ylabel("samples")
+    n_txt = f", n = {exponent:g}" if exponent is not None else ""
+    fig.suptitle(f"Electrode sums by contact error, {LABELS.get(method, method)}{n_txt}")
+    return save_png(fig, path)
