@@ -65,7 +65,8 @@ WrenchTopicOpt = Annotated[
     str | None, typer.Option("--wrench-topic", help="WrenchStamped topic (default /wireless_ft/wrench_3).")
 ]
 TagTopicOpt = Annotated[
-    str | None, typer.Option("--tag-topic", help="AprilTag detections or /tf topic (default /tag_detections).")
+    str | None,
+    typer.Option("--tag-topic", help="AprilTag detections or /tf topic (default /tag_detections)."),
 ]
 
 
