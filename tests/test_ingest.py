@@ -291,3 +291,45 @@ def test_penn_containers_agree_with_rosbags_loop() -> None:
     pdc = np.array([[d.pdc_data for d in m.bt_data] for m in rows])
     np.testing.assert_array_equal(rec.sensors["bt1"].electrodes, electrodes[:, 0])
     np.testing.assert_array_equal(rec.sensors["bt2"].pdc, pdc[:, 1])
+
+
+@pytest.mark.parametrize("fmt", ["bag", "mcap"])
+def test_tag_poses_from_tf(tmp_path: Path, fmt: str) -> None:
+    from biotac_calib.ingest.writers import RecordingWriter
+
+    path = tmp_path / ("tf.bag" if fmt == "bag" else "tf.mcap")
+    exp = write_biotac_all(tmp_path / "ref.bag", n=5)
+    with RecordingWriter(path, fmt=fmt) as w:
+        w.add_topic("/rh/tactile", "sr_robot_msgs/msg/BiotacAll")
+        w.add_topic("/tf", "tf2_msgs/msg/TFMessage")
+        for i in range(6):
+            t = T0 + i * 33_000_000
+            tfs = []
+            for child, x in (("tag_9", 0.1 * i), ("base_link", 5.0), ("tag_1", -0.2)):
+                tr = w.msg("geometry_msgs/msg/Transform",
+                           translation=w.msg("geometry_msgs/msg/Vector3", x=x, y=0.0, z=0.5),
+                           rotation=w.msg("geometry_msgs/msg/Quaternion", x=0.0, y=0.0, z=0.0, w=1.0))
+                tfs.append(w.msg("geometry_msgs/msg/TransformStamped", header=w.header(t, "camera", i),
+                                 child_frame_id=child, transform=tr))
+            w.write("/tf", t, w.msg("tf2_msgs/msg/TFMessage", transforms=tfs))
+        tactiles = [w.msg("sr_robot_msgs/msg/Biotac", pac0=0, pac1=0, pac=np.zeros(0, np.int16), pdc=1,
+                          tac=2, tdc=3, electrodes=exp.electrodes["ff"][0]) for _ in range(5)]
+        w.write("/rh/tactile", T0, w.msg("sr_robot_msgs/msg/BiotacAll", header=w.header(T0),
+                                         tactiles=tactiles))
+    rec = read_recording([path])
+    assert sorted(rec.tags) == [1, 9]
+    np.testing.assert_allclose(rec.tags[9].translation_m[:, 0], 0.1 * np.arange(6))
+    np.testing.assert_array_equal(rec.tags[9].t_ns, T0 + np.arange(6) * 33_000_000)
+    assert rec.tags[1].frame_id == "camera"
+
+
+def test_gaps_are_reported(tmp_path: Path) -> None:
+    from biotac_calib.ingest.summary import summarize
+
+    stamps = T0 + np.arange(30, dtype=np.int64) * 10_000_000
+    stamps[20:] += 500_000_000  # half a second without data
+    write_biotac_all(tmp_path / "g.bag", n=30, stamps_ns=stamps)
+    summary = summarize(read_recording([tmp_path / "g.bag"]))
+    assert len(summary["gaps"]) == 1
+    assert summary["gaps"][0]["duration_s"] == pytest.approx(0.51, abs=1e-3)
+    assert summary["gaps"][0]["at_s"] == pytest.approx(0.19, abs=1e-3)
