@@ -72,10 +72,13 @@ class RawBatch:
         """Build from (buffer, starts, lengths) pieces; messages keep the pieces' order."""
         datas: list[U8Array] = []
         for buf, starts, lengths in pieces:
-            if starts.size and np.all(lengths == lengths[0]):
-                datas.append(rows_of(buf, starts, int(lengths[0])).reshape(-1))
-            elif starts.size:
-                datas.append(np.concatenate([buf[s : s + n] for s, n in zip(starts, lengths, strict=True)]))
+            if not starts.size:
+                continue
+            contiguous = starts[0] == 0 and np.array_equal(starts[1:], np.cumsum(lengths)[:-1])
+            if contiguous and buf.size == int(lengths.sum()):
+                datas.append(buf)  # already compact: no copy
+            else:
+                datas.append(_compact(buf, starts, lengths)[0])
         lengths_all = (
             np.concatenate([p[2] for p in pieces]).astype(np.int64) if pieces else np.zeros(0, np.int64)
         )
@@ -95,6 +98,16 @@ def rows_of(buf: U8Array, starts: IntArray, length: int) -> U8Array:
     if length == 0:
         return np.zeros((starts.size, 0), np.uint8)
     return np.lib.stride_tricks.sliding_window_view(buf, length)[starts]
+
+
+def _compact(buf: U8Array, starts: IntArray, lengths: IntArray) -> tuple[U8Array, IntArray, IntArray]:
+    """The messages' bytes copied out of a chunk buffer, back to back (so the chunk can go)."""
+    if starts.size and np.all(lengths == lengths[0]):
+        data = rows_of(buf, starts, int(lengths[0])).reshape(-1)
+    else:
+        data = np.concatenate([buf[s : s + n] for s, n in zip(starts, lengths, strict=True)])
+    offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+    return data, offsets, lengths.astype(np.int64)
 
 
 def detect_container(path: Path) -> str:
@@ -510,7 +523,7 @@ class Source:
                 starts = offsets + 8 + header_len
                 if np.any(starts + data_len > buf.size):
                     raise RecordingError(f"{owner.path}: chunk at {chunk_pos} is truncated")
-                pieces.append((buf, starts, data_len))
+                pieces.append(_compact(buf, starts, data_len))  # frees the chunk buffer
                 times.append(sel[:, 0])
         log_ns = np.concatenate(times) if times else np.zeros(0, np.int64)
         return RawBatch.from_chunks(pieces, log_ns)
@@ -635,7 +648,7 @@ def _raw_mcap(path: Path, topic: str) -> RawBatch | None:
                 lengths = rec_len - 22
                 if np.any(starts + lengths > buf.size):
                     raise RecordingError(f"{path}: chunk at {ci.chunk_start_offset} is truncated")
-                pieces.append((buf, starts, lengths))
+                pieces.append(_compact(buf, starts, lengths))
                 times.append(entries[:, 0])
         log_ns = np.concatenate(times) if times else np.zeros(0, np.int64)
         return RawBatch.from_chunks(pieces, log_ns)
