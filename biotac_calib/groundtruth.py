@@ -342,12 +342,14 @@ def interpolate_vectors(
         t_src: m source stamps (ns; duplicates keep the last sample).
         values: m x d values.
         t_query: n query stamps (ns).
-        max_gap_periods: A bracket longer than this many median periods is a gap.
+        max_gap_periods: A bracket longer than this many median periods (plus half a period
+            of jitter allowance) is a gap: at 3, two missed samples in a row are bridged, three
+            are not.
     """
     ts, idx = _unique_times(t_src)
     v = np.asarray(values, dtype=np.float64)[idx]
     tq = np.asarray(t_query, dtype=np.int64)
-    i, frac, inside, ok = _brackets(ts, tq, max_gap_periods * median_period_ns(ts))
+    i, frac, inside, ok = _brackets(ts, tq, (max_gap_periods + 0.5) * median_period_ns(ts))
     out = np.full((tq.size, v.shape[1]), np.nan)
     if ts.size >= 2:
         j = np.flatnonzero(ok)
@@ -417,13 +419,14 @@ class Press:
 
 def segment_presses(
     t_ns: npt.ArrayLike, force_n: npt.ArrayLike, *, on_n: float, off_n: float | None = None,
-    min_duration_s: float = 0.1,
+    min_duration_s: float = 0.1, max_unknown_s: float = 0.5,
 ) -> IntArray:
     """Press id per sample by force threshold with hysteresis (-1 outside presses).
 
     A press starts where the force exceeds ``on_n`` and lasts until it drops below ``off_n``
-    (default ``on_n / 2``); NaN force ends a press. Presses shorter than ``min_duration_s``
-    are discarded. Ids count 0.. in time order.
+    (default ``on_n / 2``). Unknown force (NaN: a gap in the wrench) keeps the state for runs
+    up to ``max_unknown_s`` and ends a press after longer ones. Presses shorter than
+    ``min_duration_s`` are discarded. Ids count 0.. in time order.
 
     Args:
         t_ns: n stamps.
@@ -431,15 +434,24 @@ def segment_presses(
         on_n: Start threshold.
         off_n: Release threshold (<= ``on_n``).
         min_duration_s: Shortest press kept.
+        max_unknown_s: Longest run of unknown force that does not end a press.
     """
     t = np.asarray(t_ns, dtype=np.int64)
     f = np.asarray(force_n, dtype=np.float64)
     off = on_n / 2.0 if off_n is None else off_n
     if off > on_n:
         raise ValueError("the release threshold must not exceed the start threshold")
+    unknown = np.isnan(f)
     with np.errstate(invalid="ignore"):
         hi = f > on_n
-        lo = ~(f >= off)  # NaN counts as released
+        lo = f < off
+    if unknown.any():  # long runs of unknown force release, short ones keep the state
+        edges_u = np.diff(np.r_[0, unknown.astype(np.int8), 0])
+        u0, u1 = np.flatnonzero(edges_u == 1), np.flatnonzero(edges_u == -1) - 1
+        for a, b in zip(u0, u1, strict=True):
+            span = (t[min(b + 1, t.size - 1)] - t[max(a - 1, 0)]) / 1e9
+            if span > max_unknown_s:
+                lo[a : b + 1] = True
     event = np.where(hi, 1, np.where(lo, 0, -1))
     marks = np.where(event >= 0, np.arange(f.size), -1)
     last_mark = np.maximum.accumulate(marks) if f.size else marks
@@ -524,7 +536,7 @@ class Truth:
             the tip is pressed into the skin).
         force_biotac_n: Force the probe applies to the BioTac, BioTac frame, n x 3.
         normal_force_n: Its component along the inward skin normal at the contact, n.
-        force_magnitude_n: |force|, n.
+        force_magnitude_n: |force| from the wrench alone (NaN in wrench gaps), n.
         press_id: Press index per sample, -1 outside presses.
         valid: Samples fit for scoring: aligned, in a press, force >= ``min_force_n``, tip within
             ``max_offset_mm`` of the surface.
@@ -689,15 +701,17 @@ def ground_truth(
         contact = project_to_surface(tip_mm, radius_mm)
         offset = radial_distance_mm(tip_mm) - radius_mm - rig.probe_tip_radius_m * 1000.0
         normal_force = -np.einsum("ij,ij->i", force_bt, skin_normals(contact))
-    magnitude = np.linalg.norm(force_bt, axis=1)
+    # |f| is the same in every frame: segment on the wrench alone, so that tag dropouts do not
+    # split presses (their samples are invalid all the same).
+    magnitude = np.where(force.ok, np.linalg.norm(np.nan_to_num(force.values), axis=1), np.nan)
 
-    press = segment_presses(t, np.where(aligned, magnitude, np.nan), on_n=min_force_n,
+    press = segment_presses(t, magnitude, on_n=min_force_n,
                             off_n=release_fraction * min_force_n, min_duration_s=min_press_s)
     in_press = press >= 0
     with np.errstate(invalid="ignore"):
         strong = in_press & (magnitude >= min_force_n)
         near = np.abs(offset) <= max_offset_mm
-    valid = strong & near & np.all(np.isfinite(contact), axis=1)
+    valid = strong & aligned & near & np.all(np.isfinite(contact), axis=1)
 
     presses = []
     n_press = int(press.max()) + 1 if n else 0
@@ -727,8 +741,8 @@ def ground_truth(
         "wrench_gap": int((inside & tags_ok & ~force.ok).sum()),
         "aligned": int(aligned.sum()),
         "in_press": int(in_press.sum()),
-        "below_force": int((in_press & ~strong).sum()),
-        "off_surface": int((strong & ~near).sum()),
+        "below_force": int((in_press & aligned & ~strong).sum()),
+        "off_surface": int((strong & aligned & ~near).sum()),
         "valid": int(valid.sum()),
         "presses": n_press,
     }

@@ -162,7 +162,9 @@ def test_gaps_and_span_are_dropped_and_counted() -> None:
     assert c["wrench_gap"] == 3  # 1.50, 1.51, 1.52 s lie in the 1.498 .. 1.522 s bracket
     assert np.all(np.isnan(truth.contact_mm[~truth.valid & (st.t_ns > last_tag)]))
     assert c["valid"] == c["samples"] - c["outside_overlap"] - c["tag_gap"] - c["wrench_gap"]
-    assert len(truth.presses) == 3  # the holes end presses
+    # Presses are cut by force alone: the tag hole does not split the press, nor does the
+    # short wrench hole (unknown force for < 0.5 s keeps the state).
+    assert len(truth.presses) == 1
 
 
 def test_off_surface_samples_are_dropped() -> None:
@@ -189,6 +191,12 @@ def test_press_segmentation_hysteresis_and_min_duration() -> None:
     assert set(press[10:40]) == {0} and press[9] == -1 and press[40] == -1
     assert set(press[50:53]) == {-1}
     assert set(press[60:70]) == {1} and press[70] == -1 and set(press[71:80]) == {2}
+    # Unknown force: 0.3 s keeps the press, 0.6 s ends it.
+    g = np.ones(200)
+    g[50:80] = np.nan
+    g[120:180] = np.nan
+    p2 = segment_presses(np.arange(200) * 10_000_000, g, on_n=0.3)
+    assert set(p2[:120]) == {0} and set(p2[120:180]) == {-1} and set(p2[180:]) == {1}
 
 
 def test_tf_tag_poses() -> None:

@@ -14,15 +14,20 @@ both methods are always compared on the same samples.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.contact import METHODS, iter_weighted_sums, log_ratios, undefined_mask
-from biotac_calib.errors import FitError
+from biotac_calib.errors import FitError, TopicError
 from biotac_calib.geometry import SKIN_RADIUS_MM
+
+if TYPE_CHECKING:
+    from biotac_calib.groundtruth import Rig, Truth
+    from biotac_calib.ingest.recording import Recording, TagPoses
 
 FloatArray = npt.NDArray[np.float64]
 F32Array = npt.NDArray[np.float32]
@@ -342,3 +347,94 @@ def errors_at(
     """Per-sample distance errors (mm) of the given methods at one exponent (for the plots)."""
     errs = sample_errors(electrodes_norm, truth_contact_mm, [float(exponent)], radius_mm=radius_mm)
     return {name: errs[name][0].astype(np.float64) for name in methods}
+
+
+@dataclass(frozen=True)
+class SweepRun:
+    """A sweep over one recording: the ground truth, the scored samples and the result.
+
+    Attributes:
+        truth: Ground truth of every tactile sample.
+        result: The sweep.
+        electrodes_norm: Normalized electrodes of the scored samples, m x 19.
+        contact_mm: Their true contacts, m x 3.
+        press_id: Their presses, m.
+        temperature_compensated: Whether the pipeline subtracted the temperature (alpha given).
+    """
+
+    truth: Truth
+    result: SweepResult
+    electrodes_norm: FloatArray
+    contact_mm: FloatArray
+    press_id: IntArray
+    temperature_compensated: bool
+
+    def errors_at_best(self) -> dict[str, FloatArray]:
+        """Per-sample errors of each method at its own best exponent."""
+        return {name: errors_at(self.electrodes_norm, self.contact_mm, m.best_n,
+                                methods=(name,), radius_mm=self.result.radius_mm)[name]
+                for name, m in self.result.methods.items()}
+
+
+def sweep_recording(
+    recording: Recording,
+    rig: Rig,
+    *,
+    sensor_id: str = "ff",
+    alpha: npt.ArrayLike | None = None,
+    tags: Mapping[int, TagPoses] | None = None,
+    exponents: npt.ArrayLike | None = None,
+    min_force_n: float = 0.3,
+    max_offset_mm: float = 5.0,
+    folds: int = 5,
+    seed: int = 0,
+) -> SweepRun:
+    """Ground truth, pipeline replay and exponent sweep of one probe recording.
+
+    Args:
+        recording: The probe session.
+        rig: Its rig.
+        sensor_id: The probed BioTac.
+        alpha: Temperature coefficients of that sensor (None: no temperature stage).
+        tags: Tag poses to use instead of the recording's (e.g. from camera images).
+        exponents: Grid (default 0.1 .. 5.0 step 0.1).
+        min_force_n: Least force of a scored sample (and press threshold).
+        max_offset_mm: Tip-to-skin limit while pressing.
+        folds: Press folds of the held-out score.
+        seed: Seed of the press permutation.
+
+    Raises:
+        RigError, TopicError, RecordingError: From the ground truth.
+        FitError: No sample to score.
+    """
+    from biotac_calib.groundtruth import RigStreams, ground_truth
+    from biotac_calib.pipeline import replay
+
+    stream = recording.sensor(sensor_id)
+    if tags is None:
+        source: Recording | RigStreams = recording
+    elif recording.wrench is None or len(recording.wrench) == 0:
+        raise TopicError("no F/T wrench stream (geometry_msgs/WrenchStamped) in the recording; "
+                         "pick its topic with --wrench-topic")
+    else:
+        source = RigStreams(stream.t_ns, tags, recording.wrench, f"{stream.topic} ({sensor_id})")
+    truth = ground_truth(source, rig, sensor_id=sensor_id, min_force_n=min_force_n,
+                         max_offset_mm=max_offset_mm)
+    if truth.counts["valid"] == 0:
+        c = truth.counts
+        raise FitError(
+            f"no valid ground-truth sample for {sensor_id}: {c['samples']} samples, "
+            f"{c['aligned']} aligned, {c['in_press']} in presses, {c['below_force']} below "
+            f"{min_force_n:g} N, {c['off_surface']} with the tip > {max_offset_mm:g} mm off the "
+            "skin; check the rig file and --min-force"
+        )
+    res = replay(stream, alpha=None if alpha is None else np.asarray(alpha, dtype=np.float64))
+    sel = truth.valid
+    e = np.asarray(res.normalized_electrodes, dtype=np.float64)[sel]
+    c_mm = np.asarray(truth.contact_mm)[sel]
+    press = np.asarray(truth.press_id)[sel]
+    result = sweep_exponent(e, c_mm, press, exponents=exponents,
+                            radius_mm=rig.biotac_radius_m * 1000.0, folds=folds, seed=seed)
+    m = result.scored_mask
+    return SweepRun(truth=truth, result=result, electrodes_norm=e[m], contact_mm=c_mm[m],
+                    press_id=press[m], temperature_compensated=res.temperature_compensated)

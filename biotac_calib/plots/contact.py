@@ -25,7 +25,7 @@ from biotac_calib.geometry import ELECTRODE_SURFACE_MM, SKIN_RADIUS_MM
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from biotac_calib.fit.exponent import SweepResult
+    from biotac_calib.fit.exponent import SweepResult, SweepRun
 
 COLORS = {"original": "tab:red", "improved": "tab:blue"}
 LABELS = {"original": "original (eq. 3.8)", "improved": "improved (eq. 3.11)"}
@@ -179,3 +179,23 @@ def plot_electrode_sum_histograms(
     n_txt = f", n = {exponent:g}" if exponent is not None else ""
     fig.suptitle(f"Electrode sums by contact error, {LABELS.get(method, method)}{n_txt}")
     return save_png(fig, path)
+
+
+PLOT_FILES = {"error_vs_exponent": "error_vs_exponent.png", "error_surface": "error_surface.png",
+              "electrode_sum": "electrode_sum_histograms.png"}
+"""File names ``plot_sweep`` writes in its folder."""
+
+
+def plot_sweep(run: SweepRun, folder: str | Path) -> dict[str, Path]:
+    """Write figs. 3.18, 3.19 and 3.20 of a ``SweepRun`` into ``folder``; returns the paths."""
+    folder = Path(folder)
+    res = run.result
+    errs = run.errors_at_best()
+    out = {"error_vs_exponent": plot_error_vs_exponent(res, folder / PLOT_FILES["error_vs_exponent"])}
+    out["error_surface"] = plot_error_on_surface(
+        run.contact_mm, errs, {k: m.best_n for k, m in res.methods.items()},
+        folder / PLOT_FILES["error_surface"], radius_mm=res.radius_mm)
+    out["electrode_sum"] = plot_electrode_sum_histograms(
+        run.electrodes_norm.sum(axis=1), errs["original"], folder / PLOT_FILES["electrode_sum"],
+        method="original", exponent=res.methods["original"].best_n)
+    return out
