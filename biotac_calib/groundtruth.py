@@ -448,10 +448,11 @@ def segment_presses(
     if unknown.any():  # long runs of unknown force release, short ones keep the state
         edges_u = np.diff(np.r_[0, unknown.astype(np.int8), 0])
         u0, u1 = np.flatnonzero(edges_u == 1), np.flatnonzero(edges_u == -1) - 1
-        for a, b in zip(u0, u1, strict=True):
-            span = (t[min(b + 1, t.size - 1)] - t[max(a - 1, 0)]) / 1e9
-            if span > max_unknown_s:
-                lo[a : b + 1] = True
+        before = t[np.maximum(u0 - 1, 0)]
+        after = t[np.minimum(u1 + 1, t.size - 1)]
+        for a, b in zip(u0[(after - before) > max_unknown_s * 1e9],
+                        u1[(after - before) > max_unknown_s * 1e9], strict=True):
+            lo[a : b + 1] = True
     event = np.where(hi, 1, np.where(lo, 0, -1))
     marks = np.where(event >= 0, np.arange(f.size), -1)
     last_mark = np.maximum.accumulate(marks) if f.size else marks
