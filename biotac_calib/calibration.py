@@ -1,0 +1,334 @@
+"""The calibration file (``calibration.yaml``, format ``biotac-calib/1``).
+
+Layout::
+
+    format: biotac-calib/1
+    provenance: {tool, version, command_line, inputs: [{name, size, sha256}], time_window_ns,
+                 utc, sections, history: [earlier provenance entries]}
+    sensors:
+      ff:
+        temperature: {alpha: [19 floats], ...}
+        contact: {...}            # written by other commands, kept as is
+
+Sections are generic mappings; only the ones this module knows (``temperature``) are checked
+beyond that. Saving merges into an existing file section by section, so every command keeps
+what the others wrote. Keys are sorted and floats written with 9 significant digits, so the
+same calibration gives the same bytes.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from biotac_calib.errors import CalibrationFileError
+
+FORMAT = "biotac-calib/1"
+"""The only format this version reads and writes."""
+SIGNIFICANT_DIGITS = 9
+LAB_FINGERS: tuple[str, ...] = ("ff", "mf", "rf", "lf", "th")
+"""Row order of the lab runtime's ``temperature_calibration.yaml``."""
+_ELECTRODE_COUNTS = (19, 24)
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """A calibration: sections per sensor plus the provenance of the last write.
+
+    Attributes:
+        format: Always ``biotac-calib/1``.
+        sensors: ``{sensor_id: {section_name: section}}``; sections are plain YAML data.
+        provenance: Where the file came from (see ``make_provenance``); empty if never saved.
+    """
+
+    format: str = FORMAT
+    sensors: dict[str, dict[str, Any]] = field(default_factory=dict)
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    def with_section(self, sensor_id: str, name: str, value: Any) -> Calibration:
+        """A copy with ``sensors[sensor_id][name] = value`` (other sections unchanged)."""
+        if not sensor_id or not isinstance(sensor_id, str):
+            raise ValueError("sensor_id must be a non-empty string")
+        if not name or not isinstance(name, str):
+            raise ValueError("section name must be a non-empty string")
+        value = _plain(value)
+        _check_section(name, value, where=f"sensors.{sensor_id}.{name}")
+        sensors = {sid: dict(sections) for sid, sections in self.sensors.items()}
+        sensors.setdefault(sensor_id, {})[name] = value
+        return replace(self, sensors=sensors)
+
+    def section(self, sensor_id: str, name: str) -> Any | None:
+        """``sensors[sensor_id][name]`` or None."""
+        return self.sensors.get(sensor_id, {}).get(name)
+
+
+def _plain(value: Any) -> Any:
+    """Numpy values and tuples as plain Python data, floats rounded to fixed precision."""
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        x = float(value)
+        return float(f"{x:.{SIGNIFICANT_DIGITS}g}") if math.isfinite(x) else x
+    return value
+
+
+def _check_section(name: str, value: Any, *, where: str) -> None:
+    if name == "temperature":
+        if not isinstance(value, Mapping) or "alpha" not in value:
+            raise CalibrationFileError(f"{where} must be a mapping with an 'alpha' list")
+        _alpha_array(value["alpha"], where=f"{where}.alpha")
+
+
+def _alpha_array(raw: Any, *, where: str) -> npt.NDArray[np.float64]:
+    if not isinstance(raw, list) or not all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) for v in raw
+    ):
+        raise CalibrationFileError(f"{where} must be a list of numbers")
+    a = np.asarray(raw, dtype=np.float64)
+    if a.shape[0] not in _ELECTRODE_COUNTS:
+        raise CalibrationFileError(f"{where} has {a.shape[0]} values, expected 19 (or 24)")
+    if not np.all(np.isfinite(a)):
+        raise CalibrationFileError(f"{where} holds NaN or infinite values")
+    return a
+
+
+def _validate(data: Any, path: Path) -> Calibration:
+    if not isinstance(data, Mapping):
+        raise CalibrationFileError(f"{path} is not a biotac-calib calibration file (no mapping)")
+    fmt = data.get("format")
+    if fmt != FORMAT:
+        got = "no format key" if fmt is None else f"format {fmt!r}"
+        raise CalibrationFileError(
+            f"{path} has {got}, expected {FORMAT!r}; write it with biotac-calib "
+            "(e.g. fit-temperature -o FILE)"
+        )
+    sensors = data.get("sensors") or {}
+    if not isinstance(sensors, Mapping):
+        raise CalibrationFileError(f"{path}: 'sensors' must be a mapping of sensor ids")
+    out: dict[str, dict[str, Any]] = {}
+    for sid, sections in sensors.items():
+        if not isinstance(sections, Mapping):
+            raise CalibrationFileError(f"{path}: sensors.{sid} must be a mapping of sections")
+        for name, value in sections.items():
+            _check_section(str(name), value, where=f"{path}: sensors.{sid}.{name}")
+        out[str(sid)] = {str(k): v for k, v in sections.items()}
+    prov = data.get("provenance") or {}
+    if not isinstance(prov, Mapping):
+        raise CalibrationFileError(f"{path}: 'provenance' must be a mapping")
+    return Calibration(format=FORMAT, sensors=out, provenance=dict(prov))
+
+
+def load_calibration(path: str | Path) -> Calibration:
+    """Read and validate a calibration file.
+
+    Raises:
+        CalibrationFileError: Missing, unreadable, not YAML, unknown format, bad sections.
+    """
+    import yaml
+
+    p = Path(path)
+    if not p.is_file():
+        raise CalibrationFileError(f"calibration file {p} does not exist")
+    try:
+        text = p.read_text(encoding="utf-8")
+        data = yaml.safe_load(text)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CalibrationFileError(f"cannot read calibration file {p}: {exc}") from None
+    except yaml.YAMLError as exc:
+        line = getattr(getattr(exc, "problem_mark", None), "line", None)
+        at = f" (line {line + 1})" if line is not None else ""
+        raise CalibrationFileError(f"calibration file {p} is not valid YAML{at}") from None
+    return _validate(data, p)
+
+
+def _dump(data: Any) -> str:
+    import yaml
+
+    class _Dumper(yaml.SafeDumper):
+        pass
+
+    def _float(dumper: yaml.SafeDumper, value: float) -> yaml.Node:
+        if math.isfinite(value):
+            return dumper.represent_scalar("tag:yaml.org,2002:float",
+                                           repr(float(f"{value:.{SIGNIFICANT_DIGITS}g}")))
+        return dumper.represent_float(value)
+
+    _Dumper.add_representer(float, _float)
+    return yaml.dump(_plain(data), Dumper=_Dumper, sort_keys=True, default_flow_style=None,
+                     width=100, allow_unicode=True)
+
+
+def save_calibration(cal: Calibration, path: str | Path, *, provenance: Mapping[str, Any]) -> None:
+    """Write ``cal`` to ``path`` atomically, merged into the file already there.
+
+    Sections of the existing file that ``cal`` does not have are kept; sections ``cal`` has
+    replace the file's. ``provenance`` becomes the file's provenance, with the names of the
+    sections this write changed (``sections``) and the earlier entries under ``history``.
+
+    Raises:
+        CalibrationFileError: The existing file is not a valid calibration (left untouched).
+    """
+    from biotac_calib.files import atomic_write_text
+
+    p = Path(path)
+    old = load_calibration(p) if p.exists() else Calibration()
+    sensors = {sid: dict(sections) for sid, sections in old.sensors.items()}
+    changed: list[str] = []
+    for sid, sections in cal.sensors.items():
+        for name, value in sections.items():
+            value = _plain(value)
+            if sensors.get(sid, {}).get(name) != value:
+                changed.append(f"{sid}.{name}")
+            sensors.setdefault(sid, {})[name] = value
+    prov = dict(_plain(dict(provenance)))
+    prov["sections"] = sorted(changed)
+    history = []
+    if old.provenance:
+        earlier = dict(old.provenance)
+        history = list(earlier.pop("history", []) or [])
+        history = [*history, earlier][-20:]
+    if history:
+        prov["history"] = history
+    doc = {"format": FORMAT, "provenance": prov, "sensors": sensors}
+    atomic_write_text(p, "# biotac-calib calibration (format biotac-calib/1)\n" + _dump(doc))
+
+
+def _file_digest(path: Path) -> tuple[int, str]:
+    h = hashlib.sha256()
+    with path.open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return path.stat().st_size, h.hexdigest()
+
+
+def input_record(path: Path) -> dict[str, Any]:
+    """Name, size and sha256 of an input file, or of a bag folder (all its files).
+
+    A folder's size is the sum of its files' sizes; its sha256 is taken over the sorted
+    relative paths and each file's own sha256.
+    """
+    p = Path(path)
+    if p.is_dir():
+        h = hashlib.sha256()
+        total = 0
+        for f in sorted(x for x in p.rglob("*") if x.is_file()):
+            size, digest = _file_digest(f)
+            total += size
+            h.update(f"{f.relative_to(p).as_posix()}\0{digest}\n".encode())
+        return {"name": p.name, "size": total, "sha256": h.hexdigest(), "folder": True}
+    if not p.is_file():
+        raise CalibrationFileError(f"input {p} does not exist")
+    size, digest = _file_digest(p)
+    return {"name": p.name, "size": size, "sha256": digest}
+
+
+def make_provenance(
+    *,
+    command_line: Sequence[str],
+    inputs: Sequence[Path],
+    time_window_ns: tuple[int, int] | None = None,
+) -> dict[str, Any]:
+    """Provenance of a calibration write.
+
+    Args:
+        command_line: The command as run (``sys.argv``).
+        inputs: Input files or bag folders.
+        time_window_ns: First and last sample time used (ns), if known.
+
+    Returns:
+        ``{tool, version, command_line, inputs: [{name, size, sha256}], time_window_ns, utc}``.
+    """
+    from biotac_calib import __version__
+
+    prov: dict[str, Any] = {
+        "tool": "biotac-calib",
+        "version": __version__,
+        "command_line": [str(a) for a in command_line],
+        "inputs": [input_record(Path(p)) for p in inputs],
+        "utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+    }
+    if time_window_ns is not None:
+        prov["time_window_ns"] = [int(time_window_ns[0]), int(time_window_ns[1])]
+    return prov
+
+
+def alpha_for(cal: Calibration, sensor_id: str) -> npt.NDArray[np.float64] | None:
+    """The temperature coefficients of ``sensor_id`` (float64 vector) or None."""
+    section = cal.section(sensor_id, "temperature")
+    if section is None:
+        return None
+    return _alpha_array(section["alpha"], where=f"sensors.{sensor_id}.temperature.alpha")
+
+
+def alphas_for_sensors(
+    cal: Calibration, sensor_ids: Sequence[str], *, source: str = "the calibration file"
+) -> dict[str, npt.NDArray[np.float64] | None]:
+    """Alpha per sensor for a recording's sensors; refuses a file made for other sensors.
+
+    Raises:
+        CalibrationFileError: None of ``sensor_ids`` has a temperature section.
+    """
+    out = {sid: alpha_for(cal, sid) for sid in sensor_ids}
+    if sensor_ids and all(a is None for a in out.values()):
+        have = ", ".join(sid for sid in cal.sensors if cal.section(sid, "temperature")) or "none"
+        raise CalibrationFileError(
+            f"{source} has temperature coefficients for sensors {have}, but the recording has "
+            f"{', '.join(sensor_ids)}; fit them with fit-temperature on this hand's cold start"
+        )
+    return out
+
+
+def export_lab_temperature(
+    cal: Calibration, folder: str | Path, *, prefix: str = ""
+) -> tuple[Path, list[str]]:
+    """Write the lab runtime's ``temperature_calibration.yaml`` (key ``temperature_calibration``).
+
+    Five rows of 19 alphas in finger order ff, mf, rf, lf, th (ids ``prefix + finger``, e.g.
+    ``lh_`` for a left hand). Fingers without a fit get a row of zeros (no compensation) and
+    are named in a comment at the top of the file and in the return value.
+
+    Returns:
+        (path written, fingers written as zeros).
+
+    Raises:
+        CalibrationFileError: No finger has a 19-electrode temperature fit.
+    """
+    from biotac_calib.files import atomic_write_text
+
+    rows: list[list[float]] = []
+    missing: list[str] = []
+    for finger in LAB_FINGERS:
+        a = alpha_for(cal, prefix + finger)
+        if a is None or a.shape[0] != 19:
+            rows.append([0.0] * 19)
+            missing.append(finger)
+        else:
+            rows.append([float(v) for v in a])
+    if len(missing) == len(LAB_FINGERS):
+        have = ", ".join(cal.sensors) or "none"
+        raise CalibrationFileError(
+            f"no finger {prefix}ff..{prefix}th has a 19-electrode temperature fit (sensors: "
+            f"{have}); the lab file is for a Shadow hand's BioTacs"
+        )
+    header = "# temperature_calibration: alpha per finger (ff mf rf lf th) and electrode (1..19)\n"
+    if missing:
+        header += f"# no fit for {', '.join(missing)}: rows of zeros (no compensation)\n"
+    path = Path(folder) / "temperature_calibration.yaml"
+    atomic_write_text(path, header + _dump({"temperature_calibration": rows}))
+    return path, missing
