@@ -414,7 +414,8 @@ def temperature_celsius(
     """Thermistor temperature at times ``t_s`` (seconds since power-on).
 
     dT/dt = (end - T) / tau_warm + c(t) (T_object - T), with c the contact coupling while the
-    force exceeds the contact threshold, solved exactly on each piece of constant inputs.
+    force exceeds the contact threshold, solved exactly on each piece of constant inputs; the
+    inputs of sample j hold over (t_{j-1}, t_j].
     """
     t = np.asarray(t_s, dtype=np.float64)
     a_h = 1.0 / params.warmup_tau_s

@@ -294,7 +294,7 @@ def _wrench_stream(stamps: IntArray, log: IntArray, force: FloatArray, torque: F
 
 
 @dataclass
-class _TagFrames:
+class TagFrames:
     """Per camera frame: stamp, log time, which tags were detected, their poses."""
 
     stamps: IntArray
@@ -307,7 +307,7 @@ class _TagFrames:
     seq_start: dict[int, int] = field(default_factory=dict)
 
 
-def _tag_stream(tf: _TagFrames, *, cdr: bool) -> _Stream:
+def _tag_stream(tf: TagFrames, *, cdr: bool) -> _Stream:
     n = tf.stamps.shape[0]
     counts = tf.seen.sum(axis=1)
     out: list[bytes] = [b""] * n
@@ -359,6 +359,61 @@ def _tag_stream(tf: _TagFrames, *, cdr: bool) -> _Stream:
         return refs
 
     return _Stream(TAG_TOPIC, APRILTAGS_ARRAY, tf.log, lambda i: out[i], reference, n)
+
+
+@dataclass(frozen=True)
+class WrenchData:
+    """F/T samples as written: stamps, receive times, force (N) and torque (N m), F/T frame."""
+
+    stamps_ns: IntArray
+    log_ns: IntArray
+    force_n: FloatArray
+    torque_nm: FloatArray
+
+
+@dataclass(frozen=True)
+class Synthesis:
+    """Everything a scenario generated, before it is written (``write_synthesis``).
+
+    Attributes:
+        scenario: Scenario name.
+        stamps_ns: Tactile header stamps.
+        log_ns: Tactile receive (log) times.
+        counts: Counts per finger, ``ff`` .. ``th``.
+        truth: The truth dict (written as ``<stem>.truth.yaml``).
+        rig: The rig dict (written as ``<stem>.rig.yaml``).
+        contacts: Contact inputs per touched sensor.
+        wrench: F/T samples (probe only).
+        tags: Tag detections (probe only).
+        plan: The probe schedule and geometry (probe only).
+    """
+
+    scenario: str
+    stamps_ns: IntArray
+    log_ns: IntArray
+    counts: dict[str, SensorCounts]
+    truth: dict[str, Any]
+    rig: dict[str, Any]
+    contacts: dict[str, ContactTrack] = field(default_factory=dict)
+    wrench: WrenchData | None = None
+    tags: TagFrames | None = None
+    plan: ProbePlan | None = None
+
+
+def write_synthesis(syn: Synthesis, path: Path | str, *, fmt: str = "bag") -> SynthResult:
+    """Write a generated scenario: the recording at ``path``, then its rig and truth files.
+
+    Nothing is left behind on failure.
+    """
+    _check_common(fmt, 0, ())
+    cdr = fmt != "bag"
+    streams = [_tactile_stream(syn.counts, syn.stamps_ns, syn.log_ns, cdr=cdr)]
+    if syn.wrench is not None:
+        w = syn.wrench
+        streams.append(_wrench_stream(w.stamps_ns, w.log_ns, w.force_n, w.torque_nm, cdr=cdr))
+    if syn.tags is not None:
+        streams.append(_tag_stream(syn.tags, cdr=cdr))
+    return _finish(Path(path), fmt, streams, syn.truth, syn.rig)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -486,6 +541,29 @@ def _pose(translation: Sequence[float], quat: Sequence[float]) -> tuple[Rotation
 # coldstart
 
 
+def build_coldstart(
+    *,
+    seed: int = 0,
+    minutes: float = 45.0,
+    rate_hz: float = 100.0,
+    unplugged: Sequence[str] = (),
+) -> Synthesis:
+    """All five fingers idle from power-on while they warm up (see ``coldstart``)."""
+    _check_common("bag", seed, unplugged)
+    if not (0 < minutes <= 600):
+        raise UsageError(f"--minutes must be in (0, 600], not {minutes}")
+    if not (1 <= rate_hz <= 1000):
+        raise UsageError(f"rate must be in [1, 1000] Hz, not {rate_hz}")
+    n = max(2, round(minutes * 60 * rate_hz))
+    t_rel = np.arange(n) / rate_hz
+    hand = sample_hand(seed, unplugged=tuple(unplugged))
+    counts = _simulate_hand(hand, t_rel, {}, seed, "coldstart")
+    stamps = _grid_ns(n, rate_hz)
+    log = _log_times(stamps, _rng(seed, "coldstart", 4), 0.0015, 0.0003)
+    truth = _base_truth("coldstart", seed, hand, n, rate_hz, 0.0)
+    return Synthesis("coldstart", stamps, log, counts, truth, DEFAULT_RIG)
+
+
 def coldstart(
     path: Path | str,
     *,
@@ -495,7 +573,7 @@ def coldstart(
     rate_hz: float = 100.0,
     unplugged: Sequence[str] = (),
 ) -> SynthResult:
-    """All five fingers idle from power-on while they warm up.
+    """Write a cold start: all five fingers idle from power-on while they warm up.
 
     Args:
         path: Recording to write (``.bag`` / ``.mcap``).
@@ -506,20 +584,8 @@ def coldstart(
         unplugged: Fingers that read as unplugged.
     """
     _check_common(fmt, seed, unplugged)
-    if not (0 < minutes <= 600):
-        raise UsageError(f"--minutes must be in (0, 600], not {minutes}")
-    if not (1 <= rate_hz <= 1000):
-        raise UsageError(f"rate must be in [1, 1000] Hz, not {rate_hz}")
-    path = Path(path)
-    n = max(2, round(minutes * 60 * rate_hz))
-    t_rel = np.arange(n) / rate_hz
-    hand = sample_hand(seed, unplugged=tuple(unplugged))
-    counts = _simulate_hand(hand, t_rel, {}, seed, "coldstart")
-    stamps = _grid_ns(n, rate_hz)
-    log = _log_times(stamps, _rng(seed, "coldstart", 4), 0.0015, 0.0003)
-    streams = [_tactile_stream(counts, stamps, log, cdr=fmt != "bag")]
-    truth = _base_truth("coldstart", seed, hand, n, rate_hz, 0.0)
-    return _finish(path, fmt, streams, truth, DEFAULT_RIG)
+    syn = build_coldstart(seed=seed, minutes=minutes, rate_hz=rate_hz, unplugged=unplugged)
+    return write_synthesis(syn, path, fmt=fmt)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -676,10 +742,8 @@ def _probe_plan(rng: np.random.Generator, presses: int, rig: dict[str, Any]) -> 
     )
 
 
-def probe(
-    path: Path | str,
+def build_probe(
     *,
-    fmt: str = "bag",
     seed: int = 0,
     presses: int = 200,
     sensor: str = "ff",
@@ -692,7 +756,7 @@ def probe(
     tag_dropout: float = 0.02,
     ft_noise_n: float = 0.004,
     unplugged: Sequence[str] = (),
-) -> SynthResult:
+) -> Synthesis:
     """The thesis' ground-truth session (chapter 3.3): a spherical probe tip on an ATI Nano17
     pressed normally onto one BioTac at many locations (all electrode regions) and forces
     (0.3-5 N), observed by a camera seeing the BioTac tag and the probe tag.
@@ -705,8 +769,6 @@ def probe(
     torque about the F/T origin, a constant bias and noise.
 
     Args:
-        path: Recording to write.
-        fmt: Container.
         seed: Hand and session seed.
         presses: Number of presses (1..5000).
         sensor: The probed finger.
@@ -722,12 +784,11 @@ def probe(
     """
     from scipy.spatial.transform import Rotation
 
-    _check_common(fmt, seed, unplugged)
+    _check_common("bag", seed, unplugged)
     if not (1 <= presses <= 5000):
         raise UsageError(f"--presses must be in 1..5000, not {presses}")
     if sensor not in FINGERS or sensor in unplugged:
         raise UsageError(f"probed sensor must be a plugged finger of {' '.join(FINGERS)}")
-    path = Path(path)
     rig = DEFAULT_RIG
     plan = _probe_plan(_rng(seed, "probe", 3), presses, rig)
 
@@ -744,8 +805,6 @@ def probe(
     counts = _simulate_hand(hand, on_before_s + t_rel, {sensor: track}, seed, "probe")
     stamps = _grid_ns(n, rate_hz)
     log = _log_times(stamps, _rng(seed, "probe", 4), 0.0015, 0.0003)
-    cdr = fmt != "bag"
-    streams = [_tactile_stream(counts, stamps, log, cdr=cdr)]
 
     # wrench in the F/T frame
     nw = int(np.ceil(plan.duration_s * wrench_rate_hz))
@@ -769,7 +828,7 @@ def probe(
     t_meas = tq_ft + bias_t + ft_noise_n * 0.01 * rng_w.standard_normal((nw, 3))
     w_stamps = START_T_NS + np.rint(tw * 1e9).astype(np.int64)
     w_log = _log_times(w_stamps, rng_w, 0.003, 0.0005)
-    streams.append(_wrench_stream(w_stamps, w_log, f_meas, t_meas, cdr=cdr))
+    wrench = WrenchData(w_stamps, w_log, f_meas, t_meas)
 
     # tag detections in the camera frame
     nt = int(np.ceil(plan.duration_s * tag_rate_hz))
@@ -795,8 +854,7 @@ def probe(
     seen = rng_t.random((nt, 2)) >= tag_dropout
     t_stamps = START_T_NS + np.rint(tt * 1e9).astype(np.int64)
     t_log = _log_times(t_stamps, rng_t, 0.040, 0.003)
-    frames = _TagFrames(t_stamps, t_log, ids, seen, pos, quat, 0.015)
-    streams.append(_tag_stream(frames, cdr=cdr))
+    frames = TagFrames(t_stamps, t_log, ids, seen, pos, quat, 0.015)
 
     truth = _base_truth("probe", seed, hand, n, rate_hz, on_before_s)
     near = nearest_electrodes(plan.contact_mm)[0][:, 0] + 1
@@ -842,23 +900,29 @@ def probe(
         "noise_optical_axis_factor": 3.0, "noise_deg": tag_noise_deg, "dropout": tag_dropout,
         "detections": {str(ids[0]): int(seen[:, 0].sum()), str(ids[1]): int(seen[:, 1].sum())},
     }
-    return _finish(path, fmt, streams, truth, rig)
+    return Synthesis("probe", stamps, log, counts, truth, rig, contacts={sensor: track},
+                     wrench=wrench, tags=frames, plan=plan)
+
+
+def probe(path: Path | str, *, fmt: str = "bag", seed: int = 0, presses: int = 200,
+          **options: Any) -> SynthResult:
+    """Write the probe session (see ``build_probe`` for the setup and ``options``)."""
+    _check_common(fmt, seed, options.get("unplugged", ()))
+    return write_synthesis(build_probe(seed=seed, presses=presses, **options), path, fmt=fmt)
 
 
 # ---------------------------------------------------------------------------------------------
 # grasp
 
 
-def grasp(
-    path: Path | str,
+def build_grasp(
     *,
-    fmt: str = "bag",
     seed: int = 0,
     grasps: int = 12,
     rate_hz: float = 100.0,
     on_before_s: float = 3600.0,
     unplugged: Sequence[str] = (),
-) -> SynthResult:
+) -> Synthesis:
     """Two fingers (ff, th) closing on an object, holding it, sometimes slipping, releasing.
 
     Per grasp: ff and th touch within 80 ms of each other near the pad centre, the grip force
@@ -867,20 +931,17 @@ def grasp(
     temperature while held. The other fingers stay idle.
 
     Args:
-        path: Recording to write.
-        fmt: Container.
         seed: Hand and session seed.
         grasps: Number of grasps (1..1000).
         rate_hz: Tactile rate.
         on_before_s: Seconds the sensors were powered before the recording.
         unplugged: Fingers that read as unplugged (not ff or th).
     """
-    _check_common(fmt, seed, unplugged)
+    _check_common("bag", seed, unplugged)
     if not (1 <= grasps <= 1000):
         raise UsageError(f"--presses (grasps) must be in 1..1000, not {grasps}")
     if "ff" in unplugged or "th" in unplugged:
         raise UsageError("the grasp uses ff and th: they cannot be unplugged")
-    path = Path(path)
     rng = _rng(seed, "grasp", 3)
     g = grasps
     t_close = rng.uniform(1.0, 1.5, g)
@@ -950,13 +1011,19 @@ def grasp(
     counts = _simulate_hand(hand, on_before_s + t_rel, contacts, seed, "grasp")
     stamps = _grid_ns(n, rate_hz)
     log = _log_times(stamps, _rng(seed, "grasp", 4), 0.0015, 0.0003)
-    streams = [_tactile_stream(counts, stamps, log, cdr=fmt != "bag")]
     truth = _base_truth("grasp", seed, hand, n, rate_hz, on_before_s)
     truth["presses"] = presses_truth
     truth["grasp"] = {"sensors": list(sensors), "grasps": g, "thermal_coupling_per_s": 1.0 / 90.0,
                       "slip_dip_s": 0.4, "slip_slide_s": 0.15,
                       "press_shape": "raised cosine rise/hold/fall, times the slip dip"}
-    return _finish(path, fmt, streams, truth, DEFAULT_RIG)
+    return Synthesis("grasp", stamps, log, counts, truth, DEFAULT_RIG, contacts=contacts)
+
+
+def grasp(path: Path | str, *, fmt: str = "bag", seed: int = 0, grasps: int = 12,
+          **options: Any) -> SynthResult:
+    """Write the grasp session (see ``build_grasp``)."""
+    _check_common(fmt, seed, options.get("unplugged", ()))
+    return write_synthesis(build_grasp(seed=seed, grasps=grasps, **options), path, fmt=fmt)
 
 
 # ---------------------------------------------------------------------------------------------
