@@ -84,6 +84,10 @@ _RIG_COMMENTS = {
 
 ROOM_C = 24.0
 """Temperature of the probe and of the air."""
+PROBE_COUPLING_PER_S = 1.0 / 6000.0
+"""Thermal coupling of the 4 mm plastic probe tip (pulls ~0.01 C per second of contact)."""
+GRASP_COUPLING_PER_S = 1.0 / 600.0
+"""Thermal coupling of a grasped object (a 15 C cup lowers the thermistor ~5 C in 2 min)."""
 
 
 @dataclass(frozen=True)
@@ -800,7 +804,7 @@ def build_probe(
     track = ContactTrack(
         force_n=force, point_mm=plan.contact_mm[kk], press_gain=plan.press_gain[kk],
         pdc_press_gain=plan.pdc_press_gain[kk], slide_mm_s=np.zeros(n),
-        object_c=np.full(n, ROOM_C), coupling_per_s=np.full(n, 1.0 / 400.0))
+        object_c=np.full(n, ROOM_C), coupling_per_s=np.full(n, PROBE_COUPLING_PER_S))
     hand = sample_hand(seed, unplugged=tuple(unplugged))
     counts = _simulate_hand(hand, on_before_s + t_rel, {sensor: track}, seed, "probe")
     stamps = _grid_ns(n, rate_hz)
@@ -882,7 +886,7 @@ def build_probe(
     truth["press_shape"] = ("raised cosine: rise over rise_s from start_t_ns, hold force_peak_n "
                             "for hold_s, fall over fall_s to end_t_ns")
     truth["probe"] = {
-        "object_c": ROOM_C, "thermal_coupling_per_s": 1.0 / 400.0,
+        "object_c": ROOM_C, "thermal_coupling_per_s": PROBE_COUPLING_PER_S,
         "indentation_max_mm": plan.indent_max_m * 1e3, "indentation_force_n": plan.indent_force_n,
         "retract_gap_mm": plan.gap_m * 1e3,
         "T_cam_probetag": {"translation": plan.p_cam_probetag,
@@ -904,11 +908,31 @@ def build_probe(
                      wrench=wrench, tags=frames, plan=plan)
 
 
-def probe(path: Path | str, *, fmt: str = "bag", seed: int = 0, presses: int = 200,
-          **options: Any) -> SynthResult:
-    """Write the probe session (see ``build_probe`` for the setup and ``options``)."""
-    _check_common(fmt, seed, options.get("unplugged", ()))
-    return write_synthesis(build_probe(seed=seed, presses=presses, **options), path, fmt=fmt)
+def probe(
+    path: Path | str,
+    *,
+    fmt: str = "bag",
+    seed: int = 0,
+    presses: int = 200,
+    sensor: str = "ff",
+    rate_hz: float = 100.0,
+    wrench_rate_hz: float = 250.0,
+    tag_rate_hz: float = 30.0,
+    on_before_s: float = 1800.0,
+    tag_noise_m: float = 0.0003,
+    tag_noise_deg: float = 0.3,
+    tag_dropout: float = 0.02,
+    ft_noise_n: float = 0.004,
+    unplugged: Sequence[str] = (),
+) -> SynthResult:
+    """Write the probe session at ``path`` (format ``fmt``); the rest as in ``build_probe``."""
+    _check_common(fmt, seed, unplugged)
+    syn = build_probe(seed=seed, presses=presses, sensor=sensor, rate_hz=rate_hz,
+                      wrench_rate_hz=wrench_rate_hz, tag_rate_hz=tag_rate_hz,
+                      on_before_s=on_before_s, tag_noise_m=tag_noise_m,
+                      tag_noise_deg=tag_noise_deg, tag_dropout=tag_dropout,
+                      ft_noise_n=ft_noise_n, unplugged=unplugged)
+    return write_synthesis(syn, path, fmt=fmt)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -988,7 +1012,7 @@ def build_grasp(
         speed = np.where(sliding, shift[kk, 0] / 0.15, 0.0)
         contacts[s] = ContactTrack(
             force_n=force, point_mm=point, press_gain=gain[kk], pdc_press_gain=pgain[kk],
-            slide_mm_s=speed, object_c=object_c[kk], coupling_per_s=np.full(n, 1.0 / 90.0))
+            slide_mm_s=speed, object_c=object_c[kk], coupling_per_s=np.full(n, GRASP_COUPLING_PER_S))
         near = nearest_electrodes(contact)[0][:, 0] + 1
         for i in range(g):
             s_ns = int(np.rint(start[i] * 1e9))
@@ -1013,17 +1037,27 @@ def build_grasp(
     log = _log_times(stamps, _rng(seed, "grasp", 4), 0.0015, 0.0003)
     truth = _base_truth("grasp", seed, hand, n, rate_hz, on_before_s)
     truth["presses"] = presses_truth
-    truth["grasp"] = {"sensors": list(sensors), "grasps": g, "thermal_coupling_per_s": 1.0 / 90.0,
+    truth["grasp"] = {"sensors": list(sensors), "grasps": g, "thermal_coupling_per_s": GRASP_COUPLING_PER_S,
                       "slip_dip_s": 0.4, "slip_slide_s": 0.15,
                       "press_shape": "raised cosine rise/hold/fall, times the slip dip"}
     return Synthesis("grasp", stamps, log, counts, truth, DEFAULT_RIG, contacts=contacts)
 
 
-def grasp(path: Path | str, *, fmt: str = "bag", seed: int = 0, grasps: int = 12,
-          **options: Any) -> SynthResult:
-    """Write the grasp session (see ``build_grasp``)."""
-    _check_common(fmt, seed, options.get("unplugged", ()))
-    return write_synthesis(build_grasp(seed=seed, grasps=grasps, **options), path, fmt=fmt)
+def grasp(
+    path: Path | str,
+    *,
+    fmt: str = "bag",
+    seed: int = 0,
+    grasps: int = 12,
+    rate_hz: float = 100.0,
+    on_before_s: float = 3600.0,
+    unplugged: Sequence[str] = (),
+) -> SynthResult:
+    """Write the grasp session at ``path`` (format ``fmt``); the rest as in ``build_grasp``."""
+    _check_common(fmt, seed, unplugged)
+    syn = build_grasp(seed=seed, grasps=grasps, rate_hz=rate_hz, on_before_s=on_before_s,
+                      unplugged=unplugged)
+    return write_synthesis(syn, path, fmt=fmt)
 
 
 # ---------------------------------------------------------------------------------------------
