@@ -220,6 +220,27 @@ def sample_errors(
     return out
 
 
+def press_folds(press_id: npt.ArrayLike, *, folds: int = 5, seed: int = 0) -> IntArray:
+    """Fold of each sample for the held-out score: whole presses per fold.
+
+    The distinct press ids (>= 0) are permuted with ``default_rng(seed)`` and dealt round robin
+    into ``min(folds, presses)`` folds. Samples with press id -1 get fold -1; with fewer than two
+    presses every sample does.
+    """
+    press = np.asarray(press_id, dtype=np.int64)
+    out = np.full(press.shape, -1, dtype=np.int64)
+    presses = np.unique(press[press >= 0])
+    k = min(int(folds), presses.size)
+    if k < 2:
+        return out
+    perm = np.random.default_rng(seed).permutation(presses.size)
+    fold_of_press = np.empty(presses.size, dtype=np.int64)
+    fold_of_press[perm] = np.arange(presses.size) % k
+    has = press >= 0
+    out[has] = fold_of_press[np.searchsorted(presses, press[has])]
+    return out
+
+
 def sweep_exponent(
     electrodes_norm: npt.ArrayLike,
     truth_contact_mm: npt.ArrayLike,
@@ -272,18 +293,10 @@ def sweep_exponent(
     errs = sample_errors(e[scored], truth[scored], ns, radius_mm=radius_mm)
     press_s = press[scored]
 
-    # Press folds: a seeded permutation of the distinct presses, dealt round robin.
     presses = np.unique(press_s[press_s >= 0])
-    n_folds = min(int(folds), presses.size) if presses.size >= 2 else 0
-    fold_of_sample = np.full(m, -1, dtype=np.int64)
-    if n_folds >= 2:
-        perm = np.random.default_rng(seed).permutation(presses.size)
-        fold_of_press = np.empty(presses.size, dtype=np.int64)
-        fold_of_press[perm] = np.arange(presses.size) % n_folds
-        has = press_s >= 0
-        fold_of_sample[has] = fold_of_press[np.searchsorted(presses, press_s[has])]
-    else:
-        n_folds = 0
+    fold_of_sample = press_folds(press_s, folds=folds, seed=seed)
+    n_folds = int(fold_of_sample.max()) + 1 if fold_of_sample.size else 0
+    n_folds = n_folds if n_folds >= 2 else 0
 
     results: dict[str, MethodSweep] = {}
     for name in METHODS:

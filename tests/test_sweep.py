@@ -1,0 +1,322 @@
+"""Exponent sweep: recovery on arrays, held-out folds, the Done-when on synthetic probe
+sessions, and ``sweep-exponent`` on the command line (outputs, bad rigs)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+
+from biotac_calib.contact import contact_improved
+from biotac_calib.fit.bench_exponent import synthetic_presses
+from biotac_calib.fit.exponent import (
+    errors_at,
+    exponent_grid,
+    press_folds,
+    sweep_exponent,
+    sweep_recording,
+)
+from biotac_calib.geometry import ELECTRODE_POSITIONS_MM, project_to_surface
+from biotac_calib.groundtruth import ground_truth, load_rig
+from biotac_calib.ingest import read_recording
+from biotac_calib.sim.scenarios import probe
+from biotac_calib_cli.app import main
+
+PRESSES = 40
+
+
+def test_exponent_grid() -> None:
+    g = exponent_grid(0.1, 5.0, 0.1)
+    assert g.size == 50 and g[0] == 0.1 and g[-1] == 5.0 and g[22] == 2.3
+    assert exponent_grid(1.0, 1.0, 0.5).tolist() == [1.0]
+    with pytest.raises(ValueError):
+        exponent_grid(0.0, 5.0, 0.1)
+
+
+def test_sweep_recovers_the_generating_exponent() -> None:
+    e, _, press = synthetic_presses(6000, seed=2, presses=60)
+    truth = contact_improved(e, 1.5)  # the truth *is* eq. 3.11 at n = 1.5
+    res = sweep_exponent(e, truth, press, exponents=exponent_grid(0.5, 3.0, 0.1))
+    imp = res.methods["improved"]
+    assert imp.best_n == pytest.approx(1.5)
+    assert imp.best_mean_mm < 1e-3 and imp.heldout_mean_mm < 1e-3
+    assert imp.fold_best_n == (1.5,) * 5
+    assert res.methods["original"].best_mean_mm > 0.1
+    assert res.winner == "improved"
+
+
+def test_press_folds_and_heldout_against_a_plain_computation() -> None:
+    e, truth, press = synthetic_presses(3000, seed=5, presses=12)
+    grid = exponent_grid(0.5, 3.0, 0.5)
+    folds = press_folds(press, folds=3, seed=7)
+    # whole presses per fold, every press in exactly one fold, 4 presses each
+    for p in np.unique(press):
+        assert np.unique(folds[press == p]).size == 1
+    assert sorted(np.bincount([folds[press == p][0] for p in np.unique(press)])) == [4, 4, 4]
+    res = sweep_exponent(e, truth, press, exponents=grid, folds=3, seed=7)
+    m = res.scored_mask
+    assert m.all()  # every synthetic sample has a negative electrode
+    # plain float64: error per exponent and sample, n chosen on the other folds
+    w_all = [np.where(e < 0, -e, 0.0) ** n for n in grid]
+    err = np.array([np.linalg.norm(project_to_surface(w @ ELECTRODE_POSITIONS_MM
+                                                      / w.sum(1, keepdims=True)) - truth, axis=1)
+                    for w in w_all])
+    held, chosen = [], []
+    for f in range(3):
+        k = int(np.argmin(err[:, folds != f].mean(axis=1)))
+        chosen.append(float(grid[k]))
+        held.append(err[k, folds == f])
+    imp = res.methods["improved"]
+    assert imp.fold_best_n == tuple(chosen)
+    assert imp.heldout_mean_mm == pytest.approx(np.concatenate(held).mean(), abs=1e-4)
+    np.testing.assert_allclose(imp.mean_mm, err.mean(axis=1), atol=1e-4)
+    np.testing.assert_allclose(imp.median_mm, np.median(err, axis=1), atol=1e-4)
+    np.testing.assert_allclose(imp.p95_mm, np.percentile(err, 95, axis=1), atol=1e-4)
+    one = errors_at(e, truth, 1.0)["improved"]
+    np.testing.assert_allclose(one, err[1], atol=1e-4)
+
+
+def test_csv_and_summary_shape() -> None:
+    e, truth, press = synthetic_presses(2000, seed=1, presses=20)
+    res = sweep_exponent(e, truth, press, exponents=exponent_grid(0.5, 1.5, 0.5))
+    lines = res.csv_text().splitlines()
+    assert lines[0] == "method,exponent,mean_error_mm,median_error_mm,p95_error_mm,samples"
+    assert len(lines) == 1 + 2 * 3
+    assert lines[1].startswith("original,0.5000,") and lines[4].startswith("improved,0.5000,")
+    assert all(len(c.split(".")[1]) == 4 for c in lines[1].split(",")[1:5])
+    s = res.summary()
+    assert s["samples"] == 2000
+    assert set(s["original"]) >= {"best_n", "best_mean_error_mm", "heldout_mean_error_mm"}
+
+
+def test_undefined_samples_are_left_out_of_both_methods() -> None:
+    e, truth, press = synthetic_presses(1000, seed=3, presses=10)
+    e = e.copy()
+    e[:25] = np.abs(e[:25])  # no negative electrode: no improved estimate
+    res = sweep_exponent(e, truth, press, exponents=[1.0, 2.0])
+    assert res.samples == 975 and res.dropped_undefined == 25
+    assert res.methods["improved"].undefined == 25 and res.methods["original"].undefined == 0
+
+
+# --------------------------------------------------------------------------- synthetic sessions
+
+
+@pytest.fixture(scope="module")
+def sessions(tmp_path_factory: pytest.TempPathFactory) -> dict[int, Any]:
+    folder = tmp_path_factory.mktemp("probe")
+    return {seed: probe(folder / f"probe{seed}.bag", seed=seed, presses=PRESSES)
+            for seed in (1, 2)}
+
+
+@pytest.fixture(scope="module")
+def runs(sessions: dict[int, Any]) -> dict[int, Any]:
+    """Sweeps with the generating temperature alpha (what fit-temperature recovers): without
+    it the probe's cooling drags every electrode negative during a press."""
+    out = {}
+    for seed, s in sessions.items():
+        rec = read_recording([s.recording])
+        alpha = np.array(s.truth_data["sensors"]["ff"]["alpha"])
+        out[seed] = (rec, sweep_recording(rec, load_rig(s.rig), sensor_id="ff", alpha=alpha))
+    return out
+
+
+def test_ground_truth_matches_the_generators_press_list(sessions: dict[int, Any],
+                                                        runs: dict[int, Any]) -> None:
+    for seed, s in sessions.items():
+        truth = runs[seed][1].truth
+        gen = s.truth_data["presses"]
+        assert len(truth.presses) == len(gen) == PRESSES
+        starts = np.array([g["start_t_ns"] for g in gen])
+        ends = np.array([g["end_t_ns"] for g in gen])
+        for p in truth.presses:
+            mid = (p.start_ns + p.stop_ns) // 2
+            (k,) = np.flatnonzero((starts <= mid) & (ends >= mid))
+            assert k == p.index  # one detected press per generated press, in order
+            assert starts[k] - 20_000_000 <= p.start_ns and p.stop_ns <= ends[k] + 20_000_000
+            g = gen[k]
+            assert np.linalg.norm(np.subtract(p.mean_contact_mm, g["contact_mm"])) < 0.5  # mm
+            sl = slice(p.first, p.last + 1)
+            peak = np.nanmax(np.where(truth.valid[sl], truth.normal_force_n[sl], np.nan))
+            assert peak == pytest.approx(g["force_peak_n"], abs=0.05)
+        # every valid sample lies inside a generated press; per sample within ~1 mm (tag noise)
+        k = np.searchsorted(starts, truth.t_ns, side="right") - 1
+        v = truth.valid
+        assert np.all(truth.t_ns[v] <= ends[k[v]])
+        contacts = np.array([g["contact_mm"] for g in gen])
+        d = np.linalg.norm(truth.contact_mm[v] - contacts[k[v]], axis=1)
+        assert np.median(d) < 0.7 and np.percentile(d, 95) < 1.5
+        np.testing.assert_allclose(truth.wrench_bias_n, s.truth_data["wrench"]["bias_force_n"],
+                                   atol=0.003)
+        assert truth.counts["valid"] > 0.8 * truth.counts["in_press"]
+
+
+def test_improved_beats_original_and_is_stable_across_seeds(runs: dict[int, Any]) -> None:
+    res = {seed: run.result for seed, (_, run) in runs.items()}
+    for r in res.values():
+        imp, org = r.methods["improved"], r.methods["original"]
+        assert imp.best_mean_mm < org.best_mean_mm
+        assert imp.heldout_mean_mm < org.heldout_mean_mm
+        assert imp.heldout_mean_mm >= imp.best_mean_mm - 0.05  # held out is not flattering
+        assert r.winner == "improved"
+    a, b = res[1].methods, res[2].methods
+    assert abs(a["improved"].best_n - b["improved"].best_n) <= 0.5
+    assert abs(a["original"].best_n - b["original"].best_n) <= 1.0
+    for m in ("original", "improved"):
+        assert a[m].best_mean_mm == pytest.approx(b[m].best_mean_mm, rel=0.2)
+
+
+def test_alignment_drops_nothing_it_should_keep(runs: dict[int, Any]) -> None:
+    rec, run = runs[1]
+    c = run.truth.counts
+    # the generator's 2 % tag dropout leaves a few 3-frame holes at most
+    assert c["tag_gap"] < 0.005 * c["samples"] and c["wrench_gap"] == 0
+    # only the few tactile samples before the first / after the last detection (30 Hz)
+    first = max(int(t.t_ns[0]) for t in rec.tags.values())
+    last = min(int(t.t_ns[-1]) for t in rec.tags.values())
+    t = run.truth.t_ns
+    assert c["outside_overlap"] == int(((t < first) | (t > last)).sum()) <= 8
+    rig = load_rig(Path(str(rec.sources[0].path)).with_name("probe1.rig.yaml"))
+    again = ground_truth(rec, rig, sensor_id="ff")
+    np.testing.assert_array_equal(again.valid, run.truth.valid)  # deterministic
+
+
+# --------------------------------------------------------------------------- command line
+
+
+def run_cli(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    code = main(args)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_cli_sweep_writes_csv_calibration_plots_and_json(
+        sessions: dict[int, Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    s = sessions[1]
+    out = tmp_path / "out"
+    code, stdout, err = run_cli(["sweep-exponent", str(s.recording), "--rig", str(s.rig),
+                                 "--n-min", "0.5", "--n-max", "3.0", "--n-step", "0.5",
+                                 "-o", str(out), "--json"], capsys)
+    assert code == 0, err
+    data = json.loads(stdout)
+    assert data["samples"] > 1000
+    for m in ("original", "improved"):
+        assert set(data[m]) >= {"best_n", "best_mean_error_mm"}
+        assert data[m]["best_n"] in (0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
+    assert data["improved"]["best_mean_error_mm"] < data["original"]["best_mean_error_mm"]
+    rows = (out / "sweep.csv").read_text().splitlines()
+    assert len(rows) == 1 + 2 * 6
+    for png in ("error_vs_exponent.png", "error_surface.png", "electrode_sum_histograms.png"):
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    cal = yaml.safe_load((out / "calibration.yaml").read_text())
+    contact = cal["sensors"]["ff"]["contact"]
+    assert contact == {"method": "improved", "exponent": data["improved"]["best_n"],
+                       "radius_mm": 7.0}
+    assert "no temperature alpha" in err  # no --calibration: said on stderr
+    assert not list(out.glob(".*.tmp"))
+
+
+def _bad_rig_cases(rig_path: Path) -> dict[str, tuple[dict[str, Any], str]]:
+    good = yaml.safe_load(rig_path.read_text())
+    no_key = {k: v for k, v in good.items() if k != "T_probetag_tip"}
+    bad_q = dict(good, T_biotactag_biotac={"translation": [0, 0, 0],
+                                           "rotation_xyzw": [0.1, 0.0, 0.0, 0.9]})
+    unknown = dict(good, probe_tag_id=7)
+    return {"missing": (no_key, "missing key T_probetag_tip"),
+            "quaternion": (bad_q, "not a unit quaternion"),
+            "unknown_tag": (unknown, "tag id 7 not in the recording (tag ids found: 1, 9)")}
+
+
+@pytest.mark.parametrize("case", ["missing", "quaternion", "unknown_tag"])
+def test_cli_bad_rig_files(case: str, sessions: dict[int, Any], tmp_path: Path,
+                           capsys: pytest.CaptureFixture[str]) -> None:
+    s = sessions[1]
+    data, message = _bad_rig_cases(s.rig)[case]
+    rig = tmp_path / "bad.rig.yaml"
+    rig.write_text(yaml.safe_dump(data))
+    out = tmp_path / "out"
+    code, stdout, err = run_cli(["sweep-exponent", str(s.recording), "--rig", str(rig),
+                                 "-o", str(out)], capsys)
+    assert code == 1
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0]
+    assert "Traceback" not in err and stdout == ""
+    assert not out.exists()
+
+
+def _write_shifted(path: Path, *, tag_shift_s: float) -> None:
+    """Tactile + wrench for 2 s; tags of ids 1 and 9 shifted by ``tag_shift_s``."""
+    from biotac_calib.ingest.writers import RecordingWriter
+
+    t0 = 1_600_000_000_000_000_000
+    with RecordingWriter(path, fmt="bag") as w:
+        w.add_topic("/rh/tactile", "sr_robot_msgs/msg/BiotacAll")
+        w.add_topic("/wireless_ft/wrench_3", "geometry_msgs/msg/WrenchStamped")
+        w.add_topic("/tag_detections", "apriltags_ros/msg/AprilTagDetectionArray")
+        vec = "geometry_msgs/msg/Vector3"
+        for i in range(200):
+            t = t0 + i * 10_000_000
+            bts = [w.msg("sr_robot_msgs/msg/Biotac", pac0=0, pac1=0, pac=np.zeros(2, np.int16),
+                         pdc=2000, tac=2000, tdc=1500,
+                         electrodes=np.full(19, 3000 - (i % 7), np.int16)) for _ in range(5)]
+            w.write("/rh/tactile", t, w.msg("sr_robot_msgs/msg/BiotacAll",
+                                           header=w.header(t, "rh", i), tactiles=bts))
+            wr = w.msg("geometry_msgs/msg/Wrench", force=w.msg(vec, x=0.0, y=0.0, z=1.0),
+                       torque=w.msg(vec, x=0.0, y=0.0, z=0.0))
+            w.write("/wireless_ft/wrench_3", t + 1000, w.msg(
+                "geometry_msgs/msg/WrenchStamped", header=w.header(t + 1000, "ft", i), wrench=wr))
+            if i % 3 == 0:
+                ts = t + int(tag_shift_s * 1e9)
+                dets = []
+                for tag in (1, 9):
+                    pose = w.msg("geometry_msgs/msg/Pose",
+                                 position=w.msg("geometry_msgs/msg/Point", x=0.0, y=0.0, z=0.3),
+                                 orientation=w.msg("geometry_msgs/msg/Quaternion", x=0.0, y=0.0,
+                                                   z=0.0, w=1.0))
+                    dets.append(w.msg("apriltags_ros/msg/AprilTagDetection", id=tag, size=0.015,
+                                      pose=w.msg("geometry_msgs/msg/PoseStamped",
+                                                 header=w.header(ts, "camera", i), pose=pose)))
+                w.write("/tag_detections", ts, w.msg("apriltags_ros/msg/AprilTagDetectionArray",
+                                                     detections=dets))
+
+
+def test_cli_no_time_overlap(sessions: dict[int, Any], tmp_path: Path,
+                             capsys: pytest.CaptureFixture[str]) -> None:
+    bag = tmp_path / "late_tags.bag"
+    _write_shifted(bag, tag_shift_s=100.0)
+    out = tmp_path / "out"
+    code, stdout, err = run_cli(["sweep-exponent", str(bag), "--rig", str(sessions[1].rig),
+                                 "-o", str(out)], capsys)
+    assert code == 1
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: no overlap in time between the streams")
+    assert "tag 1 100.000..101.980 s" in lines[0]
+    assert "Traceback" not in err and stdout == "" and not out.exists()
+
+
+def test_cli_with_a_temperature_calibration(sessions: dict[int, Any], tmp_path: Path,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    from biotac_calib.calibration import Calibration, make_provenance, save_calibration
+
+    s = sessions[2]
+    cal_in = tmp_path / "cal.yaml"
+    alpha = s.truth_data["sensors"]["ff"]["alpha"]
+    save_calibration(Calibration().with_section("ff", "temperature", {"alpha": alpha}), cal_in,
+                     provenance=make_provenance(command_line=["test"], inputs=[]))
+    cal_out = tmp_path / "elsewhere" / "cal_out.yaml"
+    code, stdout, err = run_cli(["sweep-exponent", str(s.recording), "--calibration", str(cal_in),
+                                 "--calibration-out", str(cal_out), "--no-plots",
+                                 "-o", str(tmp_path / "out"), "--json"], capsys)
+    assert code == 0, err
+    assert "no temperature alpha" not in err and "rig file beside the recording" in err
+    data = json.loads(stdout)
+    cal = yaml.safe_load(cal_out.read_text())
+    ff = cal["sensors"]["ff"]
+    np.testing.assert_allclose(ff["temperature"]["alpha"], alpha, rtol=1e-8)  # kept
+    assert ff["contact"]["exponent"] == data["improved"]["best_n"]
+    assert 0.5 <= data["improved"]["best_n"] <= 1.5  # the thesis: 1.1
+    assert not (tmp_path / "out" / "calibration.yaml").exists()
+    assert not list((tmp_path / "out").glob("*.png"))
