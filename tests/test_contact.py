@@ -114,3 +114,11 @@ def test_bad_arguments() -> None:
         contact_points(np.zeros((3, 19)), 0.0)
     with pytest.raises(ValueError, match="unknown contact method"):
         contact_points(np.zeros((3, 19)), 1.0, method="best")  # type: ignore[arg-type]
+
+
+def test_unrolled_skin_coordinates() -> None:
+    from biotac_calib.plots.contact import unroll
+
+    x, arc = unroll([[0.0, 0.0, -7.0], [-5.0, 7.0, 0.0], [-5.0, -7.0, 0.0]])
+    np.testing.assert_allclose(x, [0.0, -5.0, -5.0])
+    np.testing.assert_allclose(arc, [0.0, 7 * math.pi / 2, -7 * math.pi / 2])  # pad 0, sides

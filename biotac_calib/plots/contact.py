@@ -114,8 +114,8 @@ def plot_error_on_surface(
     sel = (np.sort(rng.choice(truth.shape[0], max_points, replace=False))
            if truth.shape[0] > max_points else np.arange(truth.shape[0]))
     x, arc = unroll(truth[sel], radius_mm)
-    fig, axes = plt.subplots(len(errs), 2, figsize=(11, 3.4 * len(errs)), squeeze=False,
-                             gridspec_kw={"width_ratios": [2.2, 1]}, constrained_layout=True)
+    fig, axes = plt.subplots(len(errs), 2, figsize=(10, 4.2 * len(errs)), squeeze=False,
+                             gridspec_kw={"width_ratios": [1.15, 1]}, constrained_layout=True)
     bins = np.linspace(0.0, top, 31)
     for row, (name, e) in enumerate(errs.items()):
         ax, hx = axes[row]
@@ -125,7 +125,14 @@ def plot_error_on_surface(
         ax.set_xlabel("x (mm)")
         ax.set_ylabel("arc from pad centre (mm)")
         ax.set_title(f"{LABELS.get(name, name)}, n = {best_n.get(name, float('nan')):g}")
-        ax.set_aspect("equal", adjustable="datalim")
+        ex, _ = unroll(ELECTRODE_SURFACE_MM, radius_mm)
+        lo_x = min(float(np.nanmin(x)) if x.size else 0.0, float(ex.min())) - 1.5
+        hi_x = max(float(np.nanmax(x)) if x.size else 0.0, float(ex.max())) + 1.5
+        ax.set_xlim(lo_x, hi_x)
+        ea = unroll(ELECTRODE_SURFACE_MM, radius_mm)[1]
+        ax.set_ylim(min(float(np.nanmin(arc)) if arc.size else 0.0, float(ea.min())) - 1.5,
+                    max(float(np.nanmax(arc)) if arc.size else 0.0, float(ea.max())) + 1.5)
+        ax.set_aspect("equal", adjustable="box")
         finite = e[np.isfinite(e)]
         counts, edges = np.histogram(np.clip(finite, 0, top), bins=bins)
         centres = 0.5 * (edges[1:] + edges[:-1])
@@ -134,7 +141,7 @@ def plot_error_on_surface(
         hx.axvline(mean, color="k", lw=1, ls="--")
         hx.set_title(f"mean {mean:.2f} mm, median {np.median(finite) if finite.size else 0:.2f} mm",
                      fontsize=9)
-        hx.set_xlabel("distance error (mm, clipped at the scale top)")
+        hx.set_xlabel("distance error (mm)")
         hx.set_ylabel("samples")
     fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap), ax=axes[:, 0].tolist(),
                  label="error (mm)", shrink=0.8)
