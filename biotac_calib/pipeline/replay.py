@@ -34,6 +34,8 @@ class ReplayResult:
         sensor_id: The stream's sensor id.
         t_ns: Sample times, int64.
         raw_electrodes: Input electrodes, n x k (the stream's int16 counts, not copied).
+        raw_pdc: Input pdc (the stream's int16 counts).
+        raw_tdc: Input tdc (the stream's int16 counts).
         temp_electrodes: After temperature subtraction (eq. 3.6), n x k; equal to the raw
             electrodes when ``temperature_compensated`` is False.
         filtered_electrodes: After the EMA (eq. 3.7), n x k.
@@ -55,6 +57,8 @@ class ReplayResult:
     sensor_id: str
     t_ns: IntArray
     raw_electrodes: npt.NDArray[np.int16]
+    raw_pdc: npt.NDArray[np.int16]
+    raw_tdc: npt.NDArray[np.int16]
     temp_electrodes: FloatArray
     filtered_electrodes: FloatArray
     filtered_pdc: FloatArray
@@ -118,6 +122,8 @@ def replay(
         sensor_id=stream.id,
         t_ns=stream.t_ns,
         raw_electrodes=stream.electrodes,
+        raw_pdc=stream.pdc,
+        raw_tdc=stream.tdc,
         temp_electrodes=temp,
         filtered_electrodes=filt,
         filtered_pdc=filt_pdc,

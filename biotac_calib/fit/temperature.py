@@ -1,0 +1,262 @@
+"""Temperature coefficients alpha_i of eq. 3.6 from an idle cold start (thesis 3.2.1, fig. 3.7-3.9).
+
+Criterion: for each sensor and electrode, alpha_i is the value that leaves the compensated
+electrode e'_i = e_i - tdc * alpha_i with the least change over the idle samples, i.e. the
+least-squares slope of e_i against tdc with an intercept per input stream::
+
+    alpha_i = sum((tdc - mean tdc) * (e_i - mean e_i)) / sum((tdc - mean tdc)^2)
+
+(means per stream, idle samples only; raw counts, as eq. 3.6 is applied before the filter).
+This minimizes the variance of e'_i about its mean.
+
+Idle samples on a cold start: the normalization state machine (3.2.3) is run on the data, and
+samples in its contact state are dropped together with a guard of HISTORY * SKIP samples on
+both sides of every contact interval (the state flags a contact up to SKIP samples after it
+starts, and the rise before that is not idle either). The machine re-takes its offset every
+1.25 s while idle, so the slow warm-up drift passes as idle while a touch does not. Pass 1
+runs it on the uncompensated data; pass 2 repeats idle detection with the pass-1 alpha (so
+electrode drift cannot hold the machine in its contact state) and fits again.
+
+Quality per electrode: ``residual_counts`` (RMS of e'_i about its per-stream mean on the idle
+samples), ``r2`` (share of the electrode's idle variance explained by tdc; NaN for a flat
+electrode), ``drift_before_counts`` / ``drift_after_counts`` (max - min of the 1-second means of
+e_i and of e'_i over the idle samples, the drift eq. 3.6 leaves).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from biotac_calib.errors import FitError
+from biotac_calib.ingest.recording import Recording, SensorStream
+from biotac_calib.pipeline.config import DEFAULT_CONFIG, PipelineConfig
+from biotac_calib.pipeline.replay import contact_intervals, replay
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+MIN_TDC_RANGE = 30.0
+"""Default smallest idle tdc range (counts) a fit accepts."""
+
+
+@dataclass(frozen=True)
+class SensorTemperatureFit:
+    """The fit of one sensor.
+
+    Attributes:
+        sensor_id: Sensor id.
+        alpha: Electrode counts per tdc count, k.
+        residual_counts: RMS residual per electrode (counts), k.
+        r2: Coefficient of determination per electrode, k (NaN for a flat electrode).
+        drift_before_counts: Idle drift of the raw electrodes (max - min of 1 s means), k.
+        drift_after_counts: The same after eq. 3.6 with ``alpha``, k.
+        n_samples: Samples of the sensor over all inputs.
+        n_idle: Idle samples used for the fit.
+        tdc_range_counts: Largest idle tdc range (max - min) of one input stream.
+        idle_masks: Per input stream, the idle samples used.
+    """
+
+    sensor_id: str
+    alpha: FloatArray
+    residual_counts: FloatArray
+    r2: FloatArray
+    drift_before_counts: FloatArray
+    drift_after_counts: FloatArray
+    n_samples: int
+    n_idle: int
+    tdc_range_counts: float
+    idle_masks: tuple[BoolArray, ...]
+
+
+@dataclass(frozen=True)
+class TemperatureFit:
+    """Fits of all sensors.
+
+    Attributes:
+        sensors: Fit by sensor id, in input order.
+        time_window_ns: First and last sample time of the inputs.
+    """
+
+    sensors: dict[str, SensorTemperatureFit]
+    time_window_ns: tuple[int, int]
+
+
+def idle_mask(
+    stream: SensorStream,
+    *,
+    alpha: npt.ArrayLike | None = None,
+    config: PipelineConfig = DEFAULT_CONFIG,
+    guard_samples: int | None = None,
+) -> BoolArray:
+    """Samples the normalization state machine considers idle, minus a guard around contacts.
+
+    Args:
+        stream: The sensor's samples.
+        alpha: Temperature coefficients to compensate with first (None: uncompensated).
+        config: Pipeline settings.
+        guard_samples: Samples dropped before and after each contact interval
+            (default HISTORY * SKIP).
+
+    Returns:
+        Boolean mask, True = idle.
+    """
+    r = replay(stream, alpha=None if alpha is None else np.asarray(alpha, np.float64),
+               config=config)
+    guard = config.history * config.skip if guard_samples is None else int(guard_samples)
+    mask = np.ones(len(stream), dtype=bool)
+    for a, b in contact_intervals(r):
+        mask[max(0, a - guard) : b + guard] = False
+    return mask
+
+
+def _bin_means(t_ns: npt.NDArray[np.int64], y: FloatArray, bin_ns: int = 1_000_000_000,
+               min_count: int = 10) -> FloatArray:
+    """Means of y (m x k) over time bins with at least ``min_count`` samples."""
+    if y.shape[0] == 0:
+        return np.zeros((0, y.shape[1]))
+    b = ((t_ns - t_ns[0]) // bin_ns).astype(np.int64)
+    counts = np.bincount(b)
+    keep = counts >= min_count
+    if not keep.any():
+        return np.asarray(y.mean(axis=0, keepdims=True))
+    sums = np.stack([np.bincount(b, weights=y[:, i], minlength=counts.size)
+                     for i in range(y.shape[1])], axis=1)
+    return np.asarray(sums[keep] / counts[keep, None])
+
+
+def _drift(t_ns: npt.NDArray[np.int64], y: FloatArray) -> FloatArray:
+    m = _bin_means(t_ns, y)
+    if m.shape[0] == 0:
+        return np.zeros(y.shape[1])
+    return np.asarray(m.max(axis=0) - m.min(axis=0))
+
+
+def _least_squares(
+    sid: str, streams: Sequence[SensorStream], masks: Sequence[BoolArray], min_tdc_range: float
+) -> tuple[FloatArray, FloatArray, FloatArray, int, float]:
+    """Alpha, residual, R^2, idle count and tdc range; raises FitError on unusable data."""
+    k = streams[0].n_electrodes
+    sxx = 0.0
+    sxy = np.zeros(k)
+    syy = np.zeros(k)
+    n_idle = 0
+    tdc_range = 0.0
+    centred: list[tuple[FloatArray, FloatArray]] = []
+    for s, m in zip(streams, masks, strict=True):
+        if not m.any():
+            continue
+        x = s.tdc[m].astype(np.float64)
+        y = s.electrodes[m].astype(np.float64)
+        tdc_range = max(tdc_range, float(x.max() - x.min()))
+        xc = x - x.mean()
+        yc = y - y.mean(axis=0)
+        sxx += float(xc @ xc)
+        sxy += xc @ yc
+        syy += np.einsum("ij,ij->j", yc, yc)
+        n_idle += x.shape[0]
+        centred.append((xc, yc))
+    if n_idle == 0:
+        raise FitError(
+            f"sensor {sid}: no idle samples (the normalization sees contact throughout); "
+            "record the cold start without touching the sensor"
+        )
+    if tdc_range == 0.0:
+        value = int(streams[0].tdc[masks[0]][0]) if masks[0].any() else int(streams[0].tdc[0])
+        raise FitError(
+            f"sensor {sid}: tdc is constant ({value} counts) over the idle samples, so alpha "
+            "cannot be fitted; record a cold start (sensor unpowered ~30 min, then warm-up)"
+        )
+    if tdc_range < min_tdc_range:
+        raise FitError(
+            f"sensor {sid}: tdc changes by only {tdc_range:.0f} counts over the idle samples "
+            f"(need >= {min_tdc_range:.0f}); record a longer cold start or lower --min-tdc-range"
+        )
+    alpha = sxy / sxx
+    ss_res = np.zeros(k)
+    for xc, yc in centred:
+        r = yc - np.multiply.outer(xc, alpha)
+        ss_res += np.einsum("ij,ij->j", r, r)
+    residual = np.sqrt(ss_res / n_idle)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r2 = np.where(syy > 0, 1.0 - ss_res / np.where(syy > 0, syy, 1.0), np.nan)
+    return alpha, residual, r2, n_idle, tdc_range
+
+
+def fit_temperature(
+    streams: Sequence[SensorStream] | Recording,
+    *,
+    sensors: Sequence[str] | None = None,
+    config: PipelineConfig = DEFAULT_CONFIG,
+    min_tdc_range: float = MIN_TDC_RANGE,
+    guard_samples: int | None = None,
+) -> TemperatureFit:
+    """Fit eq. 3.6's alpha per sensor and electrode on idle cold-start samples.
+
+    Streams with the same sensor id (several recordings of one hand) are fitted together,
+    with one intercept per stream. See the module docstring for criterion and idle detection.
+
+    Args:
+        streams: Sensor streams, or a recording (all its sensors).
+        sensors: Only these sensor ids (default all).
+        config: Pipeline settings of the idle detection.
+        min_tdc_range: Smallest idle tdc range (counts) to accept.
+        guard_samples: Samples dropped around contacts (default HISTORY * SKIP).
+
+    Returns:
+        The fits, by sensor id.
+
+    Raises:
+        FitError: No sensors, a single sample, no idle samples, constant or too little tdc.
+    """
+    items = list(streams.sensors.values()) if isinstance(streams, Recording) else list(streams)
+    groups: dict[str, list[SensorStream]] = {}
+    for s in items:
+        groups.setdefault(s.id, []).append(s)
+    if sensors is not None:
+        unknown = [sid for sid in sensors if sid not in groups]
+        if unknown:
+            raise FitError(
+                f"no sensor {', '.join(unknown)} in the input (sensors: "
+                f"{', '.join(groups) or 'none'}); pick one with --sensor"
+            )
+        groups = {sid: groups[sid] for sid in sensors}
+    if not groups:
+        raise FitError("no BioTac sensor data to fit; check the recording with inspect")
+    fits: dict[str, SensorTemperatureFit] = {}
+    t_first, t_last = [], []
+    for sid, group in groups.items():
+        ks = {s.n_electrodes for s in group}
+        if len(ks) != 1:
+            raise FitError(f"sensor {sid}: inputs disagree on the electrode count ({sorted(ks)})")
+        n_samples = sum(len(s) for s in group)
+        if n_samples < 2:
+            raise FitError(
+                f"sensor {sid}: only {n_samples} sample(s); a temperature fit needs the "
+                "warm-up of a cold start (minutes of idle data)"
+            )
+        masks = [idle_mask(s, config=config, guard_samples=guard_samples) for s in group]
+        alpha, *_ = _least_squares(sid, group, masks, min_tdc_range)
+        masks = [idle_mask(s, alpha=alpha, config=config, guard_samples=guard_samples)
+                 for s in group]
+        alpha, residual, r2, n_idle, tdc_range = _least_squares(sid, group, masks, min_tdc_range)
+        before = np.zeros(alpha.shape[0])
+        after = np.zeros(alpha.shape[0])
+        for s, m in zip(group, masks, strict=True):
+            if m.sum() < 2:
+                continue
+            y = s.electrodes[m].astype(np.float64)
+            comp = y - np.multiply.outer(s.tdc[m].astype(np.float64), alpha)
+            before = np.maximum(before, _drift(s.t_ns[m], y))
+            after = np.maximum(after, _drift(s.t_ns[m], comp))
+        fits[sid] = SensorTemperatureFit(
+            sensor_id=sid, alpha=alpha, residual_counts=residual, r2=r2,
+            drift_before_counts=before, drift_after_counts=after, n_samples=n_samples,
+            n_idle=n_idle, tdc_range_counts=tdc_range, idle_masks=tuple(masks),
+        )
+        t_first += [int(s.t_ns[0]) for s in group if len(s)]
+        t_last += [int(s.t_ns[-1]) for s in group if len(s)]
+    return TemperatureFit(sensors=fits, time_window_ns=(min(t_first), max(t_last)))

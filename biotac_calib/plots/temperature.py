@@ -1,0 +1,173 @@
+"""Temperature-compensation figures (thesis fig. 3.7, 3.8, 3.9).
+
+* ``alpha_layout_figure``: alpha_i on the electrode layout, one panel per finger (fig. 3.8).
+* ``compensation_figure``: temperature, and electrodes before / after eq. 3.6 over the
+  warm-up (fig. 3.7 / 3.9).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import numpy as np
+import numpy.typing as npt
+from matplotlib.colors import Normalize
+
+from biotac_calib.geometry import ELECTRODE_SURFACE_MM, N_ELECTRODES, SKIN_RADIUS_MM
+from biotac_calib.plots import save_png
+from biotac_calib.plots.pipeline import plot_channels
+from biotac_calib.units import tdc_celsius
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.figure import Figure
+
+    from biotac_calib.fit.temperature import TemperatureFit
+    from biotac_calib.ingest.recording import SensorStream
+
+FloatArray = npt.NDArray[np.float64]
+
+
+def electrode_layout_mm() -> tuple[FloatArray, FloatArray]:
+    """Flat layout of E1..E19: x along the finger and the arc around the x axis (mm).
+
+    The electrode centres projected on the skin are unrolled about the finger axis: arc 0 is
+    the pad centre line (E17-E19), negative arcs the E1-E6 side, positive the E11-E16 side,
+    so the mirror symmetry of the alpha map (fig. 3.8) shows about the horizontal axis.
+    """
+    p = ELECTRODE_SURFACE_MM
+    return p[:, 0].copy(), SKIN_RADIUS_MM * np.arctan2(p[:, 1], -p[:, 2])
+
+
+def plot_alpha_layout(
+    ax: Axes, alpha: npt.ArrayLike, *, norm: Normalize | None = None, title: str | None = None,
+    cmap: str = "viridis",
+) -> ScalarMappable:
+    """Fig. 3.8 panel: each electrode a disc coloured by its alpha, numbered.
+
+    A sensor with another electrode count than 19 (BioTac SP) is drawn as bars instead.
+
+    Returns:
+        The mappable for a colorbar.
+    """
+    a = np.asarray(alpha, dtype=np.float64)
+    norm = norm or Normalize(vmin=float(a.min()), vmax=float(a.max()) or 1.0)
+    if a.shape[0] != N_ELECTRODES:
+        colors = plt.get_cmap(cmap)(norm(a))
+        ax.bar(np.arange(1, a.shape[0] + 1), a, color=colors)
+        ax.set_xlabel("electrode")
+        ax.set_ylabel("alpha (counts / tdc count)")
+        mappable = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+    else:
+        x, arc = electrode_layout_mm()
+        mappable = ax.scatter(x, arc, c=a, s=380, cmap=cmap, norm=norm, edgecolors="k",
+                              linewidths=0.6)
+        for i in range(N_ELECTRODES):
+            shade = float(norm(a[i]))
+            ax.annotate(str(i + 1), (x[i], arc[i]), ha="center", va="center", fontsize=7,
+                        color="k" if shade > 0.55 else "w")
+        ax.set_xlabel("x (mm, toward the tip)")
+        ax.set_ylabel("arc (mm)")
+        ax.set_aspect("equal")
+        ax.set_xlim(x.min() - 2.0, x.max() + 2.0)
+        ax.set_ylim(arc.min() - 2.0, arc.max() + 2.0)
+    if title:
+        ax.set_title(title, fontsize=10)
+    return mappable
+
+
+def alpha_layout_figure(alphas: Mapping[str, npt.ArrayLike], *, cmap: str = "viridis") -> Figure:
+    """Fig. 3.8: one alpha layout panel per sensor, one shared colour scale."""
+    ids = list(alphas)
+    if not ids:
+        raise ValueError("no alpha to plot")
+    values = np.concatenate([np.asarray(alphas[i], np.float64) for i in ids])
+    norm = Normalize(vmin=float(values.min()), vmax=float(values.max()))
+    cols = min(3, len(ids))
+    rows = -(-len(ids) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.4 * rows), squeeze=False,
+                             constrained_layout=True)
+    mappables = [plot_alpha_layout(ax, alphas[sid], norm=norm, title=sid, cmap=cmap)
+                 for ax, sid in zip(axes.flat, ids, strict=False)]
+    for ax in list(axes.flat)[len(ids):]:
+        ax.set_visible(False)
+    fig.colorbar(mappables[0], ax=axes, label="alpha (electrode counts per tdc count)", shrink=0.8)
+    fig.suptitle("Temperature coefficients on the electrode layout (eq. 3.6)")
+    return fig
+
+
+def plot_compensation(
+    axes: tuple[Axes, Axes, Axes], t_s: npt.ArrayLike, tdc: npt.ArrayLike,
+    electrodes: npt.ArrayLike, compensated: npt.ArrayLike, *,
+    idle: npt.ArrayLike | None = None,
+) -> None:
+    """Fig. 3.7 / 3.9: thermistor temperature, electrodes before and after eq. 3.6.
+
+    The electrodes are drawn relative to their first value (before) and to their first
+    compensated value (after) so all 19 share one axis; non-idle samples are shaded.
+    """
+    from biotac_calib.pipeline.replay import contact_intervals
+
+    e = np.asarray(electrodes, dtype=np.float64)
+    c = np.asarray(compensated, dtype=np.float64)
+    iv = contact_intervals(~np.asarray(idle, dtype=bool)) if idle is not None else []
+    plot_channels(axes[0], t_s, tdc_celsius(tdc), ylabel="temperature (°C)",
+                  title="thermistor temperature (eq. 3.4)", intervals=iv, color="tab:red",
+                  label="tdc")
+    plot_channels(axes[1], t_s, e - e[:1], ylabel="e - e(0) (counts)",
+                  title="electrodes before compensation", intervals=iv)
+    plot_channels(axes[2], t_s, c - c[:1], ylabel="e' - e'(0) (counts)",
+                  title="electrodes after compensation e' = e - tdc * alpha (eq. 3.6)",
+                  intervals=iv)
+    axes[2].set_xlabel("time (s)")
+
+
+def compensation_figure(
+    t_s: npt.ArrayLike, tdc: npt.ArrayLike, electrodes: npt.ArrayLike, alpha: npt.ArrayLike,
+    *, idle: npt.ArrayLike | None = None, title: str | None = None,
+) -> Figure:
+    """Fig. 3.7 / 3.9 for one sensor, compensating ``electrodes`` with ``alpha``."""
+    from biotac_calib.pipeline.temperature import subtract_temperature
+
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8.5), sharex=True, constrained_layout=True)
+    comp = subtract_temperature(electrodes, tdc, alpha)
+    plot_compensation((axes[0], axes[1], axes[2]), t_s, tdc, electrodes, comp, idle=idle)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def plot_temperature_fit(fit: TemperatureFit, streams: Mapping[str, SensorStream],
+                         folder: str | Path) -> list[Path]:
+    """Write ``alpha_layout.png`` and ``compensation_<id>.png`` for a temperature fit.
+
+    Args:
+        fit: A ``biotac_calib.fit.temperature.TemperatureFit``.
+        streams: The fitted streams by sensor id (the first stream of each sensor is drawn).
+        folder: Output folder.
+
+    Returns:
+        The files written.
+    """
+    out = Path(folder)
+    written = [save_png(alpha_layout_figure({sid: f.alpha for sid, f in fit.sensors.items()}),
+                        out / "alpha_layout.png")]
+    for sid, f in fit.sensors.items():
+        s = streams[sid]
+        t = (s.t_ns - s.t_ns[0]) / 1e9
+        fig = compensation_figure(
+            t, s.tdc, s.electrodes, f.alpha, idle=f.idle_masks[0],
+            title=f"{sid}: warm-up {f.tdc_range_counts:.0f} tdc counts, residual "
+                  f"{np.median(f.residual_counts):.2f} counts (median), drift left "
+                  f"{np.median(f.drift_after_counts):.1f} counts",
+        )
+        written.append(save_png(fig, out / f"compensation_{sid}.png"))
+    return written
