@@ -165,6 +165,9 @@ def test_electrodes_follow_eq_3_6_during_cold_start():
     slopes = np.array([np.polyfit(tdc, c.electrodes[:, i].astype(float), 1)[0]
                        for i in range(19)])
     np.testing.assert_allclose(slopes, p.alpha, atol=0.01)
+    # pdc has only the small temperature term
+    assert np.polyfit(tdc, c.pdc.astype(float), 1)[0] == pytest.approx(p.pdc_temp_coeff, abs=0.005)
+    assert abs(p.pdc_temp_coeff) < 0.15
     # the recorded counts minus alpha * tdc are flat (compensation of eq. 3.6 works)
     comp = c.electrodes - np.asarray(p.alpha)[None, :] * tdc[:, None]
     assert np.abs(comp[:6000].mean(axis=0) - comp[-6000:].mean(axis=0)).max() < 1.0
