@@ -303,3 +303,115 @@ def test_detect_tags_on_a_rendered_scene(family: str, dict_name: str) -> None:
     tags = tag_poses_from_images([7, 8], [scene, scene], camera_matrix=K, tag_size_m={1: 0.04},
                                  family=family)
     assert sorted(tags) == [1] and tags[1].t_ns.tolist() == [7, 8]
+
+
+# --------------------------------------------------------------------------- camera recordings
+
+CAM_K = np.array([[600.0, 0, 320], [0, 600.0, 240], [0, 0, 1]])
+CAM_POSES = {1: (Rotation.from_euler("xyz", [180 + 15, 10, 20], degrees=True),
+                 np.array([-0.045, 0.01, 0.35])),
+             9: (Rotation.from_euler("xyz", [180 - 10, -12, -30], degrees=True),
+                 np.array([0.05, -0.02, 0.37]))}
+TIP_BIOTAC_M = np.array([-0.005, 0.0, -0.009])  # tip centre in the BioTac frame
+
+
+def camera_rig() -> Rig:
+    """A rig that puts the probe tip centre (3 cm along the probe tag's z) at BioTac
+    (-5, 0, -9) mm for the poses of ``CAM_POSES`` (BioTac axes = camera axes)."""
+    r1, t1 = CAM_POSES[1]
+    r9, t9 = CAM_POSES[9]
+    tip_cam = t9 + r9.apply([0.0, 0.0, 0.03])
+    T_cam_bt = Transform(tip_cam - TIP_BIOTAC_M, np.array([0.0, 0.0, 0.0, 1.0]))
+    T_btag_bt = Transform.from_rotation(r1, t1).inverse() * T_cam_bt
+    return rig_from_dict({
+        "biotac_tag_id": 1, "probe_tag_id": 9,
+        "T_biotactag_biotac": {"translation": T_btag_bt.translation_m.tolist(),
+                               "rotation_xyzw": T_btag_bt.rotation_xyzw.tolist()},
+        "T_probetag_tip": {"translation": [0.0, 0.0, 0.03], "rotation_xyzw": [0, 0, 0, 1]},
+        "T_probetag_ft": {"translation": [0.0, 0.0, 0.012], "rotation_xyzw": [0, 0, 0, 1]},
+        "probe_tip_radius": 0.002, "biotac_radius": 0.007,
+    })
+
+
+def write_camera_recording(path: Path, *, fmt: str = "bag", seconds: float = 1.0) -> None:
+    """Tactile (100 Hz, E17 pressed), wrench (1 N along the probe) and 30 Hz mono8 images of
+    tags 36h11 ids 1 and 9 with a CameraInfo; no tag detections."""
+    import cv2
+
+    from biotac_calib.ingest.writers import RecordingWriter
+
+    d = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11)
+    scene = np.full((480, 640), 190, dtype=np.uint8)
+    for tag, (rot, t) in CAM_POSES.items():
+        render_tag(scene, cv2.aruco.generateImageMarker(d, tag, 200), CAM_K, rot, t, 0.04)
+    t0 = 1_600_000_000_000_000_000
+    n = int(seconds * 100)
+    with RecordingWriter(path, fmt=fmt) as w:
+        ros2 = fmt != "bag"
+        w.add_topic("/rh/tactile", "sr_robot_msgs/msg/BiotacAll")
+        w.add_topic("/wireless_ft/wrench_3", "geometry_msgs/msg/WrenchStamped")
+        w.add_topic("/camera/camera_info", "sensor_msgs/msg/CameraInfo")
+        w.add_topic("/camera/image_raw", "sensor_msgs/msg/Image")
+        vec = "geometry_msgs/msg/Vector3"
+        for i in range(n):
+            t = t0 + i * 10_000_000
+            e = np.full(19, 3000, np.int16)
+            if i >= 5:
+                e[16] -= 200  # E17 pressed
+                e[3] += 20
+            bts = [w.msg("sr_robot_msgs/msg/Biotac", pac0=0, pac1=0, pac=np.zeros(2, np.int16),
+                         pdc=2000, tac=2000, tdc=1500, electrodes=e) for _ in range(5)]
+            w.write("/rh/tactile", t, w.msg("sr_robot_msgs/msg/BiotacAll",
+                                           header=w.header(t, "rh", i), tactiles=bts))
+            # the F/T feels +1 N along the probe tag's z (toward the camera): the probe pushes
+            # the BioTac away from the camera, camera +z = BioTac +z, into the pad
+            wr = w.msg("geometry_msgs/msg/Wrench", force=w.msg(vec, x=0.0, y=0.0, z=1.0),
+                       torque=w.msg(vec, x=0.0, y=0.0, z=0.0))
+            w.write("/wireless_ft/wrench_3", t + 1000, w.msg(
+                "geometry_msgs/msg/WrenchStamped", header=w.header(t + 1000, "ft", i), wrench=wr))
+        cam = "camera_optical"
+        for j in range(int(seconds * 30) + 1):
+            t = t0 + j * 33_333_333
+            info = {"header": w.header(t, cam, j), "height": 480, "width": 640,
+                    "distortion_model": "plumb_bob",
+                    ("d" if ros2 else "D"): np.zeros(5), ("k" if ros2 else "K"): CAM_K.ravel(),
+                    ("r" if ros2 else "R"): np.eye(3).ravel(),
+                    ("p" if ros2 else "P"): np.c_[CAM_K, np.zeros(3)].ravel(),
+                    "binning_x": 0, "binning_y": 0,
+                    "roi": w.msg("sensor_msgs/msg/RegionOfInterest", x_offset=0, y_offset=0,
+                                 height=0, width=0, do_rectify=False)}
+            w.write("/camera/camera_info", t, w.msg("sensor_msgs/msg/CameraInfo", **info))
+            w.write("/camera/image_raw", t, w.msg(
+                "sensor_msgs/msg/Image", header=w.header(t, cam, j), height=480, width=640,
+                encoding="mono8", is_bigendian=0, step=640, data=scene.ravel()))
+
+
+@pytest.mark.parametrize("fmt", ["bag", "mcap"])
+def test_tags_from_camera_images_in_a_recording(tmp_path: Path, fmt: str) -> None:
+    from biotac_calib.groundtruth import tag_poses_from_camera
+    from biotac_calib.ingest import read_recording
+
+    path = tmp_path / ("cam.bag" if fmt == "bag" else "cam.mcap")
+    write_camera_recording(path, fmt=fmt)
+    rec = read_recording([path])
+    assert rec.tags == {}  # no detections recorded
+    tags = tag_poses_from_camera([path], camera_info_topic="/camera/camera_info",
+                                 tag_size_m=0.04, family="36h11")
+    assert sorted(tags) == [1, 9] and len(tags[1]) == 31 and tags[1].frame_id == "camera_optical"
+    assert tags[1].t_ns[1] - tags[1].t_ns[0] == 33_333_333
+    for tag, (rot, t) in CAM_POSES.items():
+        np.testing.assert_allclose(tags[tag].translation_m, np.tile(t, (31, 1)), atol=3e-3)
+        err = (Rotation.from_quat(tags[tag].quaternion_xyzw) * rot.inv()).magnitude()
+        assert np.all(err < math.radians(2.0))
+    assert rec.wrench is not None
+    truth = ground_truth(RigStreams(rec.sensor("ff").t_ns, tags, rec.wrench), camera_rig())
+    assert truth.counts["valid"] == 99  # the first tactile stamp precedes the first wrench
+    # both tags' depth errors (~1 mm) move the tip; the contact stays within ~2 mm
+    np.testing.assert_allclose(truth.contact_mm[truth.valid].mean(axis=0), [-5, 0, -7], atol=2.0)
+    v = truth.valid
+    np.testing.assert_allclose(truth.force_magnitude_n[v], 1.0, atol=1e-9)
+    # the probe axis is tilted against the pad normal by the tag's ~18 deg: cos ~ 0.95
+    z_probe = CAM_POSES[9][0].apply([0.0, 0.0, 1.0])
+    np.testing.assert_allclose(truth.normal_force_n[v], -z_probe[2], atol=0.03)
+    with pytest.raises(TopicError, match="no sensor_msgs/CameraInfo on /cam/info"):
+        tag_poses_from_camera([path], camera_info_topic="/cam/info", tag_size_m=0.04)
