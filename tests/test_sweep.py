@@ -320,3 +320,30 @@ def test_cli_with_a_temperature_calibration(sessions: dict[int, Any], tmp_path: 
     assert 0.5 <= data["improved"]["best_n"] <= 1.5  # the thesis: 1.1
     assert not (tmp_path / "out" / "calibration.yaml").exists()
     assert not list((tmp_path / "out").glob("*.png"))
+
+
+def test_cli_detects_tags_in_camera_images(tmp_path: Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    from test_groundtruth import camera_rig, write_camera_recording
+
+    from biotac_calib.groundtruth import rig_to_dict
+
+    bag = tmp_path / "cam.bag"
+    write_camera_recording(bag)
+    rig = tmp_path / "cam.rig.yaml"
+    rig.write_text(yaml.safe_dump(rig_to_dict(camera_rig())))
+    code, _, err = run_cli(["sweep-exponent", str(bag), "-o", str(tmp_path / "x")], capsys)
+    assert code == 1 and "no AprilTag poses in the recording" in err
+    assert not (tmp_path / "x").exists()
+    code, stdout, err = run_cli(["sweep-exponent", str(bag), "--camera-info",
+                                 "/camera/camera_info", "--tag-size", "0.04", "--tag-family",
+                                 "36h11", "--n-min", "1", "--n-max", "2", "--n-step", "1",
+                                 "--no-plots", "-o", str(tmp_path / "out"), "--json"], capsys)
+    assert code == 0, err
+    assert "tags detected in the camera images: id 1 (31 poses), id 9 (31 poses)" in err
+    data = json.loads(stdout)
+    assert data["presses"] == 1 and data["folds"] == 0  # one press: no held-out score
+    assert data["improved"]["heldout_mean_error_mm"] is None
+    # only E17 is pressed: the improved estimate is E17 on the skin, (-2.8, 0, -7), ~2.2 mm
+    # from the true (-5, 0, -7)
+    assert data["improved"]["best_mean_error_mm"] == pytest.approx(2.2, abs=1.5)
