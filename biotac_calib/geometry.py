@@ -87,9 +87,11 @@ def project_to_surface(points_mm: npt.ArrayLike, radius_mm: float = SKIN_RADIUS_
         norm_yz = np.hypot(p[..., 1], p[..., 2])
         scale_s = radius_mm / norm3
         scale_c = radius_mm / norm_yz
-    out[..., 0] = np.where(sphere, x * scale_s, x)
-    out[..., 1] = np.where(sphere, p[..., 1] * scale_s, p[..., 1] * scale_c)
-    out[..., 2] = np.where(sphere, p[..., 2] * scale_s, p[..., 2] * scale_c)
+        out[..., 0] = np.where(sphere, x * scale_s, x)
+        out[..., 1] = np.where(sphere, p[..., 1] * scale_s, p[..., 1] * scale_c)
+        out[..., 2] = np.where(sphere, p[..., 2] * scale_s, p[..., 2] * scale_c)
+    undefined = np.where(sphere, norm3 == 0, norm_yz == 0)
+    out[undefined] = np.nan
     return out
 
 
