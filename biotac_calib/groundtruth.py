@@ -568,6 +568,18 @@ class Truth:
     def __len__(self) -> int:
         return int(self.t_ns.shape[0])
 
+    def presses_csv(self) -> str:
+        """The presses as CSV (times in s from the first tactile sample, fixed precision)."""
+        t0 = int(self.t_ns[0]) if len(self) else 0
+        lines = ["press,start_s,stop_s,samples,valid_samples,peak_force_n,mean_normal_force_n,"
+                 "contact_x_mm,contact_y_mm,contact_z_mm"]
+        for p in self.presses:
+            c = p.mean_contact_mm
+            lines.append(f"{p.index},{(p.start_ns - t0) / 1e9:.3f},{(p.stop_ns - t0) / 1e9:.3f},"
+                         f"{p.samples},{p.valid_samples},{p.peak_force_n:.4f},"
+                         f"{p.mean_normal_force_n:.4f},{c[0]:.3f},{c[1]:.3f},{c[2]:.3f}")
+        return "\n".join(lines) + "\n"
+
     def summary(self) -> dict[str, object]:
         """JSON-ready counts and press list (times in s from the first tactile sample)."""
         t0 = int(self.t_ns[0]) if len(self) else 0

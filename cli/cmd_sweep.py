@@ -79,8 +79,9 @@ def sweep_exponent_cmd(
 ) -> None:
     """Score the contact estimates (eq. 3.8, 3.11) over exponents n against the rig's truth.
 
-    Writes OUTDIR/sweep.csv, the best method and exponent into the calibration
-    (sensors.<id>.contact: method, exponent, radius_mm) and figs. 3.18-3.20.
+    Writes OUTDIR/sweep.csv, OUTDIR/presses.csv (the presses found), the best method and
+    exponent into the calibration (sensors.<id>.contact: method, exponent, radius_mm) and
+    figs. 3.18-3.20.
     """
     import numpy as np
 
@@ -152,6 +153,9 @@ def sweep_exponent_cmd(
     csv_path = output / "sweep.csv"
     atomic_write_text(csv_path, res.csv_text())
     outputs["sweep_csv"] = str(csv_path)
+    presses_path = output / "presses.csv"
+    atomic_write_text(presses_path, run.truth.presses_csv())
+    outputs["presses_csv"] = str(presses_path)
     cal_path = calibration_out or output / "calibration.yaml"
     _write_calibration(cal_path, cal_obj, sensor, res, paths, rec)
     outputs["calibration"] = str(cal_path)

@@ -210,6 +210,11 @@ def test_cli_sweep_writes_csv_calibration_plots_and_json(
     assert data["improved"]["best_mean_error_mm"] < data["original"]["best_mean_error_mm"]
     rows = (out / "sweep.csv").read_text().splitlines()
     assert len(rows) == 1 + 2 * 6
+    presses = (out / "presses.csv").read_text().splitlines()
+    assert len(presses) == 1 + PRESSES and presses[1].startswith("0,")
+    first = s.truth_data["presses"][0]
+    x, y, z = (float(v) for v in presses[1].split(",")[-3:])
+    assert np.linalg.norm(np.subtract([x, y, z], first["contact_mm"])) < 0.5
     for png in ("error_vs_exponent.png", "error_surface.png", "electrode_sum_histograms.png"):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     cal = yaml.safe_load((out / "calibration.yaml").read_text())
@@ -348,3 +353,16 @@ def test_cli_detects_tags_in_camera_images(tmp_path: Path,
     # only E17 is pressed: the improved estimate is E17 on the skin, (-2.8, 0, -7), ~2.2 mm
     # from the true (-5, 0, -7)
     assert data["improved"]["best_mean_error_mm"] == pytest.approx(2.2, abs=1.5)
+
+
+def test_cli_runs_on_the_builtin_sample(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.setenv("BIOTAC_CALIB_CACHE", str(tmp_path / "cache"))
+    monkeypatch.chdir(tmp_path)
+    code, stdout, err = run_cli(["sweep-exponent", "--n-min", "0.5", "--n-max", "2.5",
+                                 "--n-step", "1.0", "--no-plots"], capsys)
+    assert code == 0, err
+    assert "using the built-in probe sample" in err and "probe.rig.yaml" in err
+    out = tmp_path / "reports" / "sweep-exponent"
+    assert (out / "sweep.csv").exists() and (out / "calibration.yaml").exists()
+    assert "improved  best n = " in stdout
