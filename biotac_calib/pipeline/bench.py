@@ -10,11 +10,44 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import numpy.typing as npt
 
 from biotac_calib.ingest.recording import FINGERS, SensorStream
 from biotac_calib.pipeline.config import PipelineConfig
 from biotac_calib.pipeline.filter import ema, ema_reference
 from biotac_calib.pipeline.replay import replay, replay_all
+
+
+def stream_from_arrays(
+    electrodes: npt.ArrayLike,
+    pdc: npt.ArrayLike,
+    tdc: npt.ArrayLike,
+    *,
+    t_ns: npt.ArrayLike | None = None,
+    sensor_id: str = "ff",
+    rate_hz: float = 100.0,
+) -> SensorStream:
+    """A SensorStream from count arrays (rounded to int16; tac and pac zero), for tests/benches.
+
+    Args:
+        electrodes: n x k counts.
+        pdc: n counts.
+        tdc: n counts.
+        t_ns: Sample times (default: ``rate_hz`` from 0).
+        sensor_id: Sensor id.
+        rate_hz: Rate of the default times.
+    """
+    e = np.rint(np.asarray(electrodes, np.float64)).astype(np.int16)
+    n = e.shape[0]
+    t = (np.arange(n, dtype=np.int64) * round(1e9 / rate_hz) if t_ns is None
+         else np.asarray(t_ns, np.int64))
+    z = np.zeros(n, np.int16)
+    return SensorStream(
+        id=sensor_id, topic="/rh/tactile", msgtype="sr_robot_msgs/msg/BiotacAll", t_ns=t.copy(),
+        electrodes=e, pdc=np.rint(np.asarray(pdc, np.float64)).astype(np.int16),
+        tdc=np.rint(np.asarray(tdc, np.float64)).astype(np.int16), tac=z, pac0=z.copy(),
+        pac1=z.copy(), pac_values=np.zeros(0, np.int16), pac_offsets=np.zeros(n + 1, np.int64),
+    )
 
 
 def synthetic_stream(
@@ -32,15 +65,7 @@ def synthetic_stream(
     e = base + np.multiply.outer(tdc, alpha) - np.multiply.outer(press, depth)
     e += rng.normal(0, 1.0, e.shape)
     pdc = 850.0 + 120.0 * press + rng.normal(0, 0.7, n)
-    z = np.zeros(n, np.int16)
-    stream = SensorStream(
-        id=sensor_id, topic="/rh/tactile", msgtype="sr_robot_msgs/msg/BiotacAll",
-        t_ns=(np.arange(n, dtype=np.int64) * int(1e9 / rate_hz)),
-        electrodes=np.round(e).astype(np.int16), pdc=np.round(pdc).astype(np.int16),
-        tdc=np.round(tdc).astype(np.int16), tac=z, pac0=z.copy(), pac1=z.copy(),
-        pac_values=np.zeros(0, np.int16), pac_offsets=np.zeros(n + 1, np.int64),
-    )
-    return stream, alpha
+    return stream_from_arrays(e, pdc, tdc, sensor_id=sensor_id, rate_hz=rate_hz), alpha
 
 
 def bench_pipeline(*, minutes: float = 45.0, repeats: int = 3) -> dict[str, float]:
@@ -67,7 +92,7 @@ def bench_pipeline(*, minutes: float = 45.0, repeats: int = 3) -> dict[str, floa
         results = replay_all(streams, alphas=alphas, config=config, workers=2)
         threaded = min(threaded, time.perf_counter() - t0)
     first = results[FINGERS[0]]
-    x = np.column_stack([first.temp_electrodes, first.raw_electrodes[:, :0],
+    x = np.column_stack([first.temp_electrodes,
                          np.asarray(streams[FINGERS[0]].pdc, np.float64),
                          np.asarray(streams[FINGERS[0]].tdc, np.float64)])
     diff = float(np.max(np.abs(ema(x, config.ema_alpha) - ema_reference(x, config.ema_alpha))))

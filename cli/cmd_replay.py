@@ -1,0 +1,188 @@
+"""``biotac-calib replay``: the preprocessing pipeline of thesis fig. 3.6, offline."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
+
+import typer
+
+from biotac_calib_cli._app import MsgDirOpt, RecordingArg, TactileTopicOpt, TimeSourceOpt, app, info, read
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from biotac_calib.pipeline.replay import ReplayResult
+
+STAGES = ("raw", "temperature", "filtered", "normalized", "calibrated")
+DEFAULT_OUTPUT = Path("reports") / "replay.parquet"
+
+
+def _table(results: dict[str, ReplayResult], stages: list[str], t0_ns: int) -> pd.DataFrame:
+    """One row per sensor sample: sensor, times, state, and the chosen stages' channels."""
+    import numpy as np
+    import pandas as pd
+
+    frames = []
+    for sid, r in results.items():
+        k = r.raw_electrodes.shape[1]
+        cols: dict[str, Any] = {
+            "sensor": np.full(len(r), sid, dtype=object),
+            "t_ns": r.t_ns,
+            "t_s": (r.t_ns - t0_ns) / 1e9,
+            "contact": r.contact,
+            "offset_reset": np.isin(np.arange(len(r)), r.offset_reset_indices),
+        }
+        blocks: dict[str, tuple[Any, Any, Any]] = {
+            "raw": (r.raw_electrodes, r.raw_pdc, r.raw_tdc),
+            "temperature": (r.temp_electrodes, None, None),
+            "filtered": (r.filtered_electrodes, r.filtered_pdc, r.filtered_tdc),
+            "normalized": (r.normalized_electrodes, r.normalized_pdc, None),
+            "calibrated": (r.calibrated_electrodes, r.calibrated_pdc, None),
+        }
+        for stage in stages:
+            e, p, t = blocks[stage]
+            for i in range(k):
+                cols[f"{stage}_e{i + 1}"] = np.asarray(e[:, i])
+            if p is not None:
+                cols[f"{stage}_pdc"] = np.asarray(p)
+            if t is not None:
+                cols[f"{stage}_tdc"] = np.asarray(t)
+        frames.append(pd.DataFrame(cols))
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+def _summary(results: dict[str, ReplayResult], t0_ns: int) -> dict[str, Any]:
+    import numpy as np
+
+    from biotac_calib.pipeline.replay import contact_intervals
+
+    sensors: dict[str, Any] = {}
+    for sid, r in results.items():
+        t = (r.t_ns - t0_ns) / 1e9
+        iv = contact_intervals(r)
+        idle = r.normalized_pdc[~r.contact]
+        sensors[sid] = {
+            "contacts_s": [[round(float(t[a]), 6), round(float(t[b - 1]), 6)] for a, b in iv],
+            "offset_resets": int(r.offset_reset_indices.size),
+            "idle_pdc_median": round(float(np.median(idle)), 6) if idle.size else None,
+        }
+    return {"sensors": sensors}
+
+
+@app.command("replay")
+def replay_cmd(
+    recordings: RecordingArg = None,
+    calibration: Annotated[Path | None, typer.Option(
+        "--calibration", help="Calibration file with temperature alphas (without: the "
+                              "temperature stage passes the data through).")] = None,
+    output: Annotated[Path, typer.Option(
+        "-o", "--output", help="Output table, .parquet or .csv.")] = DEFAULT_OUTPUT,
+    stage: Annotated[list[str] | None, typer.Option(
+        "--stage", help=f"Stage(s) to write: {', '.join(STAGES)} (default all).")] = None,
+    plot: Annotated[Path | None, typer.Option(
+        "--plot", help="Folder for replay_<sensor>.png (raw vs. filtered and normalized, "
+                       "contacts shaded).")] = None,
+    json_out: Annotated[bool, typer.Option(
+        "--json", help="Print contacts, offset resets and idle pdc per sensor as JSON.")] = False,
+    sensor: Annotated[list[str] | None, typer.Option(
+        "--sensor", help="Only these sensor ids (default all).")] = None,
+    ema_alpha: Annotated[float, typer.Option("--ema-alpha", help="EMA weight (eq. 3.7).")] = 0.5,
+    skip: Annotated[int, typer.Option("--skip", help="Samples between history pushes.")] = 25,
+    history: Annotated[int, typer.Option("--history", help="pdc values in the history.")] = 5,
+    pdc_threshold: Annotated[float, typer.Option(
+        "--pdc-threshold", help="History mean must be below this (counts).")] = 5.0,
+    electrode_threshold: Annotated[float, typer.Option(
+        "--electrode-threshold", help="Tared electrode range must be below this (counts).")] = 15.0,
+    reset_at: Annotated[list[float] | None, typer.Option(
+        "--reset-at", help="Manual offset reset at this time (s from the recording start); "
+                           "repeatable.")] = None,
+    msg_dir: MsgDirOpt = None,
+    time_source: TimeSourceOpt = "header",
+    tactile_topic: TactileTopicOpt = None,
+) -> None:
+    """Replay temperature subtraction, EMA filter, normalization and calibration stage.
+
+    Writes every chosen stage per sensor sample to OUT (.parquet or .csv), with the
+    normalization state (contact) and the offset resets.
+    """
+    from biotac_calib.errors import UsageError
+    from biotac_calib.pipeline import PipelineConfig, replay_all
+
+    suffix = output.suffix.lower()
+    if suffix not in (".parquet", ".csv"):
+        raise UsageError(f"-o {output}: the output must end in .parquet or .csv")
+    stages = list(dict.fromkeys(stage or STAGES))
+    bad = [s for s in stages if s not in STAGES]
+    if bad:
+        raise UsageError(f"unknown --stage {', '.join(bad)}; choose from {', '.join(STAGES)}")
+    config = PipelineConfig(ema_alpha=ema_alpha, skip=skip, history=history,
+                            pdc_threshold=pdc_threshold, electrode_threshold=electrode_threshold)
+    cal = None
+    if calibration is not None:
+        from biotac_calib.calibration import load_calibration
+
+        cal = load_calibration(calibration)
+
+    rec = read(recordings, msg_dir=msg_dir, time_source=time_source,
+               tactile_topic=tactile_topic, default="coldstart")
+    ids = list(sensor) if sensor else list(rec.sensors)
+    streams = {sid: rec.sensor(sid) for sid in ids}
+    if not streams:
+        raise UsageError("the recording has no plugged-in BioTac sensor to replay")
+    t0 = int(rec.start_ns)
+    if reset_at:
+        config = PipelineConfig(
+            ema_alpha=ema_alpha, skip=skip, history=history, pdc_threshold=pdc_threshold,
+            electrode_threshold=electrode_threshold,
+            manual_resets_ns=tuple(t0 + round(s * 1e9) for s in reset_at),
+        )
+    alphas: dict[str, Any] = {}
+    if cal is not None:
+        from biotac_calib.calibration import alphas_for_sensors
+
+        alphas = alphas_for_sensors(cal, ids, source=str(calibration))
+        missing = [sid for sid, a in alphas.items() if a is None]
+        if missing:
+            info(f"no temperature alpha for {', '.join(missing)} in {calibration}: their "
+                 "temperature stage passes the data through")
+        for sid, a in alphas.items():
+            if a is not None and a.shape[0] != streams[sid].n_electrodes:
+                from biotac_calib.errors import CalibrationFileError
+
+                raise CalibrationFileError(
+                    f"{calibration}: sensor {sid} has {a.shape[0]} alphas but the recording "
+                    f"has {streams[sid].n_electrodes} electrodes; fit this sensor again"
+                )
+    else:
+        info("no --calibration: the temperature stage passes the data through "
+             "(run fit-temperature for the alphas)")
+    results = replay_all(streams, alphas=alphas, config=config)
+
+    # ---- outputs (nothing is written before this point)
+    from biotac_calib.files import atomic_path
+
+    table = _table(results, stages, t0)
+    with atomic_path(output) as tmp:
+        if suffix == ".csv":
+            table.to_csv(tmp, index=False, float_format="%.9g")
+        else:
+            table.to_parquet(tmp, index=False)
+    written = [str(output)]
+    if plot is not None:
+        from biotac_calib.plots.pipeline import plot_replays
+
+        written += [str(p) for p in plot_replays(results, plot, t0_ns=t0)]
+    summary = _summary(results, t0)
+    if json_out:
+        print(json.dumps(summary, indent=2, sort_keys=True))
+        info(f"wrote: {', '.join(written)}")
+        return
+    for sid, s in summary["sensors"].items():
+        med = s["idle_pdc_median"]
+        print(f"{sid}: {len(s['contacts_s'])} contact(s), {s['offset_resets']} offset reset(s), "
+              f"idle pdc median {'n/a' if med is None else f'{med:.2f}'} counts")
+        for a, b in s["contacts_s"]:
+            print(f"    contact {a:9.3f} s .. {b:9.3f} s")
+    print(f"wrote: {', '.join(written)}")

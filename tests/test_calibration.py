@@ -1,0 +1,166 @@
+"""The calibration file: format biotac-calib/1, merging, provenance, the lab export."""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from biotac_calib import __version__
+from biotac_calib.calibration import (
+    FORMAT,
+    Calibration,
+    alpha_for,
+    alphas_for_sensors,
+    export_lab_temperature,
+    input_record,
+    load_calibration,
+    make_provenance,
+    save_calibration,
+)
+from biotac_calib.errors import CalibrationFileError
+
+ALPHA = np.arange(19) / 3.0  # 0, 0.333..., 0.666..., 1, ...
+
+
+def _prov() -> dict[str, object]:
+    return {"tool": "biotac-calib", "command_line": ["test"], "inputs": [], "utc": "fixed"}
+
+
+def test_round_trip_with_fixed_precision_and_sorted_keys(tmp_path: Path) -> None:
+    cal = Calibration().with_section("ff", "temperature", {"alpha": ALPHA})
+    path = tmp_path / "calibration.yaml"
+    save_calibration(cal, path, provenance=_prov())
+    text = path.read_text()
+    assert "0.333333333," in text and "5.66666667," in text  # 9 significant digits
+    data = yaml.safe_load(text)
+    assert data["format"] == FORMAT
+    assert list(data) == sorted(data)
+    back = load_calibration(path)
+    np.testing.assert_allclose(alpha_for(back, "ff"), ALPHA, rtol=1e-8)
+    assert alpha_for(back, "mf") is None
+    assert back.provenance["sections"] == ["ff.temperature"]
+    # same calibration and provenance, same bytes
+    other = tmp_path / "again.yaml"
+    save_calibration(cal, other, provenance=_prov())
+    assert other.read_bytes() == path.read_bytes()
+
+
+def test_save_keeps_existing_sections_and_history(tmp_path: Path) -> None:
+    path = tmp_path / "calibration.yaml"
+    save_calibration(Calibration().with_section("ff", "temperature", {"alpha": ALPHA}), path,
+                     provenance={**_prov(), "command_line": ["first"]})
+    contact = {"method": "improved", "exponent": 1.1, "radius_mm": 7.0}
+    save_calibration(Calibration().with_section("ff", "contact", contact), path,
+                     provenance={**_prov(), "command_line": ["second"]})
+    cal = load_calibration(path)
+    assert cal.sensors["ff"]["contact"] == contact
+    np.testing.assert_allclose(alpha_for(cal, "ff"), ALPHA, rtol=1e-8)
+    assert cal.provenance["command_line"] == ["second"]
+    assert cal.provenance["sections"] == ["ff.contact"]
+    assert [h["command_line"] for h in cal.provenance["history"]] == [["first"]]
+    # replacing a section is reported as a change, an identical one is not
+    save_calibration(cal.with_section("ff", "temperature", {"alpha": ALPHA * 2}), path,
+                     provenance=_prov())
+    assert load_calibration(path).provenance["sections"] == ["ff.temperature"]
+
+
+def test_with_section_is_a_copy_and_checks_known_sections() -> None:
+    a = Calibration()
+    b = a.with_section("th", "contact", {"exponent": np.float64(2.4)})
+    assert a.sensors == {} and b.sensors == {"th": {"contact": {"exponent": 2.4}}}
+    with pytest.raises(CalibrationFileError, match="19"):
+        a.with_section("ff", "temperature", {"alpha": [0.1] * 5})
+    with pytest.raises(CalibrationFileError, match="alpha"):
+        a.with_section("ff", "temperature", [0.1] * 19)
+
+
+@pytest.mark.parametrize(("text", "match"), [
+    ("format: biotac-calib/1\nsensors: [1, 2\n", "not valid YAML"),
+    ("- a\n- b\n", "no mapping"),
+    ("format: biotac-calib/9\nsensors: {}\n", "format 'biotac-calib/9'"),
+    ("sensors: {}\n", "no format key"),
+    ("temperature_calibration: [[0.0]]\n", "no format key"),
+    ("format: biotac-calib/1\nsensors: {ff: {temperature: {alpha: [1, 2]}}}\n", "2 values"),
+    ("format: biotac-calib/1\nsensors: {ff: {temperature: {alpha: [a, b]}}}\n", "numbers"),
+    ("format: biotac-calib/1\nsensors: {ff: 3}\n", "mapping of sections"),
+    ("format: biotac-calib/1\nsensors: [ff]\n", "mapping of sensor ids"),
+])
+def test_bad_files_give_one_line_errors(tmp_path: Path, text: str, match: str) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(CalibrationFileError, match=match) as info:
+        load_calibration(path)
+    assert "\n" not in str(info.value)
+
+
+def test_missing_file_and_no_overwrite_of_a_foreign_file(tmp_path: Path) -> None:
+    with pytest.raises(CalibrationFileError, match="does not exist"):
+        load_calibration(tmp_path / "nope.yaml")
+    foreign = tmp_path / "calibration.yaml"
+    foreign.write_text("temperature_calibration: [[0.0]]\n")
+    with pytest.raises(CalibrationFileError):
+        save_calibration(Calibration().with_section("ff", "temperature", {"alpha": ALPHA}),
+                         foreign, provenance=_prov())
+    assert foreign.read_text() == "temperature_calibration: [[0.0]]\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["calibration.yaml"]
+
+
+def test_provenance_hashes_files_and_bag_folders(tmp_path: Path) -> None:
+    f = tmp_path / "a.bag"
+    f.write_bytes(b"hello")
+    folder = tmp_path / "bag2"
+    (folder / "sub").mkdir(parents=True)
+    (folder / "metadata.yaml").write_bytes(b"meta")
+    (folder / "sub" / "x.mcap").write_bytes(b"data!")
+    prov = make_provenance(command_line=["biotac-calib", "fit-temperature", "a.bag"],
+                           inputs=[f, folder], time_window_ns=(5, 9))
+    assert prov["tool"] == "biotac-calib" and prov["version"] == __version__
+    assert prov["command_line"] == ["biotac-calib", "fit-temperature", "a.bag"]
+    assert prov["time_window_ns"] == [5, 9]
+    assert prov["utc"].endswith("Z") and len(prov["utc"]) == 20
+    first, second = prov["inputs"]
+    assert first == {"name": "a.bag", "size": 5, "sha256": hashlib.sha256(b"hello").hexdigest()}
+    h = hashlib.sha256()
+    h.update(f"metadata.yaml\0{hashlib.sha256(b'meta').hexdigest()}\n".encode())
+    h.update(f"sub/x.mcap\0{hashlib.sha256(b'data!').hexdigest()}\n".encode())
+    assert second == {"name": "bag2", "size": 9, "sha256": h.hexdigest(), "folder": True}
+    with pytest.raises(CalibrationFileError, match="does not exist"):
+        input_record(tmp_path / "missing.bag")
+
+
+def test_alphas_for_a_recording_of_other_sensors_is_refused() -> None:
+    cal = Calibration().with_section("ff", "temperature", {"alpha": ALPHA})
+    got = alphas_for_sensors(cal, ["ff", "mf"])
+    assert got["mf"] is None
+    np.testing.assert_allclose(got["ff"], ALPHA)
+    with pytest.raises(CalibrationFileError, match="sensors ff, but the recording has bt1, bt2"):
+        alphas_for_sensors(cal, ["bt1", "bt2"])
+
+
+def test_lab_export_rows_in_finger_order_with_zeros_for_missing(tmp_path: Path) -> None:
+    cal = (Calibration()
+           .with_section("th", "temperature", {"alpha": ALPHA})
+           .with_section("ff", "temperature", {"alpha": ALPHA + 1})
+           .with_section("bt1", "temperature", {"alpha": ALPHA + 2}))
+    path, zeros = export_lab_temperature(cal, tmp_path / "lab")
+    assert path == tmp_path / "lab" / "temperature_calibration.yaml"
+    assert zeros == ["mf", "rf", "lf"]
+    text = path.read_text()
+    assert "# no fit for mf, rf, lf: rows of zeros" in text
+    rows = np.asarray(yaml.safe_load(text)["temperature_calibration"])
+    assert rows.shape == (5, 19)
+    np.testing.assert_allclose(rows[0], ALPHA + 1, rtol=1e-8)
+    np.testing.assert_allclose(rows[4], ALPHA, rtol=1e-8)
+    assert np.all(rows[1:4] == 0)
+    # a left hand by prefix; a file without any finger is refused
+    left = Calibration().with_section("lh_mf", "temperature", {"alpha": ALPHA})
+    _, zeros = export_lab_temperature(left, tmp_path / "left", prefix="lh_")
+    assert zeros == ["ff", "rf", "lf", "th"]
+    with pytest.raises(CalibrationFileError, match="Shadow hand"):
+        export_lab_temperature(Calibration().with_section("bt1", "temperature",
+                                                          {"alpha": ALPHA}), tmp_path / "x")
+    assert not (tmp_path / "x").exists()
