@@ -951,45 +951,6 @@ def tag_poses_from_images(
     }
 
 
-IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
-CAMERA_INFO = "sensor_msgs/msg/CameraInfo"
-
-
-def decode_image(msg: Any, msgtype: str) -> npt.NDArray[np.uint8]:
-    """A ``sensor_msgs/Image`` (mono8/16, bgr8, rgb8, bgra8, rgba8) or ``CompressedImage`` as grey.
-
-    Raises:
-        RecordingError: An encoding this tool cannot read.
-    """
-    import cv2
-
-    data = np.asarray(msg.data, dtype=np.uint8)
-    if msgtype.endswith("CompressedImage"):
-        img = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE)
-        if img is None:
-            raise RecordingError(f"a CompressedImage ({msg.format}) cannot be decoded")
-        return np.asarray(img, dtype=np.uint8)
-    enc = str(msg.encoding).lower()
-    h, w, step = int(msg.height), int(msg.width), int(msg.step)
-    channels = {"mono8": 1, "8uc1": 1, "bgr8": 3, "rgb8": 3, "8uc3": 3, "bgra8": 4, "rgba8": 4,
-                "mono16": 2, "16uc1": 2}
-    if enc not in channels:
-        raise RecordingError(f"image encoding {msg.encoding!r} is not supported (mono8, mono16, "
-                             "bgr8, rgb8, bgra8, rgba8); record rectified mono or colour images")
-    rows = data[: h * step].reshape(h, step)
-    if channels[enc] == 2:
-        big = bool(getattr(msg, "is_bigendian", 0))
-        px = rows[:, : 2 * w].copy().view(">u2" if big else "<u2").reshape(h, w)
-        return np.asarray((px >> 8).astype(np.uint8))
-    px = rows[:, : channels[enc] * w].reshape(h, w, channels[enc]) if channels[enc] > 1 \
-        else rows[:, :w]
-    if channels[enc] == 1:
-        return np.ascontiguousarray(px)
-    code = {"bgr8": cv2.COLOR_BGR2GRAY, "8uc3": cv2.COLOR_BGR2GRAY, "rgb8": cv2.COLOR_RGB2GRAY,
-            "bgra8": cv2.COLOR_BGRA2GRAY, "rgba8": cv2.COLOR_RGBA2GRAY}[enc]
-    return np.asarray(cv2.cvtColor(np.ascontiguousarray(px), code), dtype=np.uint8)
-
-
 def tag_poses_from_camera(
     paths: Sequence[Path | str],
     *,
@@ -1002,66 +963,26 @@ def tag_poses_from_camera(
 ) -> dict[int, TagPoses]:
     """Detect the tags in a recording's camera images (no detections recorded).
 
-    The intrinsics come from the first ``sensor_msgs/CameraInfo`` on ``camera_info_topic``
-    (``K``/``k``, ``D``/``d``); the images from ``image_topic`` (default: the image topic beside
-    the camera info, ``.../image_raw`` or ``.../image_rect``, else the only image topic). Reading
-    goes through the ingest layer's ``Source``.
+    The frames and intrinsics come from ``biotac_calib.ingest.images.read_camera`` (one frame
+    in memory at a time); each frame goes through ``detect_tags``.
 
     Raises:
         TopicError: The camera info or image topic is missing.
     """
-    from biotac_calib.ingest.containers import Source
+    from biotac_calib.ingest.images import read_camera
 
-    with Source([Path(p) for p in paths], msg_dirs=msg_dirs) as src:
-        topics = {t.name: t for t in src.topics()}
-        ci = topics.get(camera_info_topic)
-        if ci is None or ci.msgtype != CAMERA_INFO or ci.count == 0:
-            have = ", ".join(n for n, t in topics.items() if t.msgtype == CAMERA_INFO) or "none"
-            raise TopicError(f"no sensor_msgs/CameraInfo on {camera_info_topic} (camera info "
-                             f"topics: {have}); pick one with --camera-info")
-        images = [t for t in topics.values() if t.msgtype in IMAGE_TYPES and t.count]
-        if image_topic is not None:
-            chosen = [t for t in images if t.name == image_topic]
-        else:
-            ns = camera_info_topic.rsplit("/", 1)[0]
-            near = [t for t in images if t.name.rsplit("/", 1)[0] == ns]
-            chosen = near if len(near) >= 1 else images
-            chosen = sorted(chosen, key=lambda t: ("rect" not in t.name, t.name))[:1]
-        if not chosen:
-            have = ", ".join(t.name for t in images) or "none"
-            raise TopicError(f"no camera image topic {image_topic or ''} (image topics: {have}); "
-                             "pick one with --image-topic")
-        img_info = chosen[0]
-        src.require_definition(ci.name, ci.msgtype)
-        src.require_definition(img_info.name, img_info.msgtype)
-        cb = src.raw(ci.name)
-        cam = src.deserialize(cb.data[cb.starts[0] : cb.starts[0] + cb.lengths[0]].tobytes(),
-                              ci.msgtype)
-        K = np.asarray(getattr(cam, "k", getattr(cam, "K", None)), dtype=np.float64).reshape(3, 3)
-        D = np.asarray(getattr(cam, "d", getattr(cam, "D", [])), dtype=np.float64)
-        batch = src.raw(img_info.name)
-        stamps: list[int] = []
-
-        def frames() -> Iterable[npt.NDArray[np.uint8]]:
-            for k in range(len(batch)):
-                raw = batch.data[batch.starts[k] : batch.starts[k] + batch.lengths[k]].tobytes()
-                msg = src.deserialize(raw, img_info.msgtype)
-                st = msg.header.stamp
-                t = int(st.sec) * 1_000_000_000 + int(st.nanosec)
-                stamps.append(int(batch.log_ns[k]) if time_source == "log" or t == 0 else t)
-                yield decode_image(msg, img_info.msgtype)
-
-        frame_id = ""
-        rows: dict[int, list[tuple[int, FloatArray, FloatArray]]] = {}
-        for img in frames():
-            for tag, trans, quat in detect_tags(img, camera_matrix=K, dist_coeffs=D,
-                                                tag_size_m=tag_size_m, family=family):
-                rows.setdefault(tag, []).append((stamps[-1], trans, quat))
-        frame_id = str(getattr(getattr(cam, "header", None), "frame_id", "")) or "camera"
+    camera, frames = read_camera(paths, camera_info_topic=camera_info_topic, image_topic=image_topic,
+                                 time_source=time_source, msg_dirs=msg_dirs)
+    rows: dict[int, list[tuple[int, FloatArray, FloatArray]]] = {}
+    for t_ns, img in frames:
+        for tag, trans, quat in detect_tags(img, camera_matrix=camera.camera_matrix,
+                                            dist_coeffs=camera.dist_coeffs, tag_size_m=tag_size_m,
+                                            family=family):
+            rows.setdefault(tag, []).append((t_ns, trans, quat))
     out: dict[int, TagPoses] = {}
     for tag, rs in sorted(rows.items()):
         rs.sort(key=lambda r: r[0])
-        out[tag] = TagPoses(tag_id=tag, frame_id=frame_id,
+        out[tag] = TagPoses(tag_id=tag, frame_id=camera.frame_id,
                             t_ns=np.array([r[0] for r in rs], dtype=np.int64),
                             translation_m=np.array([r[1] for r in rs]).reshape(-1, 3),
                             quaternion_xyzw=np.array([r[2] for r in rs]).reshape(-1, 4))

@@ -305,7 +305,7 @@ def test_tag_poses_from_tf(tmp_path: Path, fmt: str) -> None:
         for i in range(6):
             t = T0 + i * 33_000_000
             tfs = []
-            for child, x in (("tag_9", 0.1 * i), ("base_link", 5.0), ("tag_1", -0.2)):
+            for child, x in (("tag36h11:9", 0.1 * i), ("base_link", 5.0), ("tag_1", -0.2)):
                 tr = w.msg("geometry_msgs/msg/Transform",
                            translation=w.msg("geometry_msgs/msg/Vector3", x=x, y=0.0, z=0.5),
                            rotation=w.msg("geometry_msgs/msg/Quaternion", x=0.0, y=0.0, z=0.0, w=1.0))

@@ -32,7 +32,7 @@ TIME_SOURCES = ("header", "log")
 UNPLUGGED_PDC = -9784
 UNPLUGGED_TAC = 32518
 
-_TAG_FRAME = re.compile(r"tag[_-]?(\d+)$")
+_TAG_FRAME = re.compile(r"tag(?:\d+h\d+)?[_:\-]?(\d+)$")  # tag_1, tag36h11:9, tag16h5_3
 
 
 def _topic_list(topics: Sequence[TopicInfo]) -> str:
