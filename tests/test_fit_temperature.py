@@ -1,0 +1,330 @@
+"""Temperature coefficients (eq. 3.6) from cold starts, and the fit-temperature / replay commands."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from conftest import PENN, needs_penn
+
+from biotac_calib.calibration import Calibration, alpha_for, load_calibration, save_calibration
+from biotac_calib.errors import FitError
+from biotac_calib.fit.temperature import fit_temperature, idle_mask
+from biotac_calib.ingest.recording import FINGERS
+from biotac_calib.ingest.writers import RecordingWriter
+from biotac_calib.pipeline.bench import stream_from_arrays
+from biotac_calib_cli.app import main
+
+T0 = 1_600_000_000_000_000_000
+
+
+def cold_start(n: int = 30_000, *, seed: int = 0, presses: bool = True, tdc_span: float = 400.0,
+               sensor_id: str = "ff", offset: float = 0.0):  # type: ignore[no-untyped-def]
+    """A warm-up built by hand: e = base + alpha * tdc + noise, presses every 40 s."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / 100.0
+    tdc_true = 1180.0 + tdc_span * (1.0 - np.exp(-t / 200.0))
+    alpha = rng.uniform(0.05, 0.6, 19)
+    base = rng.uniform(2300, 2900, 19) + offset
+    e = base + np.multiply.outer(tdc_true, alpha) + rng.normal(0, 0.6, (n, 19))
+    pdc = 1500.0 + 0.01 * tdc_true + rng.normal(0, 0.45, n)
+    if presses:
+        on = (t % 40.0 > 25.0) & (t % 40.0 < 28.0)
+        e[on] -= rng.uniform(50, 250, 19)
+        pdc[on] += 120.0
+    tdc = tdc_true + rng.normal(0, 0.5, n)
+    return stream_from_arrays(e, pdc, tdc, sensor_id=sensor_id), alpha
+
+
+def test_alpha_recovered_from_a_hand_made_cold_start_with_presses() -> None:
+    s, alpha = cold_start()
+    fit = fit_temperature([s])
+    f = fit.sensors["ff"]
+    np.testing.assert_allclose(f.alpha, alpha, atol=0.005)
+    # the presses (3 s every 40 s) and a guard around them are not idle
+    assert 0.75 * len(s) < f.n_idle < 0.93 * len(s)
+    assert not f.idle_masks[0][2500:2800].any()
+    # residual: electrode noise 0.6 counts and rounding (1/12 count^2) and tdc noise * alpha
+    expected = np.sqrt(0.6**2 + 1 / 12 + (0.5 * alpha) ** 2)
+    np.testing.assert_allclose(f.residual_counts, expected, rtol=0.1)
+    # R^2: the share of the idle variance that tdc explains, alpha^2 var(tdc) over the total
+    tdc = s.tdc[f.idle_masks[0]].astype(float)
+    signal = alpha**2 * tdc.var()
+    np.testing.assert_allclose(f.r2, signal / (signal + expected**2), atol=0.005)
+    # 400 * (1 - exp(-300 / 200)) = 311 counts of warm-up in 5 minutes
+    assert 305 < f.tdc_range_counts < 320
+    assert np.all(f.drift_before_counts > 0.9 * alpha * 311) and np.all(f.drift_after_counts < 1)
+    assert fit.time_window_ns == (int(s.t_ns[0]), int(s.t_ns[-1]))
+
+
+def test_streams_of_one_sensor_are_fitted_together_with_their_own_intercepts() -> None:
+    a, alpha = cold_start(12_000, seed=1, presses=False, tdc_span=200)
+    b, _ = cold_start(12_000, seed=1, presses=False, tdc_span=200, offset=-180.0)
+    fit = fit_temperature([a, b])
+    np.testing.assert_allclose(fit.sensors["ff"].alpha, alpha, atol=0.01)
+    assert fit.sensors["ff"].n_samples == 24_000 and len(fit.sensors["ff"].idle_masks) == 2
+    # one stream with a different electrode count is refused
+    c = stream_from_arrays(np.zeros((10, 24)), np.zeros(10), np.arange(10))
+    with pytest.raises(FitError, match="electrode count"):
+        fit_temperature([a, c])
+
+
+def test_idle_mask_guards_contacts() -> None:
+    s, _ = cold_start(6000, presses=True)
+    m = idle_mask(s)
+    # press 25..28 s: samples 2500..2800 and 125 samples on both sides are not idle
+    assert not m[2400:2900].any()
+    assert m[:2300].all() and m[3100:].all()
+    assert idle_mask(s, guard_samples=0)[2350:2450].all()
+
+
+def test_single_sample_constant_tdc_small_range_no_idle_are_refused() -> None:
+    one = stream_from_arrays(np.full((1, 19), 3000), [900], [1500])
+    with pytest.raises(FitError, match="only 1 sample"):
+        fit_temperature([one])
+    n = 3000
+    flat = stream_from_arrays(np.full((n, 19), 3000), np.full(n, 900), np.full(n, 1500))
+    with pytest.raises(FitError, match=r"tdc is constant \(1500 counts\)"):
+        fit_temperature([flat])
+    ramp_tdc = np.linspace(1500, 1520, n)
+    small = stream_from_arrays(3000 + np.multiply.outer(ramp_tdc, np.full(19, 0.3)),
+                               np.full(n, 900), ramp_tdc)
+    with pytest.raises(FitError, match="only 20 counts"):
+        fit_temperature([small])
+    assert fit_temperature([small], min_tdc_range=10).sensors["ff"].tdc_range_counts >= 10
+    ramp = stream_from_arrays(np.full((n, 19), 3000), 900 + np.arange(n), 1200 + np.arange(n) / 10)
+    with pytest.raises(FitError, match="no idle samples"):
+        fit_temperature([ramp])
+    with pytest.raises(FitError, match="no sensor mf"):
+        fit_temperature([small], sensors=["mf"])
+    with pytest.raises(FitError, match="no BioTac sensor"):
+        fit_temperature([])
+
+
+# ----------------------------------------------------------------- recordings and the CLI
+
+
+def write_hand(path: Path, electrodes: np.ndarray, pdc: np.ndarray, tdc: np.ndarray, *,
+               fmt: str = "bag") -> None:
+    """A BiotacAll recording whose five fingers all carry the given counts."""
+    n = electrodes.shape[0]
+    with RecordingWriter(path, fmt=fmt) as w:
+        w.add_topic("/rh/tactile", "sr_robot_msgs/msg/BiotacAll")
+        for i in range(n):
+            tactiles = [w.msg("sr_robot_msgs/msg/Biotac", pac0=0, pac1=0,
+                              pac=np.zeros(2, np.int16), pdc=int(pdc[i]), tac=2000,
+                              tdc=int(tdc[i]), electrodes=electrodes[i].astype(np.int16))
+                        for _ in FINGERS]
+            t = T0 + i * 10_000_000
+            w.write("/rh/tactile", t, w.msg("sr_robot_msgs/msg/BiotacAll",
+                                            header=w.header(t, "rh_palm", i), tactiles=tactiles))
+
+
+def run(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    code = main(args)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_one_line_error(err: str) -> None:
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1, err
+    assert lines[0].startswith("error: ") and "Traceback" not in err
+
+
+@pytest.mark.parametrize("fmt", ["bag", "mcap"])
+def test_fit_temperature_on_synth_coldstart_matches_the_truth(
+    tmp_path: Path, fmt: str, capsys: pytest.CaptureFixture[str],
+) -> None:
+    rec = tmp_path / f"cold.{fmt}"
+    code, _, err = run(["synth", "coldstart", "-o", str(rec), "--minutes", "3", "--seed", "5"],
+                       capsys)
+    assert code == 0, err
+    truth = yaml.safe_load((tmp_path / "cold.truth.yaml").read_text())
+    out = tmp_path / "calibration.yaml"
+    lab = tmp_path / "lab"
+    code, stdout, err = run(["fit-temperature", str(rec), "-o", str(out), "--json",
+                             "--export-lab", str(lab)], capsys)
+    assert code == 0, err
+    data = json.loads(stdout)
+    assert sorted(data["sensors"]) == sorted(FINGERS)
+    cal = load_calibration(out)
+    rows = np.asarray(yaml.safe_load((lab / "temperature_calibration.yaml").read_text())
+                      ["temperature_calibration"])
+    for k, sid in enumerate(FINGERS):
+        true_alpha = np.asarray(truth["sensors"][sid]["alpha"])
+        np.testing.assert_allclose(data["sensors"][sid]["alpha"], true_alpha, atol=0.01)
+        np.testing.assert_allclose(alpha_for(cal, sid), data["sensors"][sid]["alpha"], rtol=1e-8)
+        np.testing.assert_allclose(rows[k], true_alpha, atol=0.01)
+        assert len(data["sensors"][sid]["residual_counts"]) == 19
+        assert max(data["sensors"][sid]["residual_counts"]) < 1.5
+    prov = cal.provenance
+    assert prov["inputs"][0]["name"] == rec.name and prov["inputs"][0]["size"] == rec.stat().st_size
+    assert prov["command_line"][0] == "biotac-calib"
+    assert prov["time_window_ns"][1] > prov["time_window_ns"][0]
+
+
+def test_fit_temperature_keeps_other_sections_and_plots(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str],
+) -> None:
+    s, alpha = cold_start(6000, presses=False)
+    rec = tmp_path / "hand.bag"
+    write_hand(rec, s.electrodes, s.pdc, s.tdc)
+    out = tmp_path / "calibration.yaml"
+    contact = {"method": "improved", "exponent": 1.1, "radius_mm": 7.0}
+    save_calibration(Calibration().with_section("ff", "contact", contact), out,
+                     provenance={"command_line": ["sweep"]})
+    code, stdout, err = run(["fit-temperature", str(rec), "-o", str(out), "--sensor", "ff",
+                             "--sensor", "th", "--plot", str(tmp_path / "plots")], capsys)
+    assert code == 0, err
+    assert stdout.startswith("ff: alpha ") and "\nth: alpha " in stdout
+    cal = load_calibration(out)
+    assert cal.sensors["ff"]["contact"] == contact
+    np.testing.assert_allclose(alpha_for(cal, "ff"), alpha, atol=0.01)
+    assert alpha_for(cal, "mf") is None
+    assert cal.provenance["history"][0]["command_line"] == ["sweep"]
+    assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == [
+        "alpha_layout.png", "compensation_ff.png", "compensation_th.png"]
+
+
+@pytest.mark.parametrize(("case", "match"), [
+    ("single", "only 1 sample"),
+    ("constant", "tdc is constant"),
+    ("no_idle", "no idle samples"),
+])
+def test_fit_temperature_bad_recordings_exit_1_without_output(
+    tmp_path: Path, case: str, match: str, capsys: pytest.CaptureFixture[str],
+) -> None:
+    n = 1 if case == "single" else 400
+    e = np.full((n, 19), 3000)
+    pdc = np.full(n, 900) if case != "no_idle" else 900 + 10 * np.arange(n)
+    tdc = np.full(n, 1500) if case != "no_idle" else 1500 + np.arange(n)
+    rec = tmp_path / "bad.bag"
+    write_hand(rec, e, pdc, tdc)
+    out = tmp_path / "out" / "calibration.yaml"
+    code, stdout, err = run(["fit-temperature", str(rec), "-o", str(out), "--export-lab",
+                             str(tmp_path / "lab")], capsys)
+    assert code == 1 and stdout == ""
+    assert_one_line_error(err)
+    assert match in err
+    assert not out.exists() and not (tmp_path / "lab").exists()
+
+
+def test_fit_temperature_refuses_a_foreign_output_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str],
+) -> None:
+    out = tmp_path / "calibration.yaml"
+    out.write_text("temperature_calibration: [[0.0]]\n")
+    code, _, err = run(["fit-temperature", str(tmp_path / "missing.bag"), "-o", str(out)], capsys)
+    assert code == 1
+    assert_one_line_error(err)
+    assert "format" in err
+    assert out.read_text() == "temperature_calibration: [[0.0]]\n"
+
+
+def test_replay_writes_stages_and_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    s, alpha = cold_start(3000, presses=True)
+    rec = tmp_path / "hand.mcap"
+    write_hand(rec, s.electrodes, s.pdc, s.tdc, fmt="mcap")
+    cal = tmp_path / "calibration.yaml"
+    save_calibration(Calibration().with_section("ff", "temperature", {"alpha": alpha}), cal,
+                     provenance={})
+    out = tmp_path / "replay.csv"
+    code, stdout, err = run(["replay", str(rec), "--calibration", str(cal), "-o", str(out),
+                             "--json", "--sensor", "ff", "--sensor", "mf",
+                             "--stage", "raw", "--stage", "normalized",
+                             "--plot", str(tmp_path / "plots")], capsys)
+    assert code == 0, err
+    assert "no temperature alpha for mf" in err
+    data = json.loads(stdout)
+    assert sorted(data["sensors"]) == ["ff", "mf"]
+    ff = data["sensors"]["ff"]
+    # the press 25..28 s
+    assert len(ff["contacts_s"]) == 1
+    start, end = ff["contacts_s"][0]
+    assert 25.0 <= start <= 25.3 and 28.0 <= end <= 30.5
+    assert ff["offset_resets"] > 10 and abs(ff["idle_pdc_median"]) < 1.0
+    import pandas as pd
+
+    table = pd.read_csv(out)
+    assert list(table.columns[:5]) == ["sensor", "t_ns", "t_s", "contact", "offset_reset"]
+    assert "raw_e19" in table and "normalized_pdc" in table and "filtered_pdc" not in table
+    assert len(table) == 2 * 3000
+    ff_rows = table[table.sensor == "ff"]
+    np.testing.assert_array_equal(ff_rows.raw_e1.to_numpy(), s.electrodes[:, 0])
+    assert ff_rows.offset_reset.sum() == ff["offset_resets"]
+    assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == ["replay_ff.png",
+                                                                      "replay_mf.png"]
+
+
+def test_replay_usage_and_calibration_errors(tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    s, _ = cold_start(300, presses=False)
+    rec = tmp_path / "hand.bag"
+    write_hand(rec, s.electrodes, s.pdc, s.tdc)
+    code, _, err = run(["replay", str(rec), "-o", str(tmp_path / "x.txt")], capsys)
+    assert code == 2 and ".parquet or .csv" in err
+    code, _, err = run(["replay", str(rec), "-o", str(tmp_path / "x.csv"), "--stage", "bogus"],
+                       capsys)
+    assert code == 2 and "unknown --stage bogus" in err
+    other = tmp_path / "other.yaml"
+    save_calibration(Calibration().with_section("bt1", "temperature", {"alpha": [0.1] * 19}),
+                     other, provenance={})
+    out = tmp_path / "replay.parquet"
+    code, stdout, err = run(["replay", str(rec), "--calibration", str(other), "-o", str(out)],
+                            capsys)
+    assert code == 1 and stdout == ""
+    assert_one_line_error(err)
+    assert "sensors bt1, but the recording has ff, mf, rf, lf, th" in err
+    assert not out.exists()
+
+
+def test_replay_manual_reset_option(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    n = 1000
+    e = np.full((n, 19), 3000)
+    e[300:, 0] = 3040  # after 3 s electrode 1 stays 40 counts up: stuck in contact
+    pdc = np.full(n, 900)
+    rec = tmp_path / "hand.bag"
+    write_hand(rec, e, pdc, np.full(n, 1500))
+    out = tmp_path / "r.parquet"
+    code, stdout, _ = run(["replay", str(rec), "-o", str(out), "--json", "--sensor", "ff"], capsys)
+    assert code == 0
+    assert json.loads(stdout)["sensors"]["ff"]["contacts_s"][-1][1] == pytest.approx(9.99)
+    code, stdout, _ = run(["replay", str(rec), "-o", str(out), "--json", "--sensor", "ff",
+                           "--reset-at", "5"], capsys)
+    contacts = json.loads(stdout)["sensors"]["ff"]["contacts_s"]
+    assert len(contacts) == 1 and contacts[0][1] < 5.0
+
+
+@needs_penn
+def test_replay_cli_on_a_real_recording(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "metal.parquet"
+    code, stdout, err = run(["replay", str(PENN / "metal_bar_01"), "-o", str(out), "--json"],
+                            capsys)
+    assert code == 0, err
+    data = json.loads(stdout)
+    assert sorted(data["sensors"]) == ["bt1", "bt2"]
+    for s in data["sensors"].values():
+        assert len(s["contacts_s"]) >= 2 and abs(s["idle_pdc_median"]) < 1.0
+    import pandas as pd
+
+    assert len(pd.read_parquet(out)) == 2 * 4259
+
+
+def test_fit_temperature_default_is_the_builtin_cold_start(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    builtin = pytest.importorskip("biotac_calib.sim.builtin")
+    monkeypatch.chdir(tmp_path)
+    code, stdout, err = run(["fit-temperature", "--json", "--sensor", "ff"], capsys)
+    assert code == 0, err
+    assert "built-in sample" in err
+    rec, _, truth_path = builtin.sample_paths("coldstart")
+    truth = yaml.safe_load(truth_path.read_text())
+    alpha = json.loads(stdout)["sensors"]["ff"]["alpha"]
+    np.testing.assert_allclose(alpha, truth["sensors"]["ff"]["alpha"], atol=0.01)
+    cal = load_calibration(tmp_path / "calibration.yaml")
+    assert cal.provenance["inputs"][0]["name"] == rec.name
