@@ -72,9 +72,10 @@ def bench_pipeline(*, minutes: float = 45.0, repeats: int = 3) -> dict[str, floa
     """Time the pipeline for five fingers and check the EMA against the per-sample loop.
 
     Returns:
-        ``samples`` per finger, ``recording_s`` (recorded time), ``serial_s`` and
-        ``threaded_s`` (best of ``repeats``, five fingers), ``realtime_factor`` (recorded
-        time / threaded time), ``serial_realtime_factor``, ``ema_max_abs_diff`` (vectorized
+        ``samples`` per finger, ``recording_s`` (recorded time), ``serial_s`` (one sensor
+        after the other) and ``threaded_s`` (``replay_all``, one thread per sensor), best of
+        ``repeats`` for five fingers, ``realtime_factor`` (recorded time / threaded time),
+        ``serial_realtime_factor``, ``ema_max_abs_diff`` (vectorized
         vs. loop, counts, one finger's 21 channels), ``ema_equal`` (1.0 if within 1e-9),
         ``offset_resets`` and ``contacts`` of the first finger.
     """
@@ -89,7 +90,7 @@ def bench_pipeline(*, minutes: float = 45.0, repeats: int = 3) -> dict[str, floa
             replay(s, alpha=alphas[sid], config=config)
         serial = min(serial, time.perf_counter() - t0)
         t0 = time.perf_counter()
-        results = replay_all(streams, alphas=alphas, config=config, workers=2)
+        results = replay_all(streams, alphas=alphas, config=config)
         threaded = min(threaded, time.perf_counter() - t0)
     first = results[FINGERS[0]]
     x = np.column_stack([first.temp_electrodes,

@@ -6,7 +6,6 @@ and tdc; pac and tac are not filtered) -> normalization (3.2.3) -> calibration s
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -151,15 +150,16 @@ def replay_all(
 ) -> dict[str, ReplayResult]:
     """``replay`` for several sensors; sensors are independent and run in ``workers`` threads.
 
-    The heavy numpy/scipy parts release the GIL, so threads overlap. Same results as
-    ``replay`` sensor by sensor.
+    The heavy numpy/scipy parts release the GIL, so threads overlap. One thread per sensor
+    (default) lets the OS share the cores evenly (five sensors on two cores would otherwise
+    leave one sensor running alone at the end). Same results as ``replay`` sensor by sensor.
 
     Args:
         streams: Streams by sensor id.
         alphas: Temperature coefficients by sensor id (missing or None: no compensation).
         config: Settings shared by all sensors.
         calibration_steps: Calibration-stage steps by sensor id.
-        workers: Threads (default: CPU count, at most 4); 1 runs serially.
+        workers: Threads (default: one per sensor, at most 8); 1 runs serially.
 
     Returns:
         Results by sensor id, in the order of ``streams``.
@@ -172,7 +172,7 @@ def replay_all(
                       calibration_steps=steps.get(sid, ()))
 
     ids = list(streams)
-    n_workers = workers if workers is not None else min(4, os.cpu_count() or 1)
+    n_workers = workers if workers is not None else min(8, len(ids))
     if n_workers <= 1 or len(ids) <= 1:
         return {sid: one(sid) for sid in ids}
     with ThreadPoolExecutor(max_workers=n_workers) as pool:
