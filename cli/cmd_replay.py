@@ -19,38 +19,68 @@ STAGES = ("raw", "temperature", "filtered", "normalized", "calibrated")
 DEFAULT_OUTPUT = Path("reports") / "replay.parquet"
 
 
-def _table(results: dict[str, ReplayResult], stages: list[str], t0_ns: int) -> pd.DataFrame:
-    """One row per sensor sample: sensor, times, state, and the chosen stages' channels."""
+def _frame(sid: str, r: ReplayResult, stages: list[str], t0_ns: int, k_max: int) -> pd.DataFrame:
+    """One sensor's rows: sensor, times, state, and the chosen stages' channels.
+
+    Electrode columns run to ``k_max`` (NaN beyond the sensor's own count) so every sensor
+    has the same columns.
+    """
     import numpy as np
     import pandas as pd
 
-    frames = []
-    for sid, r in results.items():
-        k = r.raw_electrodes.shape[1]
-        cols: dict[str, Any] = {
-            "sensor": np.full(len(r), sid, dtype=object),
-            "t_ns": r.t_ns,
-            "t_s": (r.t_ns - t0_ns) / 1e9,
-            "contact": r.contact,
-            "offset_reset": np.isin(np.arange(len(r)), r.offset_reset_indices),
-        }
-        blocks: dict[str, tuple[Any, Any, Any]] = {
-            "raw": (r.raw_electrodes, r.raw_pdc, r.raw_tdc),
-            "temperature": (r.temp_electrodes, None, None),
-            "filtered": (r.filtered_electrodes, r.filtered_pdc, r.filtered_tdc),
-            "normalized": (r.normalized_electrodes, r.normalized_pdc, None),
-            "calibrated": (r.calibrated_electrodes, r.calibrated_pdc, None),
-        }
-        for stage in stages:
-            e, p, t = blocks[stage]
-            for i in range(k):
-                cols[f"{stage}_e{i + 1}"] = np.asarray(e[:, i])
-            if p is not None:
-                cols[f"{stage}_pdc"] = np.asarray(p)
-            if t is not None:
-                cols[f"{stage}_tdc"] = np.asarray(t)
-        frames.append(pd.DataFrame(cols))
-    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+    n, k = len(r), r.raw_electrodes.shape[1]
+    cols: dict[str, Any] = {
+        "sensor": np.full(n, sid, dtype=object),
+        "t_ns": r.t_ns,
+        "t_s": (r.t_ns - t0_ns) / 1e9,
+        "contact": r.contact,
+        "offset_reset": np.isin(np.arange(n), r.offset_reset_indices),
+    }
+    blocks: dict[str, tuple[Any, Any, Any]] = {
+        "raw": (r.raw_electrodes, r.raw_pdc, r.raw_tdc),
+        "temperature": (r.temp_electrodes, None, None),
+        "filtered": (r.filtered_electrodes, r.filtered_pdc, r.filtered_tdc),
+        "normalized": (r.normalized_electrodes, r.normalized_pdc, None),
+        "calibrated": (r.calibrated_electrodes, r.calibrated_pdc, None),
+    }
+    for stage in stages:
+        e, p, t = blocks[stage]
+        for i in range(k_max):
+            cols[f"{stage}_e{i + 1}"] = np.asarray(e[:, i], np.float64) if i < k else np.nan
+        if p is not None:
+            cols[f"{stage}_pdc"] = np.asarray(p, np.float64)
+        if t is not None:
+            cols[f"{stage}_tdc"] = np.asarray(t, np.float64)
+    return pd.DataFrame(cols)
+
+
+def _write_table(path: Path, results: dict[str, ReplayResult], stages: list[str],
+                 t0_ns: int) -> None:
+    """Write the rows sensor by sensor (bounded memory), atomically, as parquet or CSV."""
+    from biotac_calib.files import atomic_path
+
+    k_max = max(r.raw_electrodes.shape[1] for r in results.values())
+    with atomic_path(path) as tmp:
+        if path.suffix.lower() == ".csv":
+            with tmp.open("w", encoding="utf-8", newline="") as fh:
+                for i, (sid, r) in enumerate(results.items()):
+                    _frame(sid, r, stages, t0_ns, k_max).to_csv(
+                        fh, index=False, header=i == 0, float_format="%.9g")
+            return
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        writer = None
+        try:
+            for sid, r in results.items():
+                table = pa.Table.from_pandas(_frame(sid, r, stages, t0_ns, k_max),
+                                             preserve_index=False)
+                if writer is None:
+                    writer = pq.ParquetWriter(str(tmp), table.schema)
+                writer.write_table(table)
+        finally:
+            if writer is not None:
+                writer.close()
 
 
 def _summary(results: dict[str, ReplayResult], t0_ns: int) -> dict[str, Any]:
@@ -161,14 +191,7 @@ def replay_cmd(
     results = replay_all(streams, alphas=alphas, config=config)
 
     # ---- outputs (nothing is written before this point)
-    from biotac_calib.files import atomic_path
-
-    table = _table(results, stages, t0)
-    with atomic_path(output) as tmp:
-        if suffix == ".csv":
-            table.to_csv(tmp, index=False, float_format="%.9g")
-        else:
-            table.to_parquet(tmp, index=False)
+    _write_table(output, results, stages, t0)
     written = [str(output)]
     if plot is not None:
         from biotac_calib.plots.pipeline import plot_replays
