@@ -10,10 +10,13 @@ import sys
 
 import typer  # noqa: F401  (the app's framework; commands are imported below)
 
-from biotac_calib_cli import cmd_inspect  # noqa: F401  (registers commands)
-from biotac_calib_cli import cmd_fit_temperature, cmd_replay  # noqa: F401
-from biotac_calib_cli import cmd_synth  # noqa: F401
-from biotac_calib_cli import cmd_sweep  # noqa: F401
+from biotac_calib_cli import (  # noqa: F401
+    cmd_fit_temperature,
+    cmd_inspect,
+    cmd_replay,
+    cmd_sweep,
+    cmd_synth,
+)
 from biotac_calib_cli._app import STATE, app
 
 

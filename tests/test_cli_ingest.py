@@ -118,7 +118,8 @@ def _bad_inputs(tmp_path: Path) -> dict[str, tuple[list[str], int, str]]:
         "mixed": (["inspect", str(tmp_path / "mix.bag")], 1, "mixed electrode counts"),
         "empty": (["inspect", str(tmp_path / "empty.bag")], 1, "no messages"),
         "bad suffix": (["export", str(tmp_path / "ok.bag"), "-o", str(tmp_path / "t.xlsx")], 2, ".csv"),
-        "bad time source": (["inspect", str(tmp_path / "ok.bag"), "--time-source", "gps"], 2, "header or log"),
+        "bad time source": (["inspect", str(tmp_path / "ok.bag"), "--time-source", "gps"], 2,
+                            "header or log"),
     }
 
 
@@ -136,6 +137,7 @@ def test_failed_export_leaves_no_file(tmp_path: Path, capsys: pytest.CaptureFixt
     write_biotac_all(tmp_path / "mix.bag", n=10, electrode_counts=np.array([19] * 5 + [24] * 5))
     before = set(tmp_path.iterdir())
     code, _, err = run(["export", str(tmp_path / "mix.bag"), "-o", str(tmp_path / "t.csv")], capsys)
+    assert "mixed electrode counts" in err
     assert code == 1
     assert set(tmp_path.iterdir()) == before
 
