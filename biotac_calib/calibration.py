@@ -21,6 +21,7 @@ from __future__ import annotations
 import datetime as _dt
 import hashlib
 import math
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -238,6 +239,15 @@ def input_record(path: Path) -> dict[str, Any]:
     return {"name": p.name, "size": size, "sha256": digest}
 
 
+def _utc_now() -> str:
+    """Now in UTC, or ``$SOURCE_DATE_EPOCH`` (reproducible-builds convention) when set, so a
+    rerun on the same inputs can give byte-identical files."""
+    epoch = os.environ.get("SOURCE_DATE_EPOCH")
+    now = (_dt.datetime.fromtimestamp(int(epoch), _dt.timezone.utc) if epoch and epoch.isdigit()
+           else _dt.datetime.now(_dt.timezone.utc))
+    return now.strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
 def make_provenance(
     *,
     command_line: Sequence[str],
@@ -261,7 +271,7 @@ def make_provenance(
         "version": __version__,
         "command_line": [str(a) for a in command_line],
         "inputs": [input_record(Path(p)) for p in inputs],
-        "utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "utc": _utc_now(),
     }
     if time_window_ns is not None:
         prov["time_window_ns"] = [int(time_window_ns[0]), int(time_window_ns[1])]

@@ -14,6 +14,7 @@ from biotac_calib_cli import (  # noqa: F401
     cmd_fit_temperature,
     cmd_inspect,
     cmd_replay,
+    cmd_report,
     cmd_sweep,
     cmd_synth,
 )

@@ -84,7 +84,7 @@ def fit_temperature_cmd(
         save_calibration,
     )
     from biotac_calib.errors import CalibrationFileError, UsageError
-    from biotac_calib.fit.temperature import fit_temperature
+    from biotac_calib.fit.temperature import fit_temperature, temperature_section
 
     if min_tdc_range <= 0:
         raise UsageError("--min-tdc-range must be > 0")
@@ -98,11 +98,7 @@ def fit_temperature_cmd(
         paths = [s.path for s in rec.sources]
     fit = fit_temperature(rec, sensors=sensor, min_tdc_range=min_tdc_range)
     for sid, f in fit.sensors.items():
-        cal = cal.with_section(sid, "temperature", {
-            "alpha": f.alpha,
-            "residual_counts": f.residual_counts,
-            "r2": [None if not math.isfinite(v) else v for v in f.r2.tolist()],
-        })
+        cal = cal.with_section(sid, "temperature", temperature_section(f))
     prefix = None
     if export_lab is not None:
         prefix = _lab_prefix(list(cal.sensors))

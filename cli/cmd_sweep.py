@@ -194,14 +194,10 @@ def _write_calibration(path: Path, cal: Any, sensor: str, res: Any, paths: list[
     ``path`` (``save_calibration`` keeps the sections it already has).
     """
     from biotac_calib.calibration import Calibration, make_provenance, save_calibration
+    from biotac_calib.fit.exponent import contact_section
 
-    win = res.methods[res.winner]
-    section = {
-        "method": res.winner,
-        "exponent": round(float(win.best_n), 6),
-        "radius_mm": round(float(res.radius_mm), 6),
-    }
-    cal = (cal if cal is not None else Calibration()).with_section(sensor, "contact", section)
+    cal = (cal if cal is not None else Calibration()).with_section(sensor, "contact",
+                                                                    contact_section(res))
     t_ns = rec.sensor(sensor).t_ns
     prov = make_provenance(command_line=["biotac-calib", *sys.argv[1:]], inputs=paths,
                            time_window_ns=(int(t_ns[0]), int(t_ns[-1])))

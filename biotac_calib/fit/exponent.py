@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -451,3 +451,13 @@ def sweep_recording(
     m = result.scored_mask
     return SweepRun(truth=truth, result=result, electrodes_norm=e[m], contact_mm=c_mm[m],
                     press_id=press[m], temperature_compensated=res.temperature_compensated)
+
+
+def contact_section(result: SweepResult) -> dict[str, Any]:
+    """The ``sensors.<id>.contact`` section: the winning method, its best exponent, the radius."""
+    win = result.methods[result.winner]
+    return {
+        "method": result.winner,
+        "exponent": round(float(win.best_n), 6),
+        "radius_mm": round(float(result.radius_mm), 6),
+    }

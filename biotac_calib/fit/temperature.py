@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -260,3 +261,12 @@ def fit_temperature(
         t_first += [int(s.t_ns[0]) for s in group if len(s)]
         t_last += [int(s.t_ns[-1]) for s in group if len(s)]
     return TemperatureFit(sensors=fits, time_window_ns=(min(t_first), max(t_last)))
+
+
+def temperature_section(fit: SensorTemperatureFit) -> dict[str, Any]:
+    """The ``sensors.<id>.temperature`` section of the calibration file for one sensor."""
+    return {
+        "alpha": fit.alpha,
+        "residual_counts": fit.residual_counts,
+        "r2": [None if not np.isfinite(v) else float(v) for v in fit.r2.tolist()],
+    }

@@ -1,0 +1,58 @@
+"""``biotac-calib report``: the main job, from recordings to a calibration and its report."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from biotac_calib_cli._app import MsgDirOpt, TimeSourceOpt, app, info, read
+
+DEFAULT_OUTDIR = Path("reports") / "report"
+
+
+@app.command("report")
+def report_cmd(
+    coldstart: Annotated[list[Path] | None, typer.Option(
+        "--coldstart", help="Idle warm-up recording(s) for the temperature fit "
+                            "(default: the built-in sample).")] = None,
+    probe: Annotated[Path | None, typer.Option(
+        "--probe", help="Probe session with F/T and tags (default: the built-in sample).")] = None,
+    rig: Annotated[Path | None, typer.Option(
+        "--rig", help="Rig file of the probe session (default: <stem>.rig.yaml beside it).")] = None,
+    sensor: Annotated[str, typer.Option("--sensor", help="The probed sensor.")] = "ff",
+    output: Annotated[Path, typer.Option(
+        "-o", "--output", help="Report folder (replaced).")] = DEFAULT_OUTDIR,
+    msg_dir: MsgDirOpt = None,
+    time_source: TimeSourceOpt = "header",
+) -> None:
+    """Fit temperature alpha (cold start) and the contact exponent (probe session); write
+    calibration.yaml, lab/temperature_calibration.yaml, results.txt, plots and report.html."""
+    from biotac_calib.calibration import make_provenance
+    from biotac_calib.errors import UsageError
+    from biotac_calib.groundtruth import load_rig
+    from biotac_calib.report import run_report
+    from biotac_calib.sim.scenarios import sidecar_paths
+
+    cold = read(coldstart, msg_dir=msg_dir, time_source=time_source, default="coldstart")
+    probe_rec = read([probe] if probe else None, msg_dir=msg_dir, time_source=time_source,
+                     default="probe")
+    probe_path = probe_rec.sources[0].path
+    rig_path = rig or sidecar_paths(probe_path)[0]
+    if not rig_path.exists():
+        raise UsageError(f"no rig file: pass --rig RIG.yaml (none at {rig_path})")
+    inputs = [s.path for s in cold.sources] + [probe_path, rig_path]
+    prov = make_provenance(command_line=["biotac-calib", *sys.argv[1:]], inputs=inputs)
+    run = run_report(coldstart=cold, probe=probe_rec, rig=load_rig(rig_path), folder=output,
+                     provenance=prov, sensor_id=sensor)
+    res = run.sweep.result
+    for sid, f in run.temperature.sensors.items():
+        print(f"temperature {sid}: drift {float(f.drift_before_counts.mean()):.1f} -> "
+              f"{float(f.drift_after_counts.mean()):.2f} counts (mean over electrodes)")
+    for name, m in res.methods.items():
+        print(f"contact {sensor} {name}: best n = {m.best_n:g}, mean {m.best_mean_mm:.2f} mm "
+              f"(held-out {m.heldout_mean_mm:.2f} mm)")
+    print(f"report: {run.folder / 'report.html'}")
+    info(f"wrote {len(run.files)} files under {run.folder}")
