@@ -11,28 +11,16 @@ import numpy as np
 import pandas as pd
 import pytest
 from builders import write_biotac_all
+from clitools import assert_one_line_error, run_cli
 from conftest import PENN, PENN_FILES, needs_penn
 
 from biotac_calib_cli.app import main
 
 
-def run(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    code = main(args)
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def assert_one_line_error(err: str) -> None:
-    lines = [line for line in err.splitlines() if line.strip()]
-    assert len(lines) == 1, err
-    assert lines[0].startswith("error: ")
-    assert "Traceback" not in err
-
-
 def test_help_and_version(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run(["--version"], capsys)
+    code, out, _ = run_cli(["--version"], capsys)
     assert code == 0 and out.startswith("biotac-calib ")
-    code, out, _ = run(["--help"], capsys)
+    code, out, _ = run_cli(["--help"], capsys)
     assert code == 0 and "inspect" in out and "export" in out
 
 
@@ -50,7 +38,7 @@ def test_help_does_not_import_heavy_modules() -> None:
 @needs_penn
 @pytest.mark.parametrize("name", sorted(PENN_FILES))
 def test_inspect_json_on_real_recordings(name: str, capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run(["inspect", str(PENN / name), "--json"], capsys)
+    code, out, _ = run_cli(["inspect", str(PENN / name), "--json"], capsys)
     assert code == 0
     data = json.loads(out)
     assert [s["id"] for s in data["sensors"]] == ["bt1", "bt2"]
@@ -64,7 +52,7 @@ def test_inspect_json_on_real_recordings(name: str, capsys: pytest.CaptureFixtur
 @pytest.mark.parametrize("name", sorted(PENN_FILES))
 def test_export_real_recordings(name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "t.csv"
-    code, _, _ = run(["export", str(PENN / name), "-o", str(out), "--units"], capsys)
+    code, _, _ = run_cli(["export", str(PENN / name), "-o", str(out), "--units"], capsys)
     assert code == 0
     table = pd.read_csv(out)
     assert len(table) == 2 * PENN_FILES[name]
@@ -75,7 +63,7 @@ def test_export_real_recordings(name: str, tmp_path: Path, capsys: pytest.Captur
 
 def test_export_values_and_parquet(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     exp = write_biotac_all(tmp_path / "r.bag", n=12)
-    code, _, _ = run(["export", str(tmp_path / "r.bag"), "-o", str(tmp_path / "t.parquet"), "--units"],
+    code, _, _ = run_cli(["export", str(tmp_path / "r.bag"), "-o", str(tmp_path / "t.parquet"), "--units"],
                      capsys)
     assert code == 0
     table = pd.read_parquet(tmp_path / "t.parquet")
@@ -92,7 +80,8 @@ def test_export_values_and_parquet(tmp_path: Path, capsys: pytest.CaptureFixture
 def test_same_input_same_output(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     write_biotac_all(tmp_path / "r.bag", n=12)
     for name in ("a.csv", "b.csv"):
-        assert run(["export", str(tmp_path / "r.bag"), "-o", str(tmp_path / name), "--units"], capsys)[0] == 0
+        args = ["export", str(tmp_path / "r.bag"), "-o", str(tmp_path / name), "--units"]
+        assert run_cli(args, capsys)[0] == 0
     assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
 
 
@@ -127,7 +116,7 @@ def _bad_inputs(tmp_path: Path) -> dict[str, tuple[list[str], int, str]]:
                                   "empty", "bad suffix", "bad time source"])
 def test_bad_input_one_line_error(case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     args, code, text = _bad_inputs(tmp_path)[case]
-    got, _, err = run(args, capsys)
+    got, _, err = run_cli(args, capsys)
     assert got == code
     assert_one_line_error(err)
     assert text in err
@@ -136,7 +125,7 @@ def test_bad_input_one_line_error(case: str, tmp_path: Path, capsys: pytest.Capt
 def test_failed_export_leaves_no_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     write_biotac_all(tmp_path / "mix.bag", n=10, electrode_counts=np.array([19] * 5 + [24] * 5))
     before = set(tmp_path.iterdir())
-    code, _, err = run(["export", str(tmp_path / "mix.bag"), "-o", str(tmp_path / "t.csv")], capsys)
+    code, _, err = run_cli(["export", str(tmp_path / "mix.bag"), "-o", str(tmp_path / "t.csv")], capsys)
     assert "mixed electrode counts" in err
     assert code == 1
     assert set(tmp_path.iterdir()) == before
@@ -148,5 +137,5 @@ def test_debug_shows_traceback(tmp_path: Path) -> None:
 
 
 def test_usage_error_exit_code_2(capsys: pytest.CaptureFixture[str]) -> None:
-    code, _, err = run(["inspect", "--no-such-flag"], capsys)
+    code, _, err = run_cli(["inspect", "--no-such-flag"], capsys)
     assert code == 2 and "Traceback" not in err

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from clitools import assert_one_line_error, run_cli
 from conftest import PENN, needs_penn
 
 from biotac_calib.calibration import Calibration, alpha_for, load_calibration, save_calibration
@@ -16,7 +17,6 @@ from biotac_calib.fit.temperature import fit_temperature, idle_mask
 from biotac_calib.ingest.recording import FINGERS
 from biotac_calib.ingest.writers import RecordingWriter
 from biotac_calib.pipeline.bench import stream_from_arrays
-from biotac_calib_cli.app import main
 
 T0 = 1_600_000_000_000_000_000
 
@@ -123,16 +123,6 @@ def write_hand(path: Path, electrodes: np.ndarray, pdc: np.ndarray, tdc: np.ndar
                                             header=w.header(t, "rh_palm", i), tactiles=tactiles))
 
 
-def run(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    code = main(args)
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def assert_one_line_error(err: str) -> None:
-    lines = [line for line in err.splitlines() if line.strip()]
-    assert len(lines) == 1, err
-    assert lines[0].startswith("error: ") and "Traceback" not in err
 
 
 @pytest.mark.parametrize("fmt", ["bag", "mcap"])
@@ -140,13 +130,13 @@ def test_fit_temperature_on_synth_coldstart_matches_the_truth(
     tmp_path: Path, fmt: str, capsys: pytest.CaptureFixture[str],
 ) -> None:
     rec = tmp_path / f"cold.{fmt}"
-    code, _, err = run(["synth", "coldstart", "-o", str(rec), "--minutes", "3", "--seed", "5"],
+    code, _, err = run_cli(["synth", "coldstart", "-o", str(rec), "--minutes", "3", "--seed", "5"],
                        capsys)
     assert code == 0, err
     truth = yaml.safe_load((tmp_path / "cold.truth.yaml").read_text())
     out = tmp_path / "calibration.yaml"
     lab = tmp_path / "lab"
-    code, stdout, err = run(["fit-temperature", str(rec), "-o", str(out), "--json",
+    code, stdout, err = run_cli(["fit-temperature", str(rec), "-o", str(out), "--json",
                              "--export-lab", str(lab)], capsys)
     assert code == 0, err
     data = json.loads(stdout)
@@ -177,7 +167,7 @@ def test_fit_temperature_keeps_other_sections_and_plots(
     contact = {"method": "improved", "exponent": 1.1, "radius_mm": 7.0}
     save_calibration(Calibration().with_section("ff", "contact", contact), out,
                      provenance={"command_line": ["sweep"]})
-    code, stdout, err = run(["fit-temperature", str(rec), "-o", str(out), "--sensor", "ff",
+    code, stdout, err = run_cli(["fit-temperature", str(rec), "-o", str(out), "--sensor", "ff",
                              "--sensor", "th", "--plot", str(tmp_path / "plots")], capsys)
     assert code == 0, err
     assert stdout.startswith("ff: alpha ") and "\nth: alpha " in stdout
@@ -205,7 +195,7 @@ def test_fit_temperature_bad_recordings_exit_1_without_output(
     rec = tmp_path / "bad.bag"
     write_hand(rec, e, pdc, tdc)
     out = tmp_path / "out" / "calibration.yaml"
-    code, stdout, err = run(["fit-temperature", str(rec), "-o", str(out), "--export-lab",
+    code, stdout, err = run_cli(["fit-temperature", str(rec), "-o", str(out), "--export-lab",
                              str(tmp_path / "lab")], capsys)
     assert code == 1 and stdout == ""
     assert_one_line_error(err)
@@ -218,7 +208,7 @@ def test_fit_temperature_refuses_a_foreign_output_file(
 ) -> None:
     out = tmp_path / "calibration.yaml"
     out.write_text("temperature_calibration: [[0.0]]\n")
-    code, _, err = run(["fit-temperature", str(tmp_path / "missing.bag"), "-o", str(out)], capsys)
+    code, _, err = run_cli(["fit-temperature", str(tmp_path / "missing.bag"), "-o", str(out)], capsys)
     assert code == 1
     assert_one_line_error(err)
     assert "format" in err
@@ -233,7 +223,7 @@ def test_replay_writes_stages_and_json(tmp_path: Path, capsys: pytest.CaptureFix
     save_calibration(Calibration().with_section("ff", "temperature", {"alpha": alpha}), cal,
                      provenance={})
     out = tmp_path / "replay.csv"
-    code, stdout, err = run(["replay", str(rec), "--calibration", str(cal), "-o", str(out),
+    code, stdout, err = run_cli(["replay", str(rec), "--calibration", str(cal), "-o", str(out),
                              "--json", "--sensor", "ff", "--sensor", "mf",
                              "--stage", "raw", "--stage", "normalized",
                              "--plot", str(tmp_path / "plots")], capsys)
@@ -265,16 +255,16 @@ def test_replay_usage_and_calibration_errors(tmp_path: Path,
     s, _ = cold_start(300, presses=False)
     rec = tmp_path / "hand.bag"
     write_hand(rec, s.electrodes, s.pdc, s.tdc)
-    code, _, err = run(["replay", str(rec), "-o", str(tmp_path / "x.txt")], capsys)
+    code, _, err = run_cli(["replay", str(rec), "-o", str(tmp_path / "x.txt")], capsys)
     assert code == 2 and ".parquet or .csv" in err
-    code, _, err = run(["replay", str(rec), "-o", str(tmp_path / "x.csv"), "--stage", "bogus"],
+    code, _, err = run_cli(["replay", str(rec), "-o", str(tmp_path / "x.csv"), "--stage", "bogus"],
                        capsys)
     assert code == 2 and "unknown --stage bogus" in err
     other = tmp_path / "other.yaml"
     save_calibration(Calibration().with_section("bt1", "temperature", {"alpha": [0.1] * 19}),
                      other, provenance={})
     out = tmp_path / "replay.parquet"
-    code, stdout, err = run(["replay", str(rec), "--calibration", str(other), "-o", str(out)],
+    code, stdout, err = run_cli(["replay", str(rec), "--calibration", str(other), "-o", str(out)],
                             capsys)
     assert code == 1 and stdout == ""
     assert_one_line_error(err)
@@ -290,10 +280,10 @@ def test_replay_manual_reset_option(tmp_path: Path, capsys: pytest.CaptureFixtur
     rec = tmp_path / "hand.bag"
     write_hand(rec, e, pdc, np.full(n, 1500))
     out = tmp_path / "r.parquet"
-    code, stdout, _ = run(["replay", str(rec), "-o", str(out), "--json", "--sensor", "ff"], capsys)
+    code, stdout, _ = run_cli(["replay", str(rec), "-o", str(out), "--json", "--sensor", "ff"], capsys)
     assert code == 0
     assert json.loads(stdout)["sensors"]["ff"]["contacts_s"][-1][1] == pytest.approx(9.99)
-    code, stdout, _ = run(["replay", str(rec), "-o", str(out), "--json", "--sensor", "ff",
+    code, stdout, _ = run_cli(["replay", str(rec), "-o", str(out), "--json", "--sensor", "ff",
                            "--reset-at", "5"], capsys)
     contacts = json.loads(stdout)["sensors"]["ff"]["contacts_s"]
     assert len(contacts) == 1 and contacts[0][1] < 5.0
@@ -302,7 +292,7 @@ def test_replay_manual_reset_option(tmp_path: Path, capsys: pytest.CaptureFixtur
 @needs_penn
 def test_replay_cli_on_a_real_recording(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "metal.parquet"
-    code, stdout, err = run(["replay", str(PENN / "metal_bar_01"), "-o", str(out), "--json"],
+    code, stdout, err = run_cli(["replay", str(PENN / "metal_bar_01"), "-o", str(out), "--json"],
                             capsys)
     assert code == 0, err
     data = json.loads(stdout)
@@ -319,7 +309,7 @@ def test_fit_temperature_default_is_the_builtin_cold_start(
 ) -> None:
     builtin = pytest.importorskip("biotac_calib.sim.builtin")
     monkeypatch.chdir(tmp_path)
-    code, stdout, err = run(["fit-temperature", "--json", "--sensor", "ff"], capsys)
+    code, stdout, err = run_cli(["fit-temperature", "--json", "--sensor", "ff"], capsys)
     assert code == 0, err
     assert "built-in sample" in err
     rec, _, truth_path = builtin.sample_paths("coldstart")

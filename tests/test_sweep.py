@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
+from clitools import run_cli
 
 from biotac_calib.contact import contact_improved
 from biotac_calib.fit.bench_exponent import synthetic_presses
@@ -24,7 +25,6 @@ from biotac_calib.geometry import ELECTRODE_POSITIONS_MM, project_to_surface
 from biotac_calib.groundtruth import ground_truth, load_rig
 from biotac_calib.ingest import read_recording
 from biotac_calib.sim.scenarios import probe
-from biotac_calib_cli.app import main
 
 PRESSES = 40
 
@@ -187,11 +187,6 @@ def test_alignment_drops_nothing_it_should_keep(runs: dict[int, Any]) -> None:
 
 # --------------------------------------------------------------------------- command line
 
-
-def run_cli(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    code = main(args)
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def test_cli_sweep_writes_csv_calibration_plots_and_json(
