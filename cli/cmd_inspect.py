@@ -71,7 +71,8 @@ def inspect_cmd(
 
 @app.command("export")
 def export_cmd(
-    recording: Annotated[Path, typer.Argument(help="Recording to export.")],
+    recordings: Annotated[list[Path], typer.Argument(
+        help="Recording to export (several: split ROS1 bags, merged in time order).")],
     output: Annotated[Path, typer.Option("-o", "--output", help="FILE.csv or FILE.parquet.")],
     units: Annotated[bool, typer.Option("--units", help="Add physical-unit columns.")] = False,
     msg_dir: MsgDirOpt = None,
@@ -82,6 +83,6 @@ def export_cmd(
     from biotac_calib.ingest.export import export_table, table_format
 
     fmt = table_format(output)  # checked before reading: a usage error costs no decoding
-    rec = read([recording], msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic)
+    rec = read(recordings, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic)
     rows = export_table(rec, output, units=units, fmt=fmt)
     info(f"wrote {output} ({rows} rows, {len(rec.sensors)} sensors)")

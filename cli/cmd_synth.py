@@ -17,7 +17,7 @@ def synth_cmd(
     output: Annotated[Path, typer.Option("-o", "--output",
                                          help="Recording to write (.bag or .mcap).")],
     fmt: Annotated[str | None, typer.Option(
-        "--format", help="bag (ROS1) or mcap (ROS 2); default from the -o suffix, else bag.")] = None,
+        "--format", help="bag (ROS1) or mcap (ROS 2); default from the -o suffix.")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Hand and session seed.")] = 0,
     minutes: Annotated[float | None, typer.Option(
         "--minutes", help="coldstart length in minutes (default 45).")] = None,
@@ -35,8 +35,11 @@ def synth_cmd(
         raise UsageError(f"unknown scenario {scenario!r}; choose one of {', '.join(SCENARIOS)}")
     suffix = output.suffix.lower()
     by_suffix = {".bag": "bag", ".mcap": "mcap"}.get(suffix)
+    if by_suffix is None:
+        # The tool reads recordings by suffix: a file named otherwise could not be read back.
+        raise UsageError(f"-o {output}: name the recording .bag (ROS1) or .mcap (ROS 2)")
     if fmt is None:
-        fmt = by_suffix or "bag"
+        fmt = by_suffix
     if fmt not in SYNTH_FORMATS:
         raise UsageError(f"unknown --format {fmt!r}; choose bag or mcap")
     if by_suffix is not None and by_suffix != fmt:

@@ -136,6 +136,44 @@ def test_debug_shows_traceback(tmp_path: Path) -> None:
         main(["--debug", "inspect", str(tmp_path / "none.bag")])
 
 
-def test_usage_error_exit_code_2(capsys: pytest.CaptureFixture[str]) -> None:
-    code, _, err = run_cli(["inspect", "--no-such-flag"], capsys)
-    assert code == 2 and "Traceback" not in err
+
+
+def test_export_split_bags_and_mixed_electrode_counts(tmp_path: Path,
+                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    t = np.arange(20, dtype=np.int64) * 10_000_000 + 10**18
+    write_biotac_all(tmp_path / "s_0.bag", n=10, stamps_ns=t[:10])
+    write_biotac_all(tmp_path / "s_1.bag", n=10, stamps_ns=t[10:], seed=4)
+    code, _, _ = run_cli(["export", str(tmp_path / "s_1.bag"), str(tmp_path / "s_0.bag"), "-o",
+                          str(tmp_path / "t.csv")], capsys)
+    assert code == 0
+    table = pd.read_csv(tmp_path / "t.csv")
+    np.testing.assert_array_equal(table[table["sensor"] == "ff"]["t_ns"], t)
+    write_biotac_all(tmp_path / "rh.bag", n=5, topic="/rh/tactile")
+    write_biotac_all(tmp_path / "sp.bag", n=5, topic="/lh/tactile", n_electrodes=24)
+    from biotac_calib.ingest import read_recording
+    from biotac_calib.ingest.export import recording_table
+
+    rh = recording_table(read_recording([tmp_path / "rh.bag"]))
+    assert "e20" not in rh.columns
+    both = recording_table(read_recording([tmp_path / "rh.bag", tmp_path / "sp.bag"]))
+    assert both[both["sensor"] == "ff"]["e24"].isna().all()
+    assert both[both["sensor"] == "lh_ff"]["e24"].notna().all()
+
+
+def test_write_failure_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    write_biotac_all(tmp_path / "r.bag", n=5)
+    (tmp_path / "afile").write_text("")
+    code, _, err = run_cli(["export", str(tmp_path / "r.bag"), "-o", str(tmp_path / "afile" / "t.csv")],
+                           capsys)
+    assert code == 1
+    assert_one_line_error(err)
+    assert "afile" in err
+
+
+@pytest.mark.parametrize("args", [["inspect", "--no-such-flag"], ["export"], ["no-such-command"],
+                                  ["inspect", "x.bag", "--time-source"]])
+def test_usage_errors_are_one_line(args: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run_cli(args, capsys)
+    assert code == 2
+    assert_one_line_error(err)
+    assert "--help" in err

@@ -583,6 +583,7 @@ def test_cli_synth_writes_three_files(tmp_path, capsys):
     ["synth", "probe", "-o", "{d}/x.bag", "--presses", "-3"],
     ["synth", "coldstart", "-o", "{d}/x.bag", "--unplugged", "toe"],
     ["synth", "coldstart"],
+    ["synth", "probe", "-o", "{d}/x.txt"],
 ])
 def test_cli_synth_bad_arguments_exit_2_and_leave_nothing(tmp_path, args):
     from biotac_calib_cli.app import main

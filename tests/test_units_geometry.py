@@ -30,8 +30,9 @@ def test_pressure_and_impedance_by_hand() -> None:
 
 
 def test_thermal_flux_by_hand() -> None:
-    x = 2000 / 4095
-    assert u.tac_celsius_per_s(2000) == pytest.approx(-41.07 / np.log((155183 - 46555 * x) / x))
+    # x = 2000/4095 = 0.488400; q = (155183 - 46555 x)/x = 271182.2; ln q = 12.51055;
+    # -41.07 / 12.51052 = -3.28283
+    assert u.tac_celsius_per_s(2000) == pytest.approx(-3.28283, abs=1e-4)
 
 
 def test_electrode_table_and_projection() -> None:

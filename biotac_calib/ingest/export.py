@@ -43,8 +43,9 @@ def recording_table(rec: Recording, *, units_columns: bool = False) -> Any:
             "_order": np.full(len(stream), order),
         }
         for i in range(n_e):
-            cols[f"e{i + 1}"] = stream.electrodes[:, i] if i < stream.n_electrodes else np.zeros(
-                len(stream), np.int16)
+            # A 19-electrode BioTac beside a 24-electrode SP has no e20..e24: NaN, not a count.
+            cols[f"e{i + 1}"] = (stream.electrodes[:, i] if i < stream.n_electrodes
+                                 else np.full(len(stream), np.nan))
         for name in ("pdc", "tdc", "tac", "pac0", "pac1"):
             cols[name] = getattr(stream, name)
         if units_columns:
