@@ -37,3 +37,7 @@ class FitError(BiotacCalibError):
 
 class CalibrationFileError(BiotacCalibError):
     """A calibration file is unreadable, of an unknown format or for other sensors."""
+
+
+class UnknownSensorError(UsageError):
+    """A sensor id (``--sensor``) that the input does not have; exit code 2 (usage)."""

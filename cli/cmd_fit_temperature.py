@@ -11,6 +11,12 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from biotac_calib_cli._app import MsgDirOpt, RecordingArg, TactileTopicOpt, TimeSourceOpt, app, info, read
+from biotac_calib_cli.cmd_replay import (
+    StagedOutputs,
+    check_file_target,
+    check_folder_target,
+    check_positive,
+)
 
 if TYPE_CHECKING:
     from biotac_calib.fit.temperature import TemperatureFit
@@ -83,12 +89,17 @@ def fit_temperature_cmd(
         make_provenance,
         save_calibration,
     )
-    from biotac_calib.errors import CalibrationFileError, UsageError
+    from biotac_calib.errors import CalibrationFileError
     from biotac_calib.fit.temperature import fit_temperature, temperature_section
 
-    if min_tdc_range <= 0:
-        raise UsageError("--min-tdc-range must be > 0")
-    # An existing output must be a calibration file: check it before the slow part.
+    check_positive(min_tdc_range=min_tdc_range)
+    # Every target is checked before the slow part: an existing output must be a calibration
+    # file, the folders must be creatable.
+    check_file_target(output, option="-o", example="calibration.yaml")
+    if export_lab is not None:
+        check_folder_target(export_lab, option="--export-lab")
+    if plot is not None:
+        check_folder_target(plot, option="--plot")
     cal = load_calibration(output) if output.exists() else Calibration()
 
     paths = list(recordings or [])
@@ -96,36 +107,45 @@ def fit_temperature_cmd(
                default="coldstart")
     if not paths:
         paths = [s.path for s in rec.sources]
+    for sid in sensor or []:
+        rec.sensor(sid)  # an unknown id is a usage error naming the ids that exist
     fit = fit_temperature(rec, sensors=sensor, min_tdc_range=min_tdc_range)
     for sid, f in fit.sensors.items():
         cal = cal.with_section(sid, "temperature", temperature_section(f))
     prefix = None
     if export_lab is not None:
-        prefix = _lab_prefix(list(cal.sensors))
+        prefix = _lab_prefix([sid for sid in cal.sensors if cal.section(sid, "temperature")])
         if prefix is None:
             raise CalibrationFileError(
                 f"--export-lab: no Shadow hand finger (ff mf rf lf th) among the fitted sensors "
                 f"({', '.join(fit.sensors)}); the lab file holds one hand's five fingers"
             )
-
-    # ---- outputs (nothing is written before this point)
     prov = make_provenance(command_line=["biotac-calib", *sys.argv[1:]], inputs=paths,
                            time_window_ns=fit.time_window_ns)
-    save_calibration(cal, output, provenance=prov)
-    written = [str(output)]
-    if export_lab is not None:
-        from biotac_calib.calibration import export_lab_temperature
 
-        lab_path, zeros = export_lab_temperature(load_calibration(output), export_lab,
-                                                 prefix=prefix or "")
-        written.append(str(lab_path))
-        if zeros:
-            info(f"{lab_path}: no fit for {', '.join(zeros)}; their rows are zeros "
-                 "(no compensation)")
-    if plot is not None:
-        from biotac_calib.plots.temperature import plot_temperature_fit
+    # ---- outputs: staged beside the targets, moved into place only when all are written
+    with StagedOutputs() as staged:
+        cal_path = staged.file(output, option="-o", example="calibration.yaml",
+                               copy_existing=True)
+        save_calibration(cal, cal_path, provenance=prov)  # merged into the existing file's copy
+        written = [str(output)]
+        if export_lab is not None:
+            from biotac_calib.calibration import export_lab_temperature
 
-        written += [str(p) for p in plot_temperature_fit(fit, rec.sensors, plot)]
+            lab_path, zeros = export_lab_temperature(
+                load_calibration(cal_path), staged.folder(export_lab, option="--export-lab"),
+                prefix=prefix or "")
+            written.append(str(staged.final(lab_path)))
+            if zeros:
+                info(f"{staged.final(lab_path)}: no fit for {', '.join(zeros)}; their rows are "
+                     "zeros (no compensation)")
+        if plot is not None:
+            from biotac_calib.plots.temperature import plot_temperature_fit
+
+            plot_dir = staged.folder(plot, option="--plot")
+            written += [str(staged.final(p))
+                        for p in plot_temperature_fit(fit, rec.sensors, plot_dir)]
+        staged.commit()
 
     if json_out:
         print(json.dumps(_json(fit), indent=2, sort_keys=True))

@@ -20,6 +20,12 @@ from biotac_calib_cli._app import (
     info,
     read,
 )
+from biotac_calib_cli.cmd_replay import (
+    StagedOutputs,
+    check_file_target,
+    check_folder_target,
+    check_positive,
+)
 
 DEFAULT_OUTDIR = Path("reports") / "sweep-exponent"
 
@@ -80,8 +86,9 @@ def sweep_exponent_cmd(
     """Score the contact estimates (eq. 3.8, 3.11) over exponents n against the rig's truth.
 
     Writes OUTDIR/sweep.csv, OUTDIR/presses.csv (the presses found), the best method and
-    exponent into the calibration (sensors.<id>.contact: method, exponent, radius_mm) and
-    figs. 3.18-3.20.
+    exponent into the calibration (sensors.<id>.contact: method, exponent, radius_mm, and
+    methods.<name>: exponent, mean_error_mm for each method) and figs. 3.18-3.20. Nothing is
+    written unless every output succeeds.
     """
     import numpy as np
 
@@ -95,26 +102,49 @@ def sweep_exponent_cmd(
 
         paths = [sample_recording("probe")]
         info(f"no recording given: using the built-in probe sample {paths[0]}")
+    check_positive(n_min=n_min, n_max=n_max, n_step=n_step, min_force=min_force,
+                   max_offset=max_offset)
     try:
         grid = exponent_grid(n_min, n_max, n_step)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    if min_force <= 0 or max_offset <= 0 or folds < 2:
-        raise UsageError("--min-force and --max-offset must be > 0 and --folds at least 2")
-    if camera_info is not None and (tag_size is None or tag_size <= 0):
-        raise UsageError("--camera-info needs the tag side in metres: --tag-size 0.015")
+    if folds < 2:
+        raise UsageError("--folds must be at least 2")
+    if camera_info is not None:
+        if tag_size is None:
+            raise UsageError("--camera-info needs the tag side in metres: --tag-size 0.015")
+        check_positive(tag_size=tag_size)
+    # Every target is checked before the slow part: an existing calibration file must load,
+    # the folders must be creatable.
+    cal_path = calibration_out or output / "calibration.yaml"
+    check_folder_target(output, option="-o")
+    check_file_target(cal_path, option="--calibration-out", example="calibration.yaml")
+    if cal_path.exists():
+        from biotac_calib.calibration import load_calibration
+
+        load_calibration(cal_path)
     rig_obj = load_rig(_rig_path(rig, paths[0]))  # a bad rig fails before the recording is read
 
     cal_obj: Any = None
-    alpha = None
     if calibration is not None:
-        from biotac_calib.calibration import alpha_for, load_calibration
+        from biotac_calib.calibration import load_calibration
 
         cal_obj = load_calibration(calibration)
-        alpha = alpha_for(cal_obj, sensor)
 
     rec = read(paths, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
                wrench_topic=wrench_topic, tag_topic=tag_topic)
+    stream = rec.sensor(sensor)  # an unknown id is a usage error naming the ids that exist
+    alpha = None
+    if cal_obj is not None:
+        from biotac_calib.calibration import alphas_for_sensors
+        from biotac_calib.errors import CalibrationFileError
+
+        alpha = alphas_for_sensors(cal_obj, [sensor], source=str(calibration))[sensor]
+        if alpha is not None and alpha.shape[0] != stream.n_electrodes:
+            raise CalibrationFileError(
+                f"{calibration}: sensor {sensor} has {alpha.shape[0]} alphas but the recording "
+                f"has {stream.n_electrodes} electrodes; fit this sensor again"
+            )
     tags = None
     if camera_info is not None:
         from biotac_calib.groundtruth import tag_poses_from_camera
@@ -131,12 +161,12 @@ def sweep_exponent_cmd(
 
     run = sweep_recording(rec, rig_obj, sensor_id=sensor, alpha=alpha, tags=tags, exponents=grid,
                           min_force_n=min_force, max_offset_mm=max_offset, folds=folds, seed=seed)
+    _check_pressed(rec, run, sensor, alpha)
     res = run.result
     c = run.truth.counts
     if alpha is None:
-        info(f"no temperature alpha for {sensor}"
-             f"{' in ' + str(calibration) if calibration else ''}: the pipeline skipped the "
-             "temperature stage (run fit-temperature and pass --calibration)")
+        info(f"no temperature alpha for {sensor}: the pipeline skipped the temperature stage "
+             "(run fit-temperature and pass --calibration)")
     info(f"ground truth: {c['samples']} tactile samples, {len(run.truth.presses)} presses, "
          f"{c['valid']} valid; dropped: {c['outside_overlap']} outside the common time span, "
          f"{c['tag_gap']} in tag gaps, {c['wrench_gap']} in wrench gaps, {c['off_surface']} "
@@ -146,23 +176,23 @@ def sweep_exponent_cmd(
         info(f"{res.dropped_undefined} samples have no estimate (no negative electrode) and are "
              "not scored")
 
-    # ---- outputs (nothing is written before this point)
-    from biotac_calib.files import atomic_write_text
-
+    # ---- outputs: staged beside the targets, moved into place only when all are written
     outputs: dict[str, str] = {}
-    csv_path = output / "sweep.csv"
-    atomic_write_text(csv_path, res.csv_text())
-    outputs["sweep_csv"] = str(csv_path)
-    presses_path = output / "presses.csv"
-    atomic_write_text(presses_path, run.truth.presses_csv())
-    outputs["presses_csv"] = str(presses_path)
-    cal_path = calibration_out or output / "calibration.yaml"
-    _write_calibration(cal_path, cal_obj, sensor, res, paths, rec)
-    outputs["calibration"] = str(cal_path)
-    if not no_plots:
-        from biotac_calib.plots.contact import plot_sweep
+    with StagedOutputs() as staged:
+        folder = staged.folder(output, option="-o")
+        (folder / "sweep.csv").write_text(res.csv_text(), encoding="utf-8")
+        outputs["sweep_csv"] = str(output / "sweep.csv")
+        (folder / "presses.csv").write_text(run.truth.presses_csv(), encoding="utf-8")
+        outputs["presses_csv"] = str(output / "presses.csv")
+        _write_calibration(staged.file(cal_path, option="--calibration-out",
+                                       example="calibration.yaml", copy_existing=True),
+                           cal_obj, sensor, res, paths, stream.t_ns)
+        outputs["calibration"] = str(cal_path)
+        if not no_plots:
+            from biotac_calib.plots.contact import plot_sweep
 
-        outputs.update({k: str(v) for k, v in plot_sweep(run, output).items()})
+            outputs.update({k: str(staged.final(v)) for k, v in plot_sweep(run, folder).items()})
+        staged.commit()
 
     summary = res.summary()
     if json_out:
@@ -186,8 +216,53 @@ def sweep_exponent_cmd(
     sys.stdout.flush()
 
 
+MIN_CONTACT_SHARE = 0.5
+"""Least share of the valid ground-truth samples in which the probed sensor must be in its
+normalization contact state (the probe touched it)."""
+
+
+def _contact_share(stream: Any, contact: Any, t_ns: Any) -> float:
+    """Share of the times ``t_ns`` at which ``stream`` was in its contact state."""
+    import numpy as np
+
+    t = np.asarray(stream.t_ns)
+    if t.size == 0 or len(t_ns) == 0:
+        return 0.0
+    inside = (t_ns >= t[0]) & (t_ns <= t[-1])
+    idx = np.clip(np.searchsorted(t, t_ns[inside]), 0, t.size - 1)
+    return float(np.asarray(contact)[idx].sum()) / len(t_ns)
+
+
+def _check_pressed(rec: Any, run: Any, sensor: str, alpha: Any) -> None:
+    """FitError when ``sensor`` shows (almost) no contact in the presses, naming the sensors
+    that do."""
+    import numpy as np
+
+    from biotac_calib.errors import FitError
+    from biotac_calib.pipeline import replay
+
+    truth = run.truth
+    valid = np.asarray(truth.valid, dtype=bool)
+    t_valid = np.asarray(truth.t_ns)[valid]
+    stream = rec.sensor(sensor)
+    share = _contact_share(stream, replay(stream, alpha=alpha).contact, t_valid)
+    if share >= MIN_CONTACT_SHARE:
+        return
+    pressed = [sid for sid, s in rec.sensors.items()
+               if sid != sensor and _contact_share(s, replay(s).contact, t_valid)
+               >= MIN_CONTACT_SHARE]
+    way_out = (f"the probe pressed {', '.join(pressed)}: pass --sensor {pressed[0]}" if pressed
+               else "no sensor of the recording shows contact then; check the rig file and "
+                    "--tactile-topic")
+    raise FitError(
+        f"sensor {sensor} shows no contact in the presses (normalization state idle in "
+        f"{100.0 * (1.0 - share):.0f}% of the {t_valid.size} valid ground-truth samples); "
+        f"{way_out}"
+    )
+
+
 def _write_calibration(path: Path, cal: Any, sensor: str, res: Any, paths: list[Path],
-                       rec: Any) -> None:
+                       t_ns: Any) -> None:
     """Best method and exponent into ``sensors.<id>.contact``.
 
     Starts from the ``--calibration`` file's sections (if given) and merges into the file at
@@ -198,7 +273,6 @@ def _write_calibration(path: Path, cal: Any, sensor: str, res: Any, paths: list[
 
     cal = (cal if cal is not None else Calibration()).with_section(sensor, "contact",
                                                                     contact_section(res))
-    t_ns = rec.sensor(sensor).t_ns
     prov = make_provenance(command_line=["biotac-calib", *sys.argv[1:]], inputs=paths,
                            time_window_ns=(int(t_ns[0]), int(t_ns[-1])))
     save_calibration(cal, path, provenance=prov)

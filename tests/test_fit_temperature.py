@@ -10,9 +10,10 @@ import pytest
 import yaml
 from clitools import assert_one_line_error, run_cli
 from conftest import PENN, needs_penn
+from test_cli_commands import assert_error_last, snapshot
 
 from biotac_calib.calibration import Calibration, alpha_for, load_calibration, save_calibration
-from biotac_calib.errors import FitError
+from biotac_calib.errors import FitError, UnknownSensorError
 from biotac_calib.fit.temperature import fit_temperature, idle_mask
 from biotac_calib.ingest.recording import FINGERS
 from biotac_calib.ingest.writers import RecordingWriter
@@ -98,7 +99,7 @@ def test_single_sample_constant_tdc_small_range_no_idle_are_refused() -> None:
     ramp = stream_from_arrays(np.full((n, 19), 3000), 900 + np.arange(n), 1200 + np.arange(n) / 10)
     with pytest.raises(FitError, match="no idle samples"):
         fit_temperature([ramp])
-    with pytest.raises(FitError, match="no sensor mf"):
+    with pytest.raises(UnknownSensorError, match=r"no sensor mf in the input \(sensors: ff\)"):
         fit_temperature([small], sensors=["mf"])
     with pytest.raises(FitError, match="no BioTac sensor"):
         fit_temperature([])
@@ -213,6 +214,68 @@ def test_fit_temperature_refuses_a_foreign_output_file(
     assert_one_line_error(err)
     assert "format" in err
     assert out.read_text() == "temperature_calibration: [[0.0]]\n"
+
+
+@pytest.mark.parametrize("late", ["export_lab", "plot"])
+def test_fit_temperature_late_failure_leaves_the_outputs_as_they_were(
+    late: str, tmp_path: Path, capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    s, _ = cold_start(6000, presses=False)
+    rec = tmp_path / "hand.bag"
+    write_hand(rec, s.electrodes, s.pdc, s.tdc)
+    out = tmp_path / "out" / "calibration.yaml"
+    save_calibration(Calibration().with_section("ff", "contact", {"method": "improved"}), out,
+                     provenance={"command_line": ["sweep"]})
+    (tmp_path / "plots").mkdir()
+    (tmp_path / "plots" / "keep.txt").write_text("mine\n")
+    before = snapshot(tmp_path)
+
+    def fail(*args: object, **kwargs: object) -> None:
+        raise FitError(f"{late} failed (forced)")
+
+    import biotac_calib.calibration
+    import biotac_calib.plots.temperature
+
+    if late == "export_lab":
+        monkeypatch.setattr(biotac_calib.calibration, "export_lab_temperature", fail)
+    else:
+        monkeypatch.setattr(biotac_calib.plots.temperature, "plot_temperature_fit", fail)
+    code, stdout, err = run_cli(["fit-temperature", str(rec), "-o", str(out), "--sensor", "ff",
+                                 "--export-lab", str(tmp_path / "lab"),
+                                 "--plot", str(tmp_path / "plots")], capsys)
+    assert code == 1 and stdout == ""
+    assert_error_last(err)
+    assert f"{late} failed (forced)" in err
+    assert snapshot(tmp_path) == before
+
+
+@pytest.mark.parametrize(("args", "match"), [
+    (["--min-tdc-range", "nan"], "--min-tdc-range must be a finite number > 0, not nan"),
+    (["--min-tdc-range", "0"], "--min-tdc-range must be a finite number > 0"),
+    (["--sensor", "ff", "--sensor", "zz"],
+     "no BioTac sensor 'zz' in the recording (sensors: ff, mf, rf, lf, th)"),
+    (["-o", "{tmp}/dir"], "-o {tmp}/dir is a folder; give the file to write, e.g. -o "
+                          "{tmp}/dir/calibration.yaml"),
+    (["--export-lab", "{tmp}/hand.bag"], "--export-lab {tmp}/hand.bag is a file"),
+    (["--plot", "{tmp}/hand.bag/plots"], "--plot {tmp}/hand.bag/plots: {tmp}/hand.bag is a file"),
+])
+def test_fit_temperature_usage_errors_exit_2_without_output(
+    args: list[str], match: str, tmp_path: Path, capsys: pytest.CaptureFixture[str],
+) -> None:
+    s, _ = cold_start(3000, presses=False)
+    rec = tmp_path / "hand.bag"
+    write_hand(rec, s.electrodes, s.pdc, s.tdc)
+    (tmp_path / "dir").mkdir()
+    args = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    if "-o" not in args:
+        args += ["-o", str(tmp_path / "calibration.yaml")]
+    before = snapshot(tmp_path)
+    code, stdout, err = run_cli(["fit-temperature", str(rec), *args], capsys)
+    assert code == 2 and stdout == ""
+    assert_error_last(err)
+    assert match.replace("{tmp}", str(tmp_path)) in err
+    assert snapshot(tmp_path) == before
 
 
 def test_replay_writes_stages_and_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

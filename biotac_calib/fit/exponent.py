@@ -454,10 +454,16 @@ def sweep_recording(
 
 
 def contact_section(result: SweepResult) -> dict[str, Any]:
-    """The ``sensors.<id>.contact`` section: the winning method, its best exponent, the radius."""
+    """The ``sensors.<id>.contact`` section: the winning method, its best exponent, the radius,
+    and under ``methods`` each method's best exponent and its mean error (mm)."""
     win = result.methods[result.winner]
     return {
         "method": result.winner,
         "exponent": round(float(win.best_n), 6),
         "radius_mm": round(float(result.radius_mm), 6),
+        "methods": {
+            name: {"exponent": round(float(m.best_n), 6),
+                   "mean_error_mm": round(float(m.best_mean_mm), 4)}
+            for name, m in sorted(result.methods.items())
+        },
     }

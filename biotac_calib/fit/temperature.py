@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.errors import FitError
+from biotac_calib.errors import FitError, UnknownSensorError
 from biotac_calib.ingest.recording import Recording, SensorStream
 from biotac_calib.pipeline.config import DEFAULT_CONFIG, PipelineConfig
 from biotac_calib.pipeline.replay import contact_intervals, replay
@@ -220,7 +220,7 @@ def fit_temperature(
     if sensors is not None:
         unknown = [sid for sid in sensors if sid not in groups]
         if unknown:
-            raise FitError(
+            raise UnknownSensorError(
                 f"no sensor {', '.join(unknown)} in the input (sensors: "
                 f"{', '.join(groups) or 'none'}); pick one with --sensor"
             )

@@ -218,14 +218,15 @@ class Recording:
         return min(firsts) if firsts else 0
 
     def sensor(self, sensor_id: str) -> SensorStream:
-        """The stream of ``sensor_id``; raises a TopicError naming the ids that exist."""
-        from biotac_calib.errors import TopicError
+        """The stream of ``sensor_id``; raises an UnknownSensorError naming the ids that exist."""
+        from biotac_calib.errors import UnknownSensorError
 
         try:
             return self.sensors[sensor_id]
         except KeyError:
             have = ", ".join(self.sensors) or "none"
-            raise TopicError(
-                f"no BioTac sensor {sensor_id!r} in the recording (sensors: {have}); "
+            why = " reads as unplugged" if sensor_id in self.unplugged else ""
+            raise UnknownSensorError(
+                f"no BioTac sensor {sensor_id!r} in the recording{why} (sensors: {have}); "
                 "pick one with --sensor",
             ) from None

@@ -1,0 +1,114 @@
+"""Command-line behaviour shared by the commands: failed runs leave no output behind, option
+checks (NaN, ranges, unknown sensors, folders given for files), here for ``replay``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from clitools import assert_one_line_error, run_cli
+
+from biotac_calib.errors import FitError
+
+
+def assert_error_last(err: str) -> None:
+    """Notes on stderr (``info``) may come first; then exactly one ``error: ...`` line, last,
+    and no traceback."""
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert lines and "Traceback" not in err, err
+    assert_one_line_error(lines[-1])
+    assert sum(line.startswith("error: ") for line in lines) == 1, err
+
+
+def snapshot(root: Path) -> dict[str, bytes | None]:
+    """Every file (its bytes) and folder (None) under ``root``, by relative path."""
+    return {str(p.relative_to(root)): (p.read_bytes() if p.is_file() else None)
+            for p in sorted(root.rglob("*"))}
+
+
+@pytest.fixture()
+def hand(tmp_path: Path) -> Path:
+    """A 10 s idle recording of a hand (ff mf rf lf th), 100 Hz."""
+    from test_fit_temperature import write_hand
+
+    n = 1000
+    rec = tmp_path / "hand.bag"
+    write_hand(rec, np.full((n, 19), 3000), np.full(n, 900), np.full(n, 1500))
+    return rec
+
+
+def test_replay_plot_failure_leaves_the_outputs_as_they_were(
+        hand: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "replay.csv").write_text("old table\n")
+    (out / "plots").mkdir()
+    (out / "plots" / "keep.txt").write_text("mine\n")
+    before = snapshot(tmp_path)
+
+    def fail(*args: object, **kwargs: object) -> None:
+        raise FitError("plotting failed (forced)")
+
+    import biotac_calib.plots.pipeline
+
+    monkeypatch.setattr(biotac_calib.plots.pipeline, "plot_replays", fail)
+    code, stdout, err = run_cli(["replay", str(hand), "-o", str(out / "replay.csv"),
+                                 "--plot", str(out / "plots" / "new")], capsys)
+    assert code == 1 and stdout == ""
+    assert_error_last(err)
+    assert "plotting failed (forced)" in err
+    assert snapshot(tmp_path) == before  # no table, no plot folder, no staging left
+
+
+def test_replay_success_moves_table_and_plots_into_place(
+        hand: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    plots = tmp_path / "plots"
+    plots.mkdir()
+    (plots / "keep.txt").write_text("mine\n")
+    out = tmp_path / "new" / "replay.csv"
+    code, stdout, err = run_cli(["replay", str(hand), "-o", str(out), "--sensor", "ff",
+                                 "--plot", str(plots)], capsys)
+    assert code == 0, err
+    assert out.read_text().startswith("sensor,t_ns,")
+    assert sorted(p.name for p in plots.iterdir()) == ["keep.txt", "replay_ff.png"]
+    assert f"wrote: {out}, {plots / 'replay_ff.png'}" in stdout
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["hand.bag", "new", "plots"]
+
+
+@pytest.mark.parametrize(("args", "match"), [
+    (["--reset-at", "10.5"], "--reset-at 10.5: outside the recording (0 .. 9.990 s"),
+    (["--reset-at", "2", "--reset-at", "-1"], "--reset-at -1: outside the recording"),
+    (["--reset-at", "nan"], "--reset-at nan"),
+    (["--pdc-threshold", "nan"], "--pdc-threshold must be a finite number > 0"),
+    (["--pdc-threshold", "0"], "--pdc-threshold must be a finite number > 0"),
+    (["--electrode-threshold", "inf"], "--electrode-threshold must be a finite number > 0"),
+    (["--ema-alpha", "nan"], "--ema-alpha must be a finite number > 0"),
+    (["--sensor", "zz"], "no BioTac sensor 'zz' in the recording (sensors: ff, mf, rf, lf, th)"),
+    (["--plot", "{tmp}/hand.bag"], "--plot {tmp}/hand.bag is a file"),
+    (["-o", "{tmp}/dir.csv"], "-o {tmp}/dir.csv is a folder; give the file to write"),
+])
+def test_replay_usage_errors_exit_2_without_output(
+        args: list[str], match: str, hand: Path, tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "dir.csv").mkdir()
+    args = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    if "-o" not in args:
+        args += ["-o", str(tmp_path / "r.csv")]
+    before = snapshot(tmp_path)
+    code, stdout, err = run_cli(["replay", str(hand), *args], capsys)
+    assert code == 2 and stdout == ""
+    assert_one_line_error(err)
+    assert match.replace("{tmp}", str(tmp_path)) in err
+    assert snapshot(tmp_path) == before
+
+
+def test_replay_reset_at_the_ends_of_the_recording(
+        hand: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, stdout, err = run_cli(["replay", str(hand), "-o", str(tmp_path / "r.csv"), "--json",
+                                 "--sensor", "ff", "--reset-at", "0", "--reset-at", "9.99"],
+                                capsys)
+    assert code == 0, err
+    assert json.loads(stdout)["sensors"]["ff"]["offset_resets"] > 0
