@@ -10,11 +10,15 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
-from clitools import run_cli
+from clitools import assert_one_line_error, run_cli
+from test_cli_commands import assert_error_last, snapshot
 
+from biotac_calib.calibration import Calibration, make_provenance, save_calibration
 from biotac_calib.contact import contact_improved
+from biotac_calib.errors import FitError
 from biotac_calib.fit.bench_exponent import synthetic_presses
 from biotac_calib.fit.exponent import (
+    contact_section,
     errors_at,
     exponent_grid,
     press_folds,
@@ -91,6 +95,19 @@ def test_csv_and_summary_shape() -> None:
     s = res.summary()
     assert s["samples"] == 2000
     assert set(s["original"]) >= {"best_n", "best_mean_error_mm", "heldout_mean_error_mm"}
+
+
+def test_contact_section_has_the_best_n_of_every_method() -> None:
+    e, truth, press = synthetic_presses(2000, seed=1, presses=20)
+    res = sweep_exponent(e, truth, press, exponents=exponent_grid(0.5, 1.5, 0.5))
+    sec = contact_section(res)
+    assert sec["method"] == res.winner and sec["exponent"] == res.methods[res.winner].best_n
+    assert sorted(sec["methods"]) == ["improved", "original"]
+    for name, m in res.methods.items():
+        assert sec["methods"][name] == {"exponent": m.best_n,
+                                        "mean_error_mm": round(m.best_mean_mm, 4)}
+    cal = Calibration().with_section("ff", "contact", sec)  # plain YAML data
+    assert cal.section("ff", "contact") == sec
 
 
 def test_undefined_samples_are_left_out_of_both_methods() -> None:
@@ -214,8 +231,11 @@ def test_cli_sweep_writes_csv_calibration_plots_and_json(
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     cal = yaml.safe_load((out / "calibration.yaml").read_text())
     contact = cal["sensors"]["ff"]["contact"]
-    assert contact == {"method": "improved", "exponent": data["improved"]["best_n"],
-                       "radius_mm": 7.0}
+    assert contact == {
+        "method": "improved", "exponent": data["improved"]["best_n"], "radius_mm": 7.0,
+        "methods": {m: {"exponent": data[m]["best_n"],
+                        "mean_error_mm": data[m]["best_mean_error_mm"]}
+                    for m in ("original", "improved")}}
     assert "no temperature alpha" in err  # no --calibration: said on stderr
     assert not list(out.glob(".*.tmp"))
 
@@ -361,3 +381,114 @@ def test_cli_runs_on_the_builtin_sample(tmp_path: Path, monkeypatch: pytest.Monk
     out = tmp_path / "reports" / "sweep-exponent"
     assert (out / "sweep.csv").exists() and (out / "calibration.yaml").exists()
     assert "improved  best n = " in stdout
+
+
+FAST = ["--n-min", "1", "--n-max", "2", "--n-step", "1"]
+
+
+def _cal_file(path: Path, sensor: str, alpha: list[float]) -> Path:
+    save_calibration(Calibration().with_section(sensor, "temperature", {"alpha": alpha}), path,
+                     provenance=make_provenance(command_line=["test"], inputs=[]))
+    return path
+
+
+def test_cli_foreign_calibration_out_fails_before_writing(
+        sessions: dict[int, Any], tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    s = sessions[1]
+    foreign = tmp_path / "f.yaml"
+    foreign.write_text("foo: 1\n")
+    before = snapshot(tmp_path)
+    import biotac_calib.fit.exponent
+
+    def no_sweep(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the sweep ran before the targets were checked")
+
+    monkeypatch.setattr(biotac_calib.fit.exponent, "sweep_recording", no_sweep)
+    code, stdout, err = run_cli(["sweep-exponent", str(s.recording), "--rig", str(s.rig),
+                                 "-o", str(tmp_path / "out"), "--calibration-out", str(foreign)],
+                                capsys)
+    assert code == 1 and stdout == ""
+    assert_one_line_error(err)
+    assert f"{foreign} has no format key" in err
+    assert snapshot(tmp_path) == before
+
+
+@pytest.mark.parametrize("own_calibration_out", [False, True])
+def test_cli_late_failure_leaves_the_output_folder_as_it_was(
+        own_calibration_out: bool, sessions: dict[int, Any], tmp_path: Path,
+        capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    s = sessions[1]
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "sweep.csv").write_text("old sweep\n")
+    _cal_file(out / "calibration.yaml", "ff", [0.1] * 19)
+    cal_out = tmp_path / "cals" / "cal.yaml" if own_calibration_out else out / "calibration.yaml"
+    before = snapshot(tmp_path)
+
+    def fail(*args: object, **kwargs: object) -> None:
+        raise FitError("plotting failed (forced)")
+
+    import biotac_calib.plots.contact
+
+    monkeypatch.setattr(biotac_calib.plots.contact, "plot_sweep", fail)
+    code, stdout, err = run_cli(["sweep-exponent", str(s.recording), "--rig", str(s.rig), *FAST,
+                                 "-o", str(out), "--calibration-out", str(cal_out)], capsys)
+    assert code == 1 and stdout == ""
+    assert_error_last(err)
+    assert "plotting failed (forced)" in err
+    assert snapshot(tmp_path) == before
+
+
+def test_cli_calibration_for_other_sensors_is_refused(
+        sessions: dict[int, Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    s = sessions[1]
+    other = _cal_file(tmp_path / "other.yaml", "bt1", [0.1] * 19)
+    before = snapshot(tmp_path)
+    code, stdout, err = run_cli(["sweep-exponent", str(s.recording), "--rig", str(s.rig), *FAST,
+                                 "--calibration", str(other), "-o", str(tmp_path / "out")],
+                                capsys)
+    assert code == 1 and stdout == ""
+    assert_error_last(err)
+    assert "has temperature coefficients for sensors bt1, but the recording has ff" in err
+    assert snapshot(tmp_path) == before
+
+
+def test_cli_sensor_the_probe_did_not_press_is_refused(
+        sessions: dict[int, Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    s = sessions[1]
+    code, stdout, err = run_cli(["sweep-exponent", str(s.recording), "--rig", str(s.rig), *FAST,
+                                 "--sensor", "mf", "-o", str(tmp_path / "out")], capsys)
+    assert code == 1 and stdout == ""
+    assert_error_last(err)
+    assert "sensor mf shows no contact in the presses" in err
+    assert "the probe pressed ff: pass --sensor ff" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(("args", "match"), [
+    (["--min-force", "nan"], "--min-force must be a finite number > 0, not nan"),
+    (["--max-offset", "nan"], "--max-offset must be a finite number > 0, not nan"),
+    (["--max-offset", "-1"], "--max-offset must be a finite number > 0"),
+    (["--n-step", "inf"], "--n-step must be a finite number > 0, not inf"),
+    (["--n-max", "nan"], "--n-max must be a finite number > 0"),
+    (["--camera-info", "/cam/info", "--tag-size", "nan"], "--tag-size must be a finite number"),
+    (["--sensor", "zz"], "no BioTac sensor 'zz' in the recording (sensors: ff, mf, rf, lf, th)"),
+    (["--calibration-out", "{tmp}"], "--calibration-out {tmp} is a folder; give the file"),
+    (["-o", "{tmp}/file.txt"], "-o {tmp}/file.txt is a file; give a folder"),
+])
+def test_cli_usage_errors_exit_2_without_output(
+        args: list[str], match: str, sessions: dict[int, Any], tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    s = sessions[1]
+    (tmp_path / "file.txt").write_text("x\n")
+    args = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    if "-o" not in args:
+        args += ["-o", str(tmp_path / "out")]
+    before = snapshot(tmp_path)
+    code, stdout, err = run_cli(["sweep-exponent", str(s.recording), "--rig", str(s.rig), *FAST,
+                                 *args], capsys)
+    assert code == 2 and stdout == ""
+    assert_error_last(err)
+    assert match.replace("{tmp}", str(tmp_path)) in err
+    assert snapshot(tmp_path) == before
