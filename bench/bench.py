@@ -2,6 +2,9 @@
 
 Figures are printed, not asserted: unit tests never time anything. Recordings are generated
 into a cache folder on first use (``$BIOTAC_CALIB_BENCH_DIR`` or ``reports/bench-cache``).
+``python bench/bench.py [ingest] [memory] [pipeline] [sweep] [synth]`` runs some (default all);
+the last three live beside this script (``bench_pipeline.py``, ``bench_sweep.py``,
+``bench_synth.py``).
 """
 
 from __future__ import annotations
@@ -17,9 +20,10 @@ from typing import Any
 
 import numpy as np
 
+from biotac_calib.ingest.recording import FINGERS
+
 REPO = Path(__file__).resolve().parents[1]
 CACHE = Path(os.environ.get("BIOTAC_CALIB_BENCH_DIR", REPO / "reports" / "bench-cache"))
-FINGERS = ("ff", "mf", "rf", "lf", "th")
 
 
 def write_tactile(path: Path, *, fmt: str, n: int, seed: int = 0) -> Path:
@@ -122,17 +126,9 @@ def bench_memory() -> None:
           f"peak while reading {peak / 1e6:.0f} MB (target well under 1 GB)")
 
 
-def bench_optional(label: str, module: str, func: str) -> None:
-    import importlib
-
+def print_figures(label: str, fn: Callable[[], dict[str, Any]]) -> None:
     print(f"== {label} ==")
-    try:
-        fn = getattr(importlib.import_module(module), func)
-    except (ImportError, AttributeError) as exc:
-        print(f"not available: {exc}")
-        return
-    figures = fn()
-    for key, value in figures.items():
+    for key, value in fn().items():
         print(f"{key}: {value:.6g}" if isinstance(value, float) else f"{key}: {value}")
 
 
@@ -143,13 +139,17 @@ def main() -> int:
     if not which or "memory" in which:
         bench_memory()
     if not which or "pipeline" in which:
-        bench_optional("pipeline: 5 fingers, 45 min at 100 Hz", "biotac_calib.pipeline.bench",
-                       "bench_pipeline")
+        from bench_pipeline import bench_pipeline
+
+        print_figures("pipeline: 5 fingers, 45 min at 100 Hz", bench_pipeline)
     if not which or "sweep" in which:
-        bench_optional("sweep-exponent: 50 exponents x 2 methods, 100,000 samples",
-                       "biotac_calib.fit.bench_exponent", "bench_sweep")
+        from bench_sweep import bench_sweep
+
+        print_figures("sweep-exponent: 50 exponents x 2 methods, 100,000 samples", bench_sweep)
     if not which or "synth" in which:
-        bench_optional("synth: 45-minute 5-finger cold start", "biotac_calib.sim.bench", "bench_synth")
+        from bench_synth import bench_synth
+
+        print_figures("synth: 45-minute 5-finger cold start", bench_synth)
     return 0
 
 

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import hashlib
-import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -31,12 +30,14 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.errors import CalibrationFileError
+from biotac_calib.ingest.recording import FINGERS
+from biotac_calib.yamlio import dump_yaml, to_plain
 
 FORMAT = "biotac-calib/1"
 """The only format this version reads and writes."""
 SIGNIFICANT_DIGITS = 9
-LAB_FINGERS: tuple[str, ...] = ("ff", "mf", "rf", "lf", "th")
-"""Row order of the lab runtime's ``temperature_calibration.yaml``."""
+LAB_FINGERS: tuple[str, ...] = FINGERS
+"""Row order of the lab runtime's ``temperature_calibration.yaml`` (the Shadow hand's fingers)."""
 _ELECTRODE_COUNTS = (19, 24)
 
 
@@ -73,20 +74,7 @@ class Calibration:
 
 def _plain(value: Any) -> Any:
     """Numpy values and tuples as plain Python data, floats rounded to fixed precision."""
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
-    if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        x = float(value)
-        return float(f"{x:.{SIGNIFICANT_DIGITS}g}") if math.isfinite(x) else x
-    return value
+    return to_plain(value, float_digits=SIGNIFICANT_DIGITS)
 
 
 def _check_section(name: str, value: Any, *, where: str) -> None:
@@ -159,20 +147,7 @@ def load_calibration(path: str | Path) -> Calibration:
 
 
 def _dump(data: Any) -> str:
-    import yaml
-
-    class _Dumper(yaml.SafeDumper):
-        pass
-
-    def _float(dumper: yaml.SafeDumper, value: float) -> yaml.Node:
-        if math.isfinite(value):
-            return dumper.represent_scalar("tag:yaml.org,2002:float",
-                                           repr(float(f"{value:.{SIGNIFICANT_DIGITS}g}")))
-        return dumper.represent_float(value)
-
-    _Dumper.add_representer(float, _float)
-    return yaml.dump(_plain(data), Dumper=_Dumper, sort_keys=True, default_flow_style=None,
-                     width=100, allow_unicode=True)
+    return dump_yaml(data, float_digits=SIGNIFICANT_DIGITS, width=100)
 
 
 def save_calibration(cal: Calibration, path: str | Path, *, provenance: Mapping[str, Any]) -> None:

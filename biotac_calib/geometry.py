@@ -95,11 +95,29 @@ def project_to_surface(points_mm: npt.ArrayLike, radius_mm: float = SKIN_RADIUS_
     return out
 
 
-def distance_to_surface(points_mm: npt.ArrayLike, radius_mm: float = SKIN_RADIUS_MM) -> FloatArray:
-    """Unsigned distance of points to the skin surface (mm)."""
+def signed_distance_to_surface(points_mm: npt.ArrayLike, radius_mm: float = SKIN_RADIUS_MM
+                               ) -> FloatArray:
+    """Distance of points to the skin surface (mm): positive outside, negative inside.
+
+    Measured from the sphere centre for x >= 0 and from the x axis for x < 0, minus the radius.
+    """
     p = np.asarray(points_mm, dtype=np.float64)
     r = np.where(p[..., 0] >= 0, np.linalg.norm(p, axis=-1), np.hypot(p[..., 1], p[..., 2]))
-    return np.asarray(np.abs(r - radius_mm))
+    return np.asarray(r - radius_mm)
+
+
+def distance_to_surface(points_mm: npt.ArrayLike, radius_mm: float = SKIN_RADIUS_MM) -> FloatArray:
+    """Unsigned distance of points to the skin surface (mm)."""
+    return np.asarray(np.abs(signed_distance_to_surface(points_mm, radius_mm)))
+
+
+def surface_normals(points_mm: npt.ArrayLike) -> FloatArray:
+    """Outward unit skin normals at points (... x 3, mm): radial on the sphere (x >= 0), else
+    perpendicular to the x axis (cylinder). A point on the axis itself maps to NaN."""
+    p = np.asarray(points_mm, dtype=np.float64)
+    n = np.where((p[..., 0] >= 0)[..., None], p, p * np.array([0.0, 1.0, 1.0]))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.asarray(n / np.linalg.norm(n, axis=-1, keepdims=True))
 
 
 ELECTRODE_SURFACE_MM: FloatArray = project_to_surface(ELECTRODE_POSITIONS_MM)

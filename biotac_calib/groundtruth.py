@@ -29,7 +29,6 @@ quaternions x, y, z, w.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,8 +38,9 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.errors import RecordingError, RigError, TopicError, UsageError
-from biotac_calib.geometry import project_to_surface
+from biotac_calib.geometry import project_to_surface, signed_distance_to_surface, surface_normals
 from biotac_calib.ingest.recording import TagPoses, Wrench
+from biotac_calib.yamlio import format_float
 
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
@@ -281,6 +281,49 @@ def rig_to_dict(rig: Rig) -> dict[str, Any]:
         "T_probetag_ft": tf(rig.T_probetag_ft), "probe_tip_radius": rig.probe_tip_radius_m,
         "biotac_radius": rig.biotac_radius_m,
     }
+
+
+_RIG_COMMENTS = {
+    "T_probetag_tip": "probe tip sphere centre",
+    "T_probetag_ft": "F/T sensor frame",
+    "probe_tip_radius": "m",
+    "biotac_radius": "m",
+}
+RIG_DECIMALS = 7
+"""Decimals of the numbers in a written rig file (0.1 um, 1e-7 of a quaternion)."""
+
+
+def rig_yaml_text(rig: Rig, *, title: str = "Rig of the ground-truth setup.") -> str:
+    """The rig file text ``load_rig`` reads: keys in ``RIG_KEYS`` order, one line each
+    (flow-style transforms), numbers with ``RIG_DECIMALS`` decimals, units in comments.
+
+    Args:
+        rig: The rig.
+        title: First comment line.
+    """
+    def num(x: float) -> str:
+        return format_float(x, digits=RIG_DECIMALS, fixed_point=True)
+
+    def vec(v: Sequence[float]) -> str:
+        return "[" + ", ".join(num(x) for x in v) + "]"
+
+    data = rig_to_dict(rig)
+    lines = [f"# {title}",
+             "# T_a_b is the pose of frame b in frame a (maps b coordinates to a); metres;"
+             " quaternions x, y, z, w."]
+    for key in RIG_KEYS:
+        v = data[key]
+        if isinstance(v, dict):
+            text = (f"{key}: {{translation: {vec(v['translation'])}, "
+                    f"rotation_xyzw: {vec(v['rotation_xyzw'])}}}")
+        elif isinstance(v, float):
+            text = f"{key}: {num(v)}"
+        else:
+            text = f"{key}: {v}"
+        if key in _RIG_COMMENTS:
+            text += f"   # {_RIG_COMMENTS[key]}"
+        lines.append(text)
+    return "\n".join(lines) + "\n"
 
 
 # --------------------------------------------------------------------------- alignment
@@ -596,21 +639,6 @@ class Truth:
         }
 
 
-def skin_normals(points_mm: npt.ArrayLike) -> FloatArray:
-    """Outward skin normals at surface points: radial on the sphere (x >= 0), else about x."""
-    p = np.asarray(points_mm, dtype=np.float64)
-    n = np.where((p[..., 0] >= 0)[..., None], p, p * np.array([0.0, 1.0, 1.0]))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.asarray(n / np.linalg.norm(n, axis=-1, keepdims=True))
-
-
-def radial_distance_mm(points_mm: npt.ArrayLike) -> FloatArray:
-    """Distance from the sphere centre (x >= 0) or from the x axis (x < 0)."""
-    p = np.asarray(points_mm, dtype=np.float64)
-    return np.asarray(np.where(p[..., 0] >= 0, np.linalg.norm(p, axis=-1),
-                               np.hypot(p[..., 1], p[..., 2])))
-
-
 def _span(t: npt.ArrayLike) -> tuple[int, int]:
     a = np.asarray(t, dtype=np.int64)
     return int(a.min()), int(a.max())
@@ -712,8 +740,8 @@ def ground_truth(
     radius_mm = rig.biotac_radius_m * 1000.0
     with np.errstate(invalid="ignore"):
         contact = project_to_surface(tip_mm, radius_mm)
-        offset = radial_distance_mm(tip_mm) - radius_mm - rig.probe_tip_radius_m * 1000.0
-        normal_force = -np.einsum("ij,ij->i", force_bt, skin_normals(contact))
+        offset = signed_distance_to_surface(tip_mm, radius_mm) - rig.probe_tip_radius_m * 1000.0
+        normal_force = -np.einsum("ij,ij->i", force_bt, surface_normals(contact))
     # |f| is the same in every frame: segment on the wrench alone, so that tag dropouts do not
     # split presses (their samples are invalid all the same).
     magnitude = np.where(force.ok, np.linalg.norm(np.nan_to_num(force.values), axis=1), np.nan)
@@ -769,74 +797,6 @@ def ground_truth(
                                                             float(bias[2])),
         min_force_n=float(min_force_n), max_offset_mm=float(max_offset_mm),
     )
-
-
-# --------------------------------------------------------------------------- /tf
-
-
-_TAG_FRAME = re.compile(r"(?:^|[_:/.\-])(?:tag)?(\d+)$")
-
-
-def tag_id_of_frame(frame: str) -> int | None:
-    """Tag id in a tf child frame name (``tag_1``, ``tag36h11:9``, ``tag16h5_3``), else None."""
-    m = _TAG_FRAME.search(frame.strip("/")) if "tag" in frame.lower() else None
-    return int(m.group(1)) if m else None
-
-
-def tag_poses_from_tf(
-    t_ns: npt.ArrayLike,
-    parent_frames: Sequence[str],
-    child_frames: Sequence[str],
-    translation_m: npt.ArrayLike,
-    quaternion_xyzw: npt.ArrayLike,
-    *,
-    camera_frame: str | None = None,
-) -> dict[int, TagPoses]:
-    """Tag poses from ``/tf`` transforms (``tf2_msgs/TFMessage``, one row per transform).
-
-    Transforms whose child frame names a tag (see ``tag_id_of_frame``) and whose parent is the
-    camera frame become ``TagPoses``. AprilTag nodes publish the tag frames straight under the
-    camera's optical frame, so no chaining is needed.
-
-    Args:
-        t_ns: m stamps (each transform's header stamp).
-        parent_frames: m parent frame ids.
-        child_frames: m child frame ids.
-        translation_m: m x 3.
-        quaternion_xyzw: m x 4.
-        camera_frame: Parent to accept; default the most frequent parent of tag frames.
-
-    Raises:
-        TopicError: No transform to a tag frame (under ``camera_frame``).
-    """
-    t = np.asarray(t_ns, dtype=np.int64)
-    parents = [p.strip("/") for p in parent_frames]
-    children = [c.strip("/") for c in child_frames]
-    ids = np.array([tag_id_of_frame(c) if tag_id_of_frame(c) is not None else -1
-                    for c in children], dtype=np.int64)
-    is_tag = ids >= 0
-    if not is_tag.any():
-        raise TopicError("no AprilTag frames (tag_<id>, tag36h11:<id>) in /tf; "
-                         "pick the detections topic with --tag-topic")
-    if camera_frame is None:
-        names, counts = np.unique(np.array(parents, dtype=object)[is_tag].astype(str),
-                                  return_counts=True)
-        camera_frame = str(names[np.argmax(counts)])
-    cam = camera_frame.strip("/")
-    sel = is_tag & (np.array(parents, dtype=object) == cam)
-    if not sel.any():
-        raise TopicError(f"no tag frames under {cam!r} in /tf; name the camera frame that the "
-                         "tags hang from")
-    trans = np.asarray(translation_m, dtype=np.float64)
-    quat = np.asarray(quaternion_xyzw, dtype=np.float64)
-    out: dict[int, TagPoses] = {}
-    for tag in np.unique(ids[sel]):
-        rows = np.flatnonzero(sel & (ids == tag))
-        rows = rows[np.argsort(t[rows], kind="stable")]
-        out[int(tag)] = TagPoses(tag_id=int(tag), frame_id=cam, t_ns=t[rows].copy(),
-                                 translation_m=trans[rows].copy(),
-                                 quaternion_xyzw=quat[rows].copy())
-    return out
 
 
 # --------------------------------------------------------------------------- camera images

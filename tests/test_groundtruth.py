@@ -21,10 +21,9 @@ from biotac_calib.groundtruth import (
     load_rig,
     rig_from_dict,
     rig_to_dict,
+    rig_yaml_text,
     segment_presses,
-    tag_id_of_frame,
     tag_poses_from_images,
-    tag_poses_from_tf,
 )
 from biotac_calib.ingest.recording import TagPoses, Wrench
 
@@ -90,6 +89,15 @@ def test_load_rig_example(tmp_path: Path) -> None:
                                atol=1e-6)
     again = rig_from_dict(rig_to_dict(rig))
     np.testing.assert_allclose(again.T_probetag_tip.translation_m, [0, 0, 0.03])
+    text = rig_yaml_text(rig, title="a test rig")
+    assert text.startswith("# a test rig\n") and "probe_tip_radius: 0.002   # m\n" in text
+    assert "T_biotactag_biotac: {translation: [0.0, -0.002, -0.009], rotation_xyzw: " in text
+    (tmp_path / "again.rig.yaml").write_text(text)
+    written = load_rig(tmp_path / "again.rig.yaml")
+    for key in ("T_biotactag_biotac", "T_probetag_tip", "T_probetag_ft"):
+        np.testing.assert_allclose(getattr(written, key).as_matrix(), getattr(rig, key).as_matrix(),
+                                   atol=1e-7)
+    assert rig_to_dict(written)["biotac_radius"] == 0.007
 
 
 def test_transform_compose_and_inverse_by_hand() -> None:
@@ -197,22 +205,6 @@ def test_press_segmentation_hysteresis_and_min_duration() -> None:
     g[120:180] = np.nan
     p2 = segment_presses(np.arange(200) * 10_000_000, g, on_n=0.3)
     assert set(p2[:120]) == {0} and set(p2[120:180]) == {-1} and set(p2[180:]) == {1}
-
-
-def test_tf_tag_poses() -> None:
-    assert tag_id_of_frame("tag_1") == 1 and tag_id_of_frame("tag36h11:9") == 9
-    assert tag_id_of_frame("/tag16h5_12") == 12 and tag_id_of_frame("base_link") is None
-    t = np.array([3, 1, 2, 1, 5])
-    parents = ["cam", "cam", "cam", "world", "cam"]
-    children = ["tag_9", "tag_9", "tag_1", "cam", "tag_9"]
-    trans = np.arange(15.0).reshape(5, 3)
-    quat = np.tile([0, 0, 0, 1.0], (5, 1))
-    tags = tag_poses_from_tf(t, parents, children, trans, quat)
-    assert sorted(tags) == [1, 9]
-    assert tags[9].t_ns.tolist() == [1, 3, 5]
-    np.testing.assert_array_equal(tags[9].translation_m[:, 0], [3.0, 0.0, 12.0])
-    with pytest.raises(TopicError):
-        tag_poses_from_tf(t[3:4], ["world"], ["cam"], trans[3:4], quat[3:4])
 
 
 def test_bad_rig_files(tmp_path: Path) -> None:

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import PENN, PENN_FILES, needs_penn
+from conftest import PENN, PENN_FILES, REPO, needs_penn
 
 from biotac_calib.errors import UsageError
 from biotac_calib.pipeline import PipelineConfig, contact_intervals, replay, replay_all
-from biotac_calib.pipeline.bench import bench_pipeline, stream_from_arrays, synthetic_stream
+from biotac_calib.pipeline.bench import stream_from_arrays, synthetic_stream
 from biotac_calib.pipeline.calibrate import calibrate, steps_from_sections
 from biotac_calib.pipeline.filter import ema, ema_reference
 from biotac_calib.pipeline.normalization import normalize, normalize_reference
@@ -312,7 +312,10 @@ def test_calibration_stage_hook_applies_steps_in_order() -> None:
     np.testing.assert_array_equal(p3, [1.0, 3.0, 5.0])
 
 
-def test_bench_pipeline_reports_and_checks_the_ema() -> None:
+def test_bench_pipeline_reports_and_checks_the_ema(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.syspath_prepend(str(REPO / "bench"))
+    from bench_pipeline import bench_pipeline  # bench/ is a folder of scripts, not a package
+
     out = bench_pipeline(minutes=0.5, repeats=1)
     assert out["samples"] == 3000
     assert out["ema_equal"] == 1.0 and out["ema_max_abs_diff"] <= 1e-9

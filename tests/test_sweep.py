@@ -16,7 +16,6 @@ from test_cli_commands import assert_error_last, snapshot
 from biotac_calib.calibration import Calibration, make_provenance, save_calibration
 from biotac_calib.contact import contact_improved
 from biotac_calib.errors import FitError
-from biotac_calib.fit.bench_exponent import synthetic_presses
 from biotac_calib.fit.exponent import (
     contact_section,
     errors_at,
@@ -25,6 +24,7 @@ from biotac_calib.fit.exponent import (
     sweep_exponent,
     sweep_recording,
 )
+from biotac_calib.fit.synthetic import synthetic_presses
 from biotac_calib.geometry import ELECTRODE_POSITIONS_MM, project_to_surface
 from biotac_calib.groundtruth import ground_truth, load_rig
 from biotac_calib.ingest import read_recording

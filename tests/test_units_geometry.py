@@ -44,6 +44,29 @@ def test_electrode_table_and_projection() -> None:
     np.testing.assert_allclose(g.project_to_surface([2.0, 0.0, 0.0]), [7.0, 0.0, 0.0])
     assert np.all(np.isnan(g.project_to_surface([-3.0, 0.0, 0.0])))
     assert g.distance_to_surface([[-5.0, 0.0, -9.0], [0.0, 0.0, 7.0]]) == pytest.approx([2.0, 0.0])
+    # Signed: positive outside, negative inside (same sphere / cylinder split).
+    np.testing.assert_allclose(g.signed_distance_to_surface([[-5.0, 0.0, -9.0], [3.0, 0.0, 4.0],
+                                                             [0.0, 0.0, 7.0]]), [2.0, -2.0, 0.0])
+    np.testing.assert_allclose(g.signed_distance_to_surface([[1.0, 2.0, 2.0]], radius_mm=1.0), [2.0])
+
+
+def test_surface_normals_radial_on_sphere_perpendicular_to_x_on_cylinder() -> None:
+    rng = np.random.default_rng(4)
+    sphere = g.project_to_surface(rng.normal(0, 1, (50, 3)) * [0, 1, 1] + [[0.5, 0, 0]]
+                                  + np.abs(rng.normal(0, 1, (50, 1))) * [1, 0, 0])
+    cylinder = g.project_to_surface(rng.normal(0, 1, (50, 3)) * [0, 1, 1] - [[8.0, 0, 0]])
+    ns, nc = g.surface_normals(sphere), g.surface_normals(cylinder)
+    np.testing.assert_allclose(np.linalg.norm(ns, axis=1), 1.0)
+    np.testing.assert_allclose(np.linalg.norm(nc, axis=1), 1.0)
+    np.testing.assert_allclose(ns, sphere / g.SKIN_RADIUS_MM, atol=1e-12)  # radial
+    np.testing.assert_allclose(nc[:, 0], 0.0, atol=1e-12)  # perpendicular to x
+    np.testing.assert_allclose(nc[:, 1:], cylinder[:, 1:] / g.SKIN_RADIUS_MM, atol=1e-12)
+    # By hand; shapes kept (a single point, a grid); the axis has no normal.
+    np.testing.assert_allclose(g.surface_normals([0.0, 3.0, -4.0]), [0.0, 0.6, -0.8])
+    np.testing.assert_allclose(g.surface_normals([-5.0, 3.0, -4.0]), [0.0, 0.6, -0.8])
+    np.testing.assert_allclose(g.surface_normals([7.0, 0.0, 0.0]), [1.0, 0.0, 0.0])
+    assert g.surface_normals(np.ones((2, 4, 3))).shape == (2, 4, 3)
+    assert np.all(np.isnan(g.surface_normals([-3.0, 0.0, 0.0])))
 
 
 def test_nearest_electrodes_and_regions() -> None:

@@ -17,7 +17,7 @@ Column names are dotted field paths: ``header.stamp.sec``, ``tactiles.0.electrod
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -333,23 +333,3 @@ def _assemble(cols: Columns, pieces: list[tuple[IntArray, dict[str, np.ndarray]]
             dest = offsets[idx][:, None] + np.arange(values.shape[1])
             flat[dest] = values
         cols.ragged[path] = (flat, counts)
-
-
-def concat_columns(batches: Iterable[Columns]) -> Columns:
-    """Join column batches of one message type (in order) into one."""
-    batches = [b for b in batches if b.n]
-    if not batches:
-        return Columns(n=0)
-    if len(batches) == 1:
-        return batches[0]
-    out = Columns(n=sum(b.n for b in batches), generic_rows=sum(b.generic_rows for b in batches))
-    paths = set(batches[0].data) | set(batches[0].ragged)
-    for path in sorted(paths):
-        if all(path in b.data for b in batches) and len(
-            {b.data[path].shape[1:] for b in batches}
-        ) == 1:
-            out.data[path] = np.concatenate([b.data[path] for b in batches])
-        else:
-            vc = [b.values_and_counts(path) for b in batches]
-            out.ragged[path] = (np.concatenate([v for v, _ in vc]), np.concatenate([c for _, c in vc]))
-    return out

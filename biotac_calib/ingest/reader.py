@@ -32,7 +32,18 @@ TIME_SOURCES = ("header", "log")
 UNPLUGGED_PDC = -9784
 UNPLUGGED_TAC = 32518
 
-_TAG_FRAME = re.compile(r"tag(?:\d+h\d+)?[_:\-]?(\d+)$")  # tag_1, tag36h11:9, tag16h5_3
+_TAG_FRAME = re.compile(r"(?:^|[_:/.\-])(?:tag)?(\d+)$", re.IGNORECASE)
+
+
+def tag_id_of_frame(frame: str) -> int | None:
+    """Tag id in a tf child frame name, else None.
+
+    A tag frame has ``tag`` in its name and ends in the id, alone or after a separator
+    (``_ : / . -``): ``tag_1``, ``tag36h11:9``, ``/tag16h5_12``, ``Tag_3``, ``tag_marker_5``,
+    ``tag7``. ``base_link``, ``camera_2`` and a bare family (``tag36h11``) are not tags.
+    """
+    m = _TAG_FRAME.search(frame.strip("/")) if "tag" in frame.lower() else None
+    return int(m.group(1)) if m else None
 
 
 def _topic_list(topics: Sequence[TopicInfo]) -> str:
@@ -228,24 +239,31 @@ def _stamp_ns(stamp: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def _read_tags(src: Source, info: TopicInfo, time_source: str, warnings: list[str]) -> dict[int, TagPoses]:
-    """Tag poses from an AprilTag detection array topic or /tf (low rate: generic decoding)."""
+def _read_tags(src: Source, info: TopicInfo, time_source: str, warnings: list[str], *,
+               required: bool = False) -> dict[int, TagPoses]:
+    """Tag poses from an AprilTag detection array topic or /tf (low rate: generic decoding).
+
+    On /tf only transforms to tag frames (``tag_id_of_frame``) count, and only those under the
+    camera: the most frequent parent of tag frames (AprilTag nodes publish the tag frames
+    straight under the camera's optical frame, so no chaining is needed). With ``required``
+    (the topic was asked for), /tf without tag frames is a TopicError.
+    """
     batch = src.raw(info.name)
     src.require_definition(info.name, info.msgtype)
     rows: dict[int, list[tuple[int, str, tuple[float, ...]]]] = {}
+    tf = info.msgtype == T.TF_MESSAGE
     zero_stamps = 0
     for k in range(len(batch)):
         raw = batch.data[batch.starts[k] : batch.starts[k] + batch.lengths[k]].tobytes()
         msg = src.deserialize(raw, info.msgtype)
         log_t = int(batch.log_ns[k])
         found: list[tuple[int, Any, Any]] = []  # tag id, header, pose
-        if info.msgtype == T.TF_MESSAGE:
-            for tf in msg.transforms:
-                m = _TAG_FRAME.search(tf.child_frame_id)
-                if m:
-                    tr = tf.transform
-                    found.append((int(m.group(1)), tf.header,
-                                  (tr.translation, tr.rotation)))
+        if tf:
+            for transform in msg.transforms:
+                tag_id = tag_id_of_frame(transform.child_frame_id)
+                if tag_id is not None:
+                    tr = transform.transform
+                    found.append((tag_id, transform.header, (tr.translation, tr.rotation)))
         else:
             for det in msg.detections:
                 ids = det.id if info.msgtype == T.APRILTAG_ARRAY else [det.id]
@@ -261,11 +279,14 @@ def _read_tags(src: Source, info: TopicInfo, time_source: str, warnings: list[st
             if time_source == "log" or t == 0:
                 zero_stamps += time_source != "log"
                 t = log_t
+            frame = header.frame_id.strip("/") if tf else header.frame_id
             rows.setdefault(tag_id, []).append(
-                (t, header.frame_id, (p.x, p.y, p.z, q.x, q.y, q.z, q.w))
+                (t, frame, (p.x, p.y, p.z, q.x, q.y, q.z, q.w))
             )
     if zero_stamps:
         warnings.append(f"{info.name}: {zero_stamps} tag stamps are zero; used the receive time")
+    if tf:
+        rows = _under_camera(rows, info.name, warnings, required=required)
     tags: dict[int, TagPoses] = {}
     for tag_id in sorted(rows):
         entries = sorted(rows[tag_id], key=lambda r: r[0])
@@ -276,6 +297,28 @@ def _read_tags(src: Source, info: TopicInfo, time_source: str, warnings: list[st
             translation_m=values[:, :3].copy(), quaternion_xyzw=values[:, 3:].copy(),
         )
     return tags
+
+
+def _under_camera(rows: dict[int, list[tuple[int, str, tuple[float, ...]]]], topic: str,
+                  warnings: list[str], *, required: bool
+                  ) -> dict[int, list[tuple[int, str, tuple[float, ...]]]]:
+    """The /tf tag rows whose parent is the camera (the most frequent parent of tag frames)."""
+    parents: dict[str, int] = {}
+    for entries in rows.values():
+        for _, frame, _ in entries:
+            parents[frame] = parents.get(frame, 0) + 1
+    if not parents:
+        if required:
+            raise TopicError(f"no AprilTag frames (tag_<id>, tag36h11:<id>) in {topic}; "
+                             "pick the detections topic with --tag-topic")
+        return rows
+    camera = max(sorted(parents), key=lambda f: parents[f])
+    if len(parents) > 1:
+        others = sum(n for f, n in parents.items() if f != camera)
+        warnings.append(f"{topic}: {others} tag transforms not under the camera frame "
+                        f"{camera!r} left out (parents: {', '.join(sorted(parents))})")
+    kept = {tag_id: [e for e in entries if e[1] == camera] for tag_id, entries in rows.items()}
+    return {tag_id: entries for tag_id, entries in kept.items() if entries}
 
 
 def read_recording(
@@ -296,7 +339,8 @@ def read_recording(
         wrench_topic: ``geometry_msgs/WrenchStamped`` topic (default: /wireless_ft/wrench_3,
             else the only wrench topic).
         tag_topic: AprilTag detection array or ``/tf`` topic (default: /tag_detections, else
-            the only detection topic, else /tf if it carries tag frames).
+            the only detection topic, else /tf if it carries tag frames). From /tf come the
+            transforms to tag frames (``tag_id_of_frame``) under the camera frame.
         time_source: ``header`` (message stamps; zero stamps fall back to log time with a
             warning) or ``log`` (bag receive time).
         msg_dirs: Folders of extra ``.msg`` definitions.
@@ -307,7 +351,8 @@ def read_recording(
 
     Raises:
         RecordingError: Unreadable, empty, corrupt or inconsistent input.
-        TopicError: A requested topic is missing or of the wrong type.
+        TopicError: A requested topic is missing or of the wrong type, or a requested /tf
+            topic has no tag frames.
         MessageDefinitionError: A needed message type has no definition.
     """
     if time_source not in TIME_SOURCES:
@@ -361,7 +406,7 @@ def read_recording(
         tags: dict[int, TagPoses] = {}
         tag_info = _pick_tag_topic(topics, tag_topic)
         if tag_info is not None:
-            tags = _read_tags(src, tag_info, time_source, warnings)
+            tags = _read_tags(src, tag_info, time_source, warnings, required=bool(tag_topic))
         return Recording(
             sources=src.sources(), topics=topics, sensors=sensors, unplugged=tuple(unplugged),
             wrench=wrench, tags=tags, time_source=time_source, warnings=tuple(warnings),

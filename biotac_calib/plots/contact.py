@@ -19,27 +19,18 @@ import matplotlib.pyplot as plt
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.files import atomic_path
 from biotac_calib.geometry import ELECTRODE_SURFACE_MM, SKIN_RADIUS_MM
+from biotac_calib.plots import save_png
 
 if TYPE_CHECKING:
-    from matplotlib.figure import Figure
-
     from biotac_calib.fit.exponent import SweepResult, SweepRun
 
 COLORS = {"original": "tab:red", "improved": "tab:blue"}
 LABELS = {"original": "original (eq. 3.8)", "improved": "improved (eq. 3.11)"}
 
 
-def save_png(fig: Figure, path: str | Path, *, dpi: int = 120) -> Path:
-    """Save ``fig`` as PNG atomically and close it."""
-    target = Path(path)
-    try:
-        with atomic_path(target) as tmp:
-            fig.savefig(tmp, format="png", dpi=dpi)
-    finally:
-        plt.close(fig)
-    return target
+DPI = 120
+"""Resolution of the contact figures."""
 
 
 def unroll(points_mm: npt.ArrayLike, radius_mm: float = SKIN_RADIUS_MM
@@ -69,7 +60,7 @@ def plot_error_vs_exponent(result: SweepResult, path: str | Path, *, title: str 
                           f"{result.presses} presses)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    return save_png(fig, path)
+    return save_png(fig, path, dpi=DPI)
 
 
 def _draw_electrodes(ax: plt.Axes, radius_mm: float) -> None:
@@ -145,7 +136,7 @@ def plot_error_on_surface(
         hx.set_ylabel("samples")
     fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap), ax=axes[:, 0].tolist(),
                  label="error (mm)", shrink=0.8)
-    return save_png(fig, path)
+    return save_png(fig, path, dpi=DPI)
 
 
 def plot_electrode_sum_histograms(
@@ -185,7 +176,7 @@ def plot_electrode_sum_histograms(
         ax.set_ylabel("samples")
     n_txt = f", n = {exponent:g}" if exponent is not None else ""
     fig.suptitle(f"Electrode sums by contact error, {LABELS.get(method, method)}{n_txt}")
-    return save_png(fig, path)
+    return save_png(fig, path, dpi=DPI)
 
 
 PLOT_FILES = {"error_vs_exponent": "error_vs_exponent.png", "error_surface": "error_surface.png",

@@ -5,7 +5,6 @@
   ``synthesize`` is the ``biotac-calib synth`` command's twin.
 - ``builtin``: ``sample_recording(kind)``, the built-in samples the commands default to.
 - ``serialize``: bulk ROS1/CDR serialization of fixed-layout messages.
-- ``bench``: ``bench_synth()`` for ``make bench``.
 
 See docs/model.md for the physics and its limits.
 """

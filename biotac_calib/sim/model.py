@@ -36,6 +36,7 @@ from biotac_calib.geometry import (
     REGIONS,
     project_to_surface,
 )
+from biotac_calib.ingest.recording import FINGERS
 from biotac_calib.units import FULL_SCALE, celsius_to_tdc
 
 FloatArray = npt.NDArray[np.float64]
@@ -257,7 +258,7 @@ def sample_sensor(sensor: str, index: int, seed: int, *, unplugged: bool = False
 
 
 def sample_hand(
-    seed: int, *, sensors: tuple[str, ...] = ("ff", "mf", "rf", "lf", "th"),
+    seed: int, *, sensors: tuple[str, ...] = FINGERS,
     unplugged: tuple[str, ...] = (),
 ) -> dict[str, SensorParams]:
     """Parameters of every sensor of a hand (same seed, same hand, in every scenario)."""

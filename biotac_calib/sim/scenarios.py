@@ -24,7 +24,13 @@ import numpy.typing as npt
 from biotac_calib import __version__
 from biotac_calib.errors import UsageError
 from biotac_calib.files import atomic_write_text
-from biotac_calib.geometry import ELECTRODE_SURFACE_MM, nearest_electrodes, project_to_surface
+from biotac_calib.geometry import (
+    ELECTRODE_SURFACE_MM,
+    nearest_electrodes,
+    project_to_surface,
+    surface_normals,
+)
+from biotac_calib.groundtruth import rig_from_dict, rig_yaml_text
 from biotac_calib.ingest.recording import FINGERS
 from biotac_calib.sim import serialize as ser
 from biotac_calib.sim.model import (
@@ -37,6 +43,7 @@ from biotac_calib.sim.model import (
     sample_hand,
     simulate_sensor,
 )
+from biotac_calib.yamlio import dump_yaml
 
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
@@ -74,13 +81,6 @@ DEFAULT_RIG: dict[str, Any] = {
     "biotac_radius": 0.007,
 }
 """The rig of the thesis' ground-truth setup (format of the rig file)."""
-
-_RIG_COMMENTS = {
-    "T_probetag_tip": "probe tip sphere centre",
-    "T_probetag_ft": "F/T sensor frame",
-    "probe_tip_radius": "m",
-    "biotac_radius": "m",
-}
 
 ROOM_C = 24.0
 """Temperature of the probe and of the air."""
@@ -120,76 +120,16 @@ def sidecar_paths(path: Path | str) -> tuple[Path, Path]:
 # YAML text
 
 
-def _fmt_float(x: float, digits: int = 6) -> str:
-    s = f"{float(x):.{digits}f}"
-    s = s.rstrip("0")
-    if s.endswith("."):
-        s += "0"
-    return "0.0" if s in ("-0.0", "-0") else s
-
-
-def _plain(obj: Any) -> Any:
-    """numpy -> Python, floats rounded to 6 decimals."""
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _plain(obj.tolist())
-    if isinstance(obj, bool | np.bool_):
-        return bool(obj)
-    if isinstance(obj, int | np.integer):
-        return int(obj)
-    if isinstance(obj, float | np.floating):
-        return float(_fmt_float(float(obj)))
-    return obj
+TRUTH_DECIMALS = 6
+"""Decimals of the floats in a truth file."""
+RIG_TITLE = "Rig of a synthetic ground-truth recording (biotac-calib synth)."
 
 
 def truth_yaml_text(truth: dict[str, Any]) -> str:
     """Truth dict as YAML: sorted keys, floats with 6 decimals, scalar lists on one line."""
-    import yaml
-
-    class _Dumper(yaml.SafeDumper):
-        pass
-
-    def _float(dumper: yaml.SafeDumper, value: float) -> yaml.ScalarNode:
-        return dumper.represent_scalar("tag:yaml.org,2002:float", _fmt_float(value))
-
-    def _list(dumper: yaml.SafeDumper, value: list[Any]) -> yaml.SequenceNode:
-        flow = all(not isinstance(v, dict | list) for v in value)
-        return dumper.represent_sequence("tag:yaml.org,2002:seq", value, flow_style=flow)
-
-    _Dumper.add_representer(float, _float)
-    _Dumper.add_representer(list, _list)
     head = "# Truth of a synthetic BioTac recording (biotac-calib synth); see docs/model.md\n"
-    return head + yaml.dump(_plain(truth), Dumper=_Dumper, sort_keys=True, width=4096,
-                            default_flow_style=False)
-
-
-def rig_yaml_text(rig: dict[str, Any] | None = None) -> str:
-    """The rig file text, in the documented format (flow-style transforms)."""
-    rig = DEFAULT_RIG if rig is None else rig
-
-    def vec(v: Sequence[float]) -> str:
-        return "[" + ", ".join(_fmt_float(x, 7) for x in v) + "]"
-
-    lines = ["# Rig of a synthetic ground-truth recording (biotac-calib synth).",
-             "# T_a_b is the pose of frame b in frame a (maps b coordinates to a); metres;"
-             " quaternions x, y, z, w."]
-    for key in ("biotac_tag_id", "probe_tag_id", "T_biotactag_biotac", "T_probetag_tip",
-                "T_probetag_ft", "probe_tip_radius", "biotac_radius"):
-        v = rig[key]
-        if isinstance(v, dict):
-            text = (f"{key}: {{translation: {vec(v['translation'])}, "
-                    f"rotation_xyzw: {vec(v['rotation_xyzw'])}}}")
-        elif isinstance(v, float):
-            text = f"{key}: {_fmt_float(v, 7)}"
-        else:
-            text = f"{key}: {v}"
-        if key in _RIG_COMMENTS:
-            text += f"   # {_RIG_COMMENTS[key]}"
-        lines.append(text)
-    return "\n".join(lines) + "\n"
+    return head + dump_yaml(truth, float_digits=TRUTH_DECIMALS, fixed_point=True,
+                            flow_lists_only=True, width=4096)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -478,7 +418,7 @@ def _finish(path: Path, fmt: str, streams: list[_Stream], truth: dict[str, Any],
             rig: dict[str, Any]) -> SynthResult:
     rig_path, truth_path = sidecar_paths(path)
     truth_text = truth_yaml_text(truth)
-    rig_text = rig_yaml_text(rig)
+    rig_text = rig_yaml_text(rig_from_dict(rig), title=RIG_TITLE)
     path.parent.mkdir(parents=True, exist_ok=True)
     _write_recording(path, fmt, streams)
     try:
@@ -513,13 +453,6 @@ def _press_force(t: FloatArray, start: FloatArray, rise: FloatArray, hold: Float
     )
     force = np.where(inside, force, 0.0)
     return force, np.where(inside, k, -1)
-
-
-def _outward_normal(points_mm: FloatArray) -> FloatArray:
-    """Outward skin normal at surface points (sphere for x >= 0, cylinder about x below)."""
-    p = np.atleast_2d(points_mm)
-    n = np.where(p[:, :1] >= 0, p, p * np.array([0.0, 1.0, 1.0]))
-    return np.asarray(n / np.linalg.norm(n, axis=1, keepdims=True))
 
 
 def _surface_points_near(electrodes: IntArray, rng: np.random.Generator, spread_mm: float
@@ -689,7 +622,7 @@ def _probe_plan(rng: np.random.Generator, presses: int, rig: dict[str, Any]) -> 
 
     electrode = _electrode_cycle(presses, rng)
     contact = _surface_points_near(electrode, rng, 2.5)
-    normal = _outward_normal(contact)
+    normal = surface_normals(contact)
     # tangential force direction: random, perpendicular to the normal
     helper = np.where(np.abs(normal[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 0, 1.0]]))
     e1 = np.cross(normal, helper)

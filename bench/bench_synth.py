@@ -1,4 +1,4 @@
-"""Speed of the generator, for ``make bench`` (no assertions: figures only)."""
+"""Speed of the synthetic-recording generator, for ``make bench`` (no assertions: figures only)."""
 
 from __future__ import annotations
 

@@ -1,0 +1,95 @@
+"""YAML out: plain Python data and one dumper with fixed float precision (same data, same bytes).
+
+Two float styles: ``float_digits`` significant digits (the calibration file), or with
+``fixed_point`` that many decimals, trailing zeros dropped (the synthetic truth and rig files).
+Non-finite floats are written the YAML way (``.nan``, ``.inf``, ``-.inf``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+
+def format_float(x: float, *, digits: int, fixed_point: bool = False) -> str:
+    """Text of a finite float: ``digits`` significant digits (``repr`` of the rounded value), or
+    with ``fixed_point`` ``digits`` decimals without trailing zeros (``1.5``, ``2.0``; ``-0`` is
+    ``0.0``)."""
+    if not fixed_point:
+        return repr(float(f"{float(x):.{digits}g}"))
+    s = f"{float(x):.{digits}f}".rstrip("0")
+    if s.endswith("."):
+        s += "0"
+    return "0.0" if s in ("-0.0", "-0") else s
+
+
+def to_plain(value: Any, *, float_digits: int | None = None, fixed_point: bool = False) -> Any:
+    """Numpy values, mappings and tuples as plain Python data (dict, list, bool, int, float).
+
+    Args:
+        value: The data.
+        float_digits: Round finite floats as ``format_float`` writes them (default: keep).
+        fixed_point: ``float_digits`` counts decimals, not significant digits.
+    """
+    if isinstance(value, np.ndarray):
+        return to_plain(value.tolist(), float_digits=float_digits, fixed_point=fixed_point)
+    if isinstance(value, Mapping):
+        return {str(k): to_plain(v, float_digits=float_digits, fixed_point=fixed_point)
+                for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_plain(v, float_digits=float_digits, fixed_point=fixed_point) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        x = float(value)
+        if float_digits is None or not math.isfinite(x):
+            return x
+        return float(format_float(x, digits=float_digits, fixed_point=fixed_point))
+    return value
+
+
+def dump_yaml(
+    data: Any,
+    *,
+    float_digits: int,
+    fixed_point: bool = False,
+    flow_lists_only: bool = False,
+    width: int = 100,
+) -> str:
+    """``data`` (through ``to_plain``) as YAML text with sorted keys.
+
+    Args:
+        data: The data.
+        float_digits: Significant digits of floats (decimals with ``fixed_point``).
+        fixed_point: See ``format_float``.
+        flow_lists_only: Lists of scalars on one line, everything else in block style
+            (default: PyYAML's choice, every collection of plain scalars on one line).
+        width: Preferred line width.
+    """
+    import yaml
+
+    class _Dumper(yaml.SafeDumper):
+        pass
+
+    def _float(dumper: yaml.SafeDumper, value: float) -> yaml.Node:
+        if not math.isfinite(value):
+            return dumper.represent_float(value)
+        return dumper.represent_scalar("tag:yaml.org,2002:float",
+                                       format_float(value, digits=float_digits,
+                                                    fixed_point=fixed_point))
+
+    def _list(dumper: yaml.SafeDumper, value: list[Any]) -> yaml.Node:
+        flow = all(not isinstance(v, dict | list) for v in value)
+        return dumper.represent_sequence("tag:yaml.org,2002:seq", value, flow_style=flow)
+
+    _Dumper.add_representer(float, _float)
+    if flow_lists_only:
+        _Dumper.add_representer(list, _list)
+    return yaml.dump(to_plain(data, float_digits=float_digits, fixed_point=fixed_point),
+                     Dumper=_Dumper, sort_keys=True, default_flow_style=False if flow_lists_only
+                     else None, width=width, allow_unicode=True)
