@@ -1,12 +1,20 @@
-"""Atomic output: write to a temporary file beside the target, rename on success."""
+"""Atomic output: write beside the target under a temporary name, move into place on success.
+
+``atomic_path`` does it for one file; ``StagedOutputs`` for every output of a command, so a
+run that fails late (a plot, a lab export) leaves no new or changed file behind.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+from types import TracebackType
+
+from biotac_calib.errors import BiotacCalibError, UsageError
 
 
 @contextlib.contextmanager
@@ -43,3 +51,111 @@ def atomic_write_text(target: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` to ``target`` atomically (UTF-8)."""
     with atomic_path(target) as tmp:
         tmp.write_text(text, encoding="utf-8")
+
+
+def _existing_anchor(target: Path, *, option: str) -> Path:
+    """The nearest existing folder on the way to ``target`` (UsageError if a file is in the
+    way or the folder is not writable)."""
+    anchor = target.parent
+    while not anchor.exists() and anchor != anchor.parent:
+        anchor = anchor.parent
+    if not anchor.is_dir():
+        raise UsageError(f"{option} {target}: {anchor} is a file, not a folder; choose another path")
+    if not os.access(anchor, os.W_OK | os.X_OK):
+        raise UsageError(f"{option} {target}: cannot write in {anchor}; choose a writable folder")
+    return anchor
+
+
+def check_file_target(target: Path, *, option: str, example: str) -> Path:
+    """Refuse (UsageError) an output file that is a folder or cannot be created; returns the
+    folder its staging goes into."""
+    if target.is_dir():
+        raise UsageError(f"{option} {target} is a folder; give the file to write, e.g. "
+                         f"{option} {target / example}")
+    return _existing_anchor(target, option=option)
+
+
+def check_folder_target(target: Path, *, option: str) -> Path:
+    """Refuse (UsageError) an output folder that is a file or cannot be created; returns the
+    folder its staging goes into."""
+    if target.exists() and not target.is_dir():
+        raise UsageError(f"{option} {target} is a file; give a folder to write into")
+    return _existing_anchor(target, option=option)
+
+
+class StagedOutputs:
+    """Outputs written into hidden folders beside their targets, moved into place by ``commit``.
+
+    A failed run (any exception inside the ``with`` block) removes the staging folders, so it
+    leaves no new or changed file behind. ``file`` stages one file (an existing one is copied
+    first when ``copy_existing``, e.g. a calibration that ``save_calibration`` merges into);
+    ``folder`` stages files to be moved into a folder, keeping the folder's other files.
+    """
+
+    def __init__(self) -> None:
+        self._items: list[tuple[Path, Path, bool]] = []  # (staging folder, target, is folder)
+
+    def __enter__(self) -> StagedOutputs:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.discard()
+
+    def _mkdtemp(self, target: Path, anchor: Path, *, option: str) -> Path:
+        try:
+            return Path(tempfile.mkdtemp(prefix=f".{target.name or 'out'}.", suffix=".tmp",
+                                         dir=anchor))
+        except OSError as exc:
+            raise UsageError(f"{option} {target}: cannot write in {anchor} ({exc.strerror}); "
+                             "choose a writable folder") from None
+
+    def file(self, target: Path, *, option: str, example: str = "out",
+             copy_existing: bool = False) -> Path:
+        """Where to write the file that becomes ``target``."""
+        anchor = check_file_target(target, option=option, example=example)
+        staging = self._mkdtemp(target, anchor, option=option)
+        self._items.append((staging, target, False))
+        path = staging / target.name
+        if copy_existing and target.is_file():
+            shutil.copyfile(target, path)
+        return path
+
+    def folder(self, target: Path, *, option: str) -> Path:
+        """The folder to write the files that go into ``target``."""
+        anchor = check_folder_target(target, option=option)
+        staging = self._mkdtemp(target, anchor, option=option)
+        self._items.append((staging, target, True))
+        return staging
+
+    def final(self, path: Path) -> Path:
+        """The place a staged ``path`` goes to."""
+        for staging, target, is_folder in self._items:
+            if path.is_relative_to(staging):
+                return target / path.relative_to(staging) if is_folder else target
+        return path
+
+    def commit(self) -> None:
+        """Move every staged file into place (creating the missing folders)."""
+        try:
+            for staging, target, is_folder in self._items:
+                if not is_folder:
+                    if (staging / target.name).is_file():
+                        target.parent.mkdir(parents=True, exist_ok=True)
+                        os.replace(staging / target.name, target)
+                    continue
+                target.mkdir(parents=True, exist_ok=True)
+                for src in sorted(p for p in staging.rglob("*") if p.is_file()):
+                    dst = target / src.relative_to(staging)
+                    dst.parent.mkdir(parents=True, exist_ok=True)
+                    os.replace(src, dst)
+        except OSError as exc:
+            raise BiotacCalibError(f"cannot move the outputs into place: {exc}") from None
+        finally:
+            self.discard()
+
+    def discard(self) -> None:
+        """Remove the staging folders (and whatever is still in them)."""
+        for staging, _, _ in self._items:
+            shutil.rmtree(staging, ignore_errors=True)
+        self._items = []

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 from typing import Annotated, Any
@@ -101,3 +102,13 @@ def read(
     for warning in rec.warnings:
         info(f"warning: {warning}")
     return rec
+
+
+def check_positive(**options: float) -> None:
+    """UsageError for an option (``min_force=...`` is ``--min-force``) that is NaN, infinite
+    or <= 0."""
+    from biotac_calib.errors import UsageError
+
+    for name, x in options.items():
+        if not math.isfinite(x) or x <= 0:
+            raise UsageError(f"--{name.replace('_', '-')} must be a finite number > 0, not {x:g}")

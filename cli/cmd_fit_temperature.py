@@ -10,12 +10,16 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from biotac_calib_cli._app import MsgDirOpt, RecordingArg, TactileTopicOpt, TimeSourceOpt, app, info, read
-from biotac_calib_cli.cmd_replay import (
-    StagedOutputs,
-    check_file_target,
-    check_folder_target,
+from biotac_calib.files import StagedOutputs, check_file_target, check_folder_target
+from biotac_calib_cli._app import (
+    MsgDirOpt,
+    RecordingArg,
+    TactileTopicOpt,
+    TimeSourceOpt,
+    app,
     check_positive,
+    info,
+    read,
 )
 
 if TYPE_CHECKING:

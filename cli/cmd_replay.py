@@ -4,16 +4,22 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import shutil
-import tempfile
 from pathlib import Path
-from types import TracebackType
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from biotac_calib_cli._app import MsgDirOpt, RecordingArg, TactileTopicOpt, TimeSourceOpt, app, info, read
+from biotac_calib.files import StagedOutputs, check_file_target, check_folder_target
+from biotac_calib_cli._app import (
+    MsgDirOpt,
+    RecordingArg,
+    TactileTopicOpt,
+    TimeSourceOpt,
+    app,
+    check_positive,
+    info,
+    read,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -22,134 +28,6 @@ if TYPE_CHECKING:
 
 STAGES = ("raw", "temperature", "filtered", "normalized", "calibrated")
 DEFAULT_OUTPUT = Path("reports") / "replay.parquet"
-
-
-def _existing_anchor(target: Path, *, option: str) -> Path:
-    """The nearest existing folder on the way to ``target`` (UsageError if a file is in the
-    way or the folder is not writable)."""
-    from biotac_calib.errors import UsageError
-
-    anchor = target.parent
-    while not anchor.exists() and anchor != anchor.parent:
-        anchor = anchor.parent
-    if not anchor.is_dir():
-        raise UsageError(f"{option} {target}: {anchor} is a file, not a folder; choose another path")
-    if not os.access(anchor, os.W_OK | os.X_OK):
-        raise UsageError(f"{option} {target}: cannot write in {anchor}; choose a writable folder")
-    return anchor
-
-
-def check_file_target(target: Path, *, option: str, example: str) -> Path:
-    """Refuse (UsageError) an output file that is a folder or cannot be created; returns the
-    folder its staging goes into."""
-    from biotac_calib.errors import UsageError
-
-    if target.is_dir():
-        raise UsageError(f"{option} {target} is a folder; give the file to write, e.g. "
-                         f"{option} {target / example}")
-    return _existing_anchor(target, option=option)
-
-
-def check_folder_target(target: Path, *, option: str) -> Path:
-    """Refuse (UsageError) an output folder that is a file or cannot be created; returns the
-    folder its staging goes into."""
-    from biotac_calib.errors import UsageError
-
-    if target.exists() and not target.is_dir():
-        raise UsageError(f"{option} {target} is a file; give a folder to write into")
-    return _existing_anchor(target, option=option)
-
-
-class StagedOutputs:
-    """Outputs written into hidden folders beside their targets, moved into place by ``commit``.
-
-    A failed run (any exception inside the ``with`` block) removes the staging folders, so it
-    leaves no new or changed file behind. ``file`` stages one file (an existing one is copied
-    first when ``copy_existing``, e.g. a calibration that ``save_calibration`` merges into);
-    ``folder`` stages files to be moved into a folder, keeping the folder's other files.
-    """
-
-    def __init__(self) -> None:
-        self._items: list[tuple[Path, Path, bool]] = []  # (staging folder, target, is folder)
-
-    def __enter__(self) -> StagedOutputs:
-        return self
-
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
-        self.discard()
-
-    def _mkdtemp(self, target: Path, anchor: Path, *, option: str) -> Path:
-        from biotac_calib.errors import UsageError
-
-        try:
-            return Path(tempfile.mkdtemp(prefix=f".{target.name or 'out'}.", suffix=".tmp",
-                                         dir=anchor))
-        except OSError as exc:
-            raise UsageError(f"{option} {target}: cannot write in {anchor} ({exc.strerror}); "
-                             "choose a writable folder") from None
-
-    def file(self, target: Path, *, option: str, example: str = "out",
-             copy_existing: bool = False) -> Path:
-        """Where to write the file that becomes ``target``."""
-        anchor = check_file_target(target, option=option, example=example)
-        staging = self._mkdtemp(target, anchor, option=option)
-        self._items.append((staging, target, False))
-        path = staging / target.name
-        if copy_existing and target.is_file():
-            shutil.copyfile(target, path)
-        return path
-
-    def folder(self, target: Path, *, option: str) -> Path:
-        """The folder to write the files that go into ``target``."""
-        anchor = check_folder_target(target, option=option)
-        staging = self._mkdtemp(target, anchor, option=option)
-        self._items.append((staging, target, True))
-        return staging
-
-    def final(self, path: Path) -> Path:
-        """The place a staged ``path`` goes to."""
-        for staging, target, is_folder in self._items:
-            if path.is_relative_to(staging):
-                return target / path.relative_to(staging) if is_folder else target
-        return path
-
-    def commit(self) -> None:
-        """Move every staged file into place (creating the missing folders)."""
-        from biotac_calib.errors import BiotacCalibError
-
-        try:
-            for staging, target, is_folder in self._items:
-                if not is_folder:
-                    if (staging / target.name).is_file():
-                        target.parent.mkdir(parents=True, exist_ok=True)
-                        os.replace(staging / target.name, target)
-                    continue
-                target.mkdir(parents=True, exist_ok=True)
-                for src in sorted(p for p in staging.rglob("*") if p.is_file()):
-                    dst = target / src.relative_to(staging)
-                    dst.parent.mkdir(parents=True, exist_ok=True)
-                    os.replace(src, dst)
-        except OSError as exc:
-            raise BiotacCalibError(f"cannot move the outputs into place: {exc}") from None
-        finally:
-            self.discard()
-
-    def discard(self) -> None:
-        """Remove the staging folders (and whatever is still in them)."""
-        for staging, _, _ in self._items:
-            shutil.rmtree(staging, ignore_errors=True)
-        self._items = []
-
-
-def check_positive(**options: float) -> None:
-    """UsageError for an option (``min_force=...`` is ``--min-force``) that is NaN, infinite
-    or <= 0."""
-    from biotac_calib.errors import UsageError
-
-    for name, x in options.items():
-        if not math.isfinite(x) or x <= 0:
-            raise UsageError(f"--{name.replace('_', '-')} must be a finite number > 0, not {x:g}")
 
 
 def _frame(sid: str, r: ReplayResult, stages: list[str], t0_ns: int, k_max: int) -> pd.DataFrame:

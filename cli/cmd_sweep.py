@@ -9,6 +9,7 @@ from typing import Annotated, Any
 
 import typer
 
+from biotac_calib.files import StagedOutputs, check_file_target, check_folder_target
 from biotac_calib_cli._app import (
     MsgDirOpt,
     RecordingArg,
@@ -17,14 +18,9 @@ from biotac_calib_cli._app import (
     TimeSourceOpt,
     WrenchTopicOpt,
     app,
+    check_positive,
     info,
     read,
-)
-from biotac_calib_cli.cmd_replay import (
-    StagedOutputs,
-    check_file_target,
-    check_folder_target,
-    check_positive,
 )
 
 DEFAULT_OUTDIR = Path("reports") / "sweep-exponent"
