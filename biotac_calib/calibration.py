@@ -132,8 +132,10 @@ def load_calibration(path: str | Path) -> Calibration:
     import yaml
 
     p = Path(path)
+    if p.is_dir():
+        raise CalibrationFileError(f"{p} is a folder; give the calibration file, e.g. {p / 'calibration.yaml'}")
     if not p.is_file():
-        raise CalibrationFileError(f"calibration file {p} does not exist")
+        raise CalibrationFileError(f"calibration file {p} does not exist; make one with fit-temperature")
     try:
         text = p.read_text(encoding="utf-8")
         data = yaml.safe_load(text)
