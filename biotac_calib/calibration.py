@@ -133,7 +133,8 @@ def load_calibration(path: str | Path) -> Calibration:
 
     p = Path(path)
     if p.is_dir():
-        raise CalibrationFileError(f"{p} is a folder; give the calibration file, e.g. {p / 'calibration.yaml'}")
+        raise CalibrationFileError(
+            f"{p} is a folder; give the calibration file, e.g. {p / 'calibration.yaml'}")
     if not p.is_file():
         raise CalibrationFileError(f"calibration file {p} does not exist; make one with fit-temperature")
     try:
