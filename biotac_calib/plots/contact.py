@@ -51,8 +51,11 @@ def plot_error_vs_exponent(result: SweepResult, path: str | Path, *, title: str 
         ax.plot([m.best_n], [m.best_mean_mm], "o", color=c, ms=8, mfc="white", mew=2)
         held = (f", held-out {m.heldout_mean_mm:.2f} mm" if np.isfinite(m.heldout_mean_mm)
                 else "")
+        # Minima in the right half get their label on the left so it stays inside the axes.
+        right_half = m.best_n > 0.5 * (result.exponents[0] + result.exponents[-1])
         ax.annotate(f"n = {m.best_n:g}: {m.best_mean_mm:.2f} mm{held}",
-                    (m.best_n, m.best_mean_mm), textcoords="offset points", xytext=(8, 10),
+                    (m.best_n, m.best_mean_mm), textcoords="offset points",
+                    xytext=(-8, 10) if right_half else (8, 10), ha="right" if right_half else "left",
                     color=c, fontsize=9)
     ax.set_xlabel("exponent n")
     ax.set_ylabel("distance error (mm)")
