@@ -69,6 +69,26 @@ def test_ema_equals_the_per_sample_loop(alpha: float) -> None:
     np.testing.assert_allclose(ema(x.T.copy(), alpha, axis=1).T, ref, rtol=1e-13, atol=1e-9)
 
 
+@pytest.mark.parametrize("alpha", [0.05, 0.5, 1.0])
+@pytest.mark.parametrize("n", [1, 2, 7, 8, 9, 20_000])  # 7, 8, 9: around a block of 8 samples
+def test_ema_equals_the_loop_for_short_and_long_inputs(n: int, alpha: float) -> None:
+    rng = np.random.default_rng(n)
+    x = rng.normal(3000.0, 400.0, (n, 5))
+    ref = ema_reference(x, alpha)
+    np.testing.assert_allclose(ema(x, alpha), ref, rtol=1e-9, atol=0)
+    np.testing.assert_allclose(ema(x.T.copy(), alpha, axis=1).T, ref, rtol=1e-9, atol=0)
+    np.testing.assert_allclose(ema(x[:, 0], alpha), ref[:, 0], rtol=1e-9, atol=0)
+
+
+@pytest.mark.parametrize("alpha", [0.05, 0.3, 0.7])
+def test_ema_first_output_is_exactly_the_first_sample(alpha: float) -> None:
+    # alpha * x_0 + (1 - alpha) * x_0 is not always x_0 in floating point; EMA_0 = x_0 is
+    x = np.random.default_rng(11).normal(3000.0, 500.0, (500, 2))
+    for start in range(0, 499, 7):
+        np.testing.assert_array_equal(ema(x[start:start + 2], alpha)[0], x[start])
+        np.testing.assert_array_equal(ema(x[start:start + 2].T, alpha, axis=1)[:, 0], x[start])
+
+
 # ----------------------------------------------------------------- 3.2.3 normalization by hand
 
 SMALL = PipelineConfig(skip=2, history=2, pdc_threshold=5.0, electrode_threshold=15.0)

@@ -17,8 +17,12 @@ def _check(alpha: float) -> None:
 def ema(x: npt.ArrayLike, alpha: float = 0.5, *, axis: int = 0) -> FloatArray:
     """Eq. 3.7: EMA_n = alpha * x_n + (1 - alpha) * EMA_{n-1}, with EMA_0 = x_0.
 
-    Vectorized with ``scipy.signal.lfilter`` (b = [alpha], a = [1, alpha - 1]); the initial
-    filter state (1 - alpha) * x_0 makes the first output equal the first input.
+    Vectorized with ``scipy.signal.lfilter`` (b = [alpha], a = [1, alpha - 1]) from the initial
+    state (1 - alpha) * x_0; the first output is then set to x_0, so EMA_0 = x_0 holds exactly
+    (lfilter's alpha * x_0 + (1 - alpha) * x_0 can be one unit in the last place off when
+    alpha != 0.5). Equal to the per-sample loop ``ema_reference`` to float rounding (bitwise
+    for alpha = 0.5). On contiguous float64 along the last axis this is the fastest form
+    measured (docs/pipeline.md, "Speed").
 
     Args:
         x: Samples; time runs along ``axis``.
@@ -35,9 +39,11 @@ def ema(x: npt.ArrayLike, alpha: float = 0.5, *, axis: int = 0) -> FloatArray:
     if alpha == 1.0:
         return a.copy()
     c = 1.0 - alpha
-    zi = np.expand_dims(c * np.take(a, 0, axis=axis), axis)
-    y, _ = lfilter([alpha], [1.0, -c], a, axis=axis, zi=zi)
-    return np.asarray(y, dtype=np.float64)
+    x0 = np.take(a, 0, axis=axis)
+    y, _ = lfilter([alpha], [1.0, -c], a, axis=axis, zi=np.expand_dims(c * x0, axis))
+    out = np.asarray(y, dtype=np.float64)
+    np.moveaxis(out, axis, 0)[0] = x0
+    return out
 
 
 def ema_reference(x: npt.ArrayLike, alpha: float = 0.5) -> FloatArray:
