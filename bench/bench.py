@@ -134,10 +134,8 @@ def print_figures(label: str, fn: Callable[[], dict[str, Any]]) -> None:
 
 def main() -> int:
     which = set(sys.argv[1:])
-    if not which or "ingest" in which:
-        bench_ingest()
-    if not which or "memory" in which:
-        bench_memory()
+    # The CPU-bound figures first: after the ingest runs the process holds a few hundred MB
+    # of freed arrays, and the threaded pipeline then measures page faults, not the pipeline.
     if not which or "pipeline" in which:
         from bench_pipeline import bench_pipeline
 
@@ -146,6 +144,10 @@ def main() -> int:
         from bench_sweep import bench_sweep
 
         print_figures("sweep-exponent: 50 exponents x 2 methods, 100,000 samples", bench_sweep)
+    if not which or "ingest" in which:
+        bench_ingest()
+    if not which or "memory" in which:
+        bench_memory()
     if not which or "synth" in which:
         from bench_synth import bench_synth
 
