@@ -15,6 +15,7 @@ import sys
 import time
 import tracemalloc
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -59,6 +60,7 @@ def plain_rosbags(path: Path) -> dict[str, dict[str, np.ndarray]]:
     with AnyReader([path]) as reader:
         conns = [c for c in reader.connections if c.topic == "/rh/tactile"]
         n = sum(c.msgcount for c in conns)
+        out: dict[str, dict[str, np.ndarray]]
         out = {f: {"t_ns": np.empty(n, np.int64), "electrodes": np.empty((n, 19), np.int16),
                    "pdc": np.empty(n, np.int16), "tdc": np.empty(n, np.int16),
                    "tac": np.empty(n, np.int16), "pac0": np.empty(n, np.int16),
@@ -94,8 +96,8 @@ def bench_ingest() -> None:
     print(f"== ingest: {n:,} BiotacAll messages, 5 fingers ==")
     for fmt, name in (("bag", "ingest100k.bag"), ("mcap", "ingest100k.mcap")):
         path = write_tactile(CACHE / name, fmt=fmt, n=n)
-        t_plain, ref = timed(lambda p=path: plain_rosbags(p))
-        t_fast, rec = timed(lambda p=path: read_recording([p]), repeat=3)
+        t_plain, ref = timed(partial(plain_rosbags, path))
+        t_fast, rec = timed(partial(read_recording, [path]), repeat=3)
         identical = all(
             np.array_equal(rec.sensors[f].t_ns, ref[f]["t_ns"])
             and np.array_equal(rec.sensors[f].electrodes, ref[f]["electrodes"])

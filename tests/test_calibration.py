@@ -40,7 +40,9 @@ def test_round_trip_with_fixed_precision_and_sorted_keys(tmp_path: Path) -> None
     assert data["format"] == FORMAT
     assert list(data) == sorted(data)
     back = load_calibration(path)
-    np.testing.assert_allclose(alpha_for(back, "ff"), ALPHA, rtol=1e-8)
+    back_alpha = alpha_for(back, "ff")
+    assert back_alpha is not None
+    np.testing.assert_allclose(back_alpha, ALPHA, rtol=1e-8)
     assert alpha_for(back, "mf") is None
     assert back.provenance["sections"] == ["ff.temperature"]
     # same calibration and provenance, same bytes
@@ -58,7 +60,9 @@ def test_save_keeps_existing_sections_and_history(tmp_path: Path) -> None:
                      provenance={**_prov(), "command_line": ["second"]})
     cal = load_calibration(path)
     assert cal.sensors["ff"]["contact"] == contact
-    np.testing.assert_allclose(alpha_for(cal, "ff"), ALPHA, rtol=1e-8)
+    ff_alpha = alpha_for(cal, "ff")
+    assert ff_alpha is not None
+    np.testing.assert_allclose(ff_alpha, ALPHA, rtol=1e-8)
     assert cal.provenance["command_line"] == ["second"]
     assert cal.provenance["sections"] == ["ff.contact"]
     assert [h["command_line"] for h in cal.provenance["history"]] == [["first"]]
@@ -136,7 +140,9 @@ def test_alphas_for_a_recording_of_other_sensors_is_refused() -> None:
     cal = Calibration().with_section("ff", "temperature", {"alpha": ALPHA})
     got = alphas_for_sensors(cal, ["ff", "mf"])
     assert got["mf"] is None
-    np.testing.assert_allclose(got["ff"], ALPHA)
+    ff_alpha = got["ff"]
+    assert ff_alpha is not None
+    np.testing.assert_allclose(ff_alpha, ALPHA)
     with pytest.raises(CalibrationFileError, match="sensors ff, but the recording has bt1, bt2"):
         alphas_for_sensors(cal, ["bt1", "bt2"])
 

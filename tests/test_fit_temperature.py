@@ -15,7 +15,7 @@ from test_cli_commands import assert_error_last, snapshot
 from biotac_calib.calibration import Calibration, alpha_for, load_calibration, save_calibration
 from biotac_calib.errors import FitError, UnknownSensorError
 from biotac_calib.fit.temperature import fit_temperature, idle_mask
-from biotac_calib.ingest.recording import FINGERS
+from biotac_calib.ingest.recording import FINGERS, SensorStream
 from biotac_calib.ingest.writers import RecordingWriter
 from biotac_calib.pipeline.bench import stream_from_arrays
 
@@ -23,7 +23,7 @@ T0 = 1_600_000_000_000_000_000
 
 
 def cold_start(n: int = 30_000, *, seed: int = 0, presses: bool = True, tdc_span: float = 400.0,
-               sensor_id: str = "ff", offset: float = 0.0):  # type: ignore[no-untyped-def]
+               sensor_id: str = "ff", offset: float = 0.0) -> tuple[SensorStream, np.ndarray]:
     """A warm-up built by hand: e = base + alpha * tdc + noise, presses every 40 s."""
     rng = np.random.default_rng(seed)
     t = np.arange(n) / 100.0
@@ -148,7 +148,9 @@ def test_fit_temperature_on_synth_coldstart_matches_the_truth(
     for k, sid in enumerate(FINGERS):
         true_alpha = np.asarray(truth["sensors"][sid]["alpha"])
         np.testing.assert_allclose(data["sensors"][sid]["alpha"], true_alpha, atol=0.01)
-        np.testing.assert_allclose(alpha_for(cal, sid), data["sensors"][sid]["alpha"], rtol=1e-8)
+        fitted = alpha_for(cal, sid)
+        assert fitted is not None, sid
+        np.testing.assert_allclose(fitted, data["sensors"][sid]["alpha"], rtol=1e-8)
         np.testing.assert_allclose(rows[k], true_alpha, atol=0.01)
         assert len(data["sensors"][sid]["residual_counts"]) == 19
         assert max(data["sensors"][sid]["residual_counts"]) < 1.5
@@ -174,7 +176,9 @@ def test_fit_temperature_keeps_other_sections_and_plots(
     assert stdout.startswith("ff: alpha ") and "\nth: alpha " in stdout
     cal = load_calibration(out)
     assert cal.sensors["ff"]["contact"] == contact
-    np.testing.assert_allclose(alpha_for(cal, "ff"), alpha, atol=0.01)
+    ff_alpha = alpha_for(cal, "ff")
+    assert ff_alpha is not None
+    np.testing.assert_allclose(ff_alpha, alpha, atol=0.01)
     assert alpha_for(cal, "mf") is None
     assert cal.provenance["history"][0]["command_line"] == ["sweep"]
     assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == [

@@ -143,7 +143,7 @@ def test_ground_truth_sphere_side_and_lateral_force() -> None:
 def test_interpolation_and_slerp_between_detections() -> None:
     t = np.array([0, 100_000_000], dtype=np.int64)
     q = Rotation.from_rotvec([[0, 0, 0], [0, 0, math.pi / 2]]).as_quat()
-    trans, quat = interpolate_poses(t, [[0, 0, 0], [1.0, 2.0, 0]], q,
+    trans, quat = interpolate_poses(t, [[0.0, 0.0, 0.0], [1.0, 2.0, 0.0]], q,
                                     np.array([25_000_000, 50_000_000, 150_000_000]))
     np.testing.assert_allclose(trans.values[:2], [[0.25, 0.5, 0], [0.5, 1.0, 0]])
     angle = Rotation.from_quat(quat[1]).as_euler("xyz", degrees=True)[2]
@@ -334,8 +334,8 @@ def write_camera_recording(path: Path, *, fmt: str = "bag", seconds: float = 1.0
 
     d = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11)
     scene = np.full((480, 640), 190, dtype=np.uint8)
-    for tag, (rot, t) in CAM_POSES.items():
-        render_tag(scene, cv2.aruco.generateImageMarker(d, tag, 200), CAM_K, rot, t, 0.04)
+    for tag, (rot, t_cam_tag) in CAM_POSES.items():
+        render_tag(scene, cv2.aruco.generateImageMarker(d, tag, 200), CAM_K, rot, t_cam_tag, 0.04)
     t0 = 1_600_000_000_000_000_000
     n = int(seconds * 100)
     with RecordingWriter(path, fmt=fmt) as w:

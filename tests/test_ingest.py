@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sqlite3
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -11,14 +12,14 @@ from builders import T0, Expected, write_biotac_all, write_biotac_hand
 from conftest import PENN, PENN_FILES, needs_penn
 
 from biotac_calib.errors import MessageDefinitionError, RecordingError, TopicError
-from biotac_calib.ingest import read_recording
+from biotac_calib.ingest import SensorStream, read_recording
 from biotac_calib.ingest.decode import decode_batch, flatten_message
 from biotac_calib.ingest.reader import tag_id_of_frame
 
 CONTAINERS = [("bag", "x.bag"), ("mcap", "x.mcap"), ("mcap-folder", "xbag"), ("sqlite3", "xdb")]
 
 
-def assert_matches(rec_sensors: dict, exp: Expected, *, pac_in_msg: bool = True) -> None:
+def assert_matches(rec_sensors: dict[str, SensorStream], exp: Expected, *, pac_in_msg: bool = True) -> None:
     assert sorted(rec_sensors) == sorted(exp.electrodes)
     for sid, stream in rec_sensors.items():
         np.testing.assert_array_equal(stream.t_ns, exp.t_ns)
@@ -287,7 +288,8 @@ def test_penn_containers_agree_with_rosbags_loop() -> None:
     path = PENN / "glass_bottle_01"
     rec = read_recording([path])
     with AnyReader([path]) as reader:
-        rows = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()]
+        # messages are dynamic classes of the bag's own types: rosbags returns them as object
+        rows: list[Any] = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()]
     electrodes = np.array([[d.electrode_data for d in m.bt_data] for m in rows])
     pdc = np.array([[d.pdc_data for d in m.bt_data] for m in rows])
     np.testing.assert_array_equal(rec.sensors["bt1"].electrodes, electrodes[:, 0])

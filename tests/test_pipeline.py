@@ -7,11 +7,12 @@ import pytest
 from conftest import PENN, PENN_FILES, REPO, needs_penn
 
 from biotac_calib.errors import UsageError
-from biotac_calib.pipeline import PipelineConfig, contact_intervals, replay, replay_all
+from biotac_calib.ingest import SensorStream
+from biotac_calib.pipeline import PipelineConfig, ReplayResult, contact_intervals, replay, replay_all
 from biotac_calib.pipeline.bench import stream_from_arrays, synthetic_stream
 from biotac_calib.pipeline.calibrate import calibrate, steps_from_sections
 from biotac_calib.pipeline.filter import ema, ema_reference
-from biotac_calib.pipeline.normalization import normalize, normalize_reference
+from biotac_calib.pipeline.normalization import NormalizationResult, normalize, normalize_reference
 from biotac_calib.pipeline.temperature import subtract_temperature
 
 # ---------------------------------------------------------------------------------- config
@@ -96,7 +97,7 @@ SMALL = PipelineConfig(skip=2, history=2, pdc_threshold=5.0, electrode_threshold
 
 
 def _norm(e: np.ndarray, p: np.ndarray, config: PipelineConfig = SMALL,
-          t_ns: np.ndarray | None = None):  # type: ignore[no-untyped-def]
+          t_ns: np.ndarray | None = None) -> NormalizationResult:
     fast = normalize(e, p, t_ns=t_ns, config=config)
     ref = normalize_reference(e, p, t_ns=t_ns, config=config)
     # the fast machine is the reference loop, exactly
@@ -254,7 +255,7 @@ def test_contact_intervals_by_hand() -> None:
 # ---------------------------------------------------------------------------------- replay
 
 
-def _stream(n: int = 600, seed: int = 0):  # type: ignore[no-untyped-def]
+def _stream(n: int = 600, seed: int = 0) -> tuple[SensorStream, np.ndarray]:
     rng = np.random.default_rng(seed)
     tdc = np.linspace(1200, 1300, n).round()
     alpha = rng.uniform(0.1, 0.6, 19)
@@ -365,11 +366,15 @@ def _overlaps(a: tuple[int, int], intervals: list[tuple[int, int]]) -> bool:
     return any(s < a[1] and a[0] < e for s, e in intervals)
 
 
+Penn = dict[str, dict[str, tuple[SensorStream, ReplayResult]]]
+"""Recording name -> sensor id -> (stream, its replay)."""
+
+
 @pytest.fixture(scope="module")
-def penn() -> dict[str, dict[str, object]]:
+def penn() -> Penn:
     from biotac_calib.ingest import read_recording
 
-    out: dict[str, dict[str, object]] = {}
+    out: Penn = {}
     for name in sorted(PENN_FILES):
         rec = read_recording([PENN / name])
         out[name] = {sid: (s, replay(s)) for sid, s in rec.sensors.items()}
@@ -378,11 +383,11 @@ def penn() -> dict[str, dict[str, object]]:
 
 @needs_penn
 def test_real_recordings_idle_near_zero_before_contact_and_after_release(
-    penn: dict[str, dict[str, object]],
+    penn: Penn,
 ) -> None:
     for name, sensors in penn.items():
         assert list(sensors) == ["bt1", "bt2"], name
-        for sid, (s, r) in sensors.items():  # type: ignore[misc]
+        for sid, (s, r) in sensors.items():
             truth = _truth_contacts(s.pdc.astype(float))
             assert len(truth) >= 2, (name, sid)
             pre = slice(0, truth[0][0] - 10)  # up to 0.1 s before pdc rose 15 counts
@@ -397,9 +402,9 @@ def test_real_recordings_idle_near_zero_before_contact_and_after_release(
 
 
 @needs_penn
-def test_real_recordings_contacts_detected(penn: dict[str, dict[str, object]]) -> None:
+def test_real_recordings_contacts_detected(penn: Penn) -> None:
     for name, sensors in penn.items():
-        for sid, (s, r) in sensors.items():  # type: ignore[misc]
+        for sid, (s, r) in sensors.items():
             truth = _truth_contacts(s.pdc.astype(float))
             long = [t for t in truth if t[1] - t[0] >= 25]
             detected = contact_intervals(r)
@@ -417,9 +422,9 @@ def test_real_recordings_contacts_detected(penn: dict[str, dict[str, object]]) -
 
 @needs_penn
 def test_real_recording_situation_5_and_the_manual_reset(
-    penn: dict[str, dict[str, object]],
+    penn: Penn,
 ) -> None:
-    s, r = penn["bouncy_foam_01.bag"]["bt1"]  # type: ignore[misc]
+    s, r = penn["bouncy_foam_01.bag"]["bt1"]
     # after the last squeeze one electrode stays ~17 counts off the others: the machine keeps
     # assuming contact to the end (situation 5) ...
     assert r.contact[-1]

@@ -41,6 +41,7 @@ def test_report_end_to_end(recordings: dict[str, Path], tmp_path: Path,
         assert alpha is not None
         np.testing.assert_allclose(alpha, truth["sensors"][sid]["alpha"], atol=0.01)
     contact = cal.section("ff", "contact")
+    assert contact is not None
     assert contact["method"] == "improved" and 0.1 <= contact["exponent"] <= 5.0
     lab = yaml.safe_load((out / "lab" / "temperature_calibration.yaml").read_text())
     assert np.asarray(lab["temperature_calibration"]).shape == (5, 19)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import threading
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -18,7 +19,7 @@ from biotac_calib.geometry import (
     nearest_electrodes,
     project_to_surface,
 )
-from biotac_calib.ingest import FINGERS, read_recording
+from biotac_calib.ingest import FINGERS, Recording, read_recording
 from biotac_calib.ingest.types import make_typestore
 from biotac_calib.sim import builtin, scenarios
 from biotac_calib.sim import serialize as ser
@@ -27,6 +28,7 @@ from biotac_calib.sim.model import (
     UNPLUGGED_PDC,
     UNPLUGGED_TAC,
     ContactTrack,
+    SensorParams,
     electrode_pattern,
     pdc_gain_at,
     sample_hand,
@@ -37,6 +39,9 @@ from biotac_calib.sim.model import (
 from biotac_calib.units import celsius_to_tdc, tdc_celsius
 
 RATE = 100.0
+
+Written = tuple[scenarios.Synthesis, dict[str, scenarios.SynthResult]]
+"""A scenario and its recordings by container ("bag", "mcap")."""
 
 
 def _sha(path: Path) -> str:
@@ -52,7 +57,7 @@ def _press_track(n: int, force: np.ndarray, point_mm: np.ndarray, *, gain: float
 
 
 @pytest.fixture(scope="module")
-def params():
+def params() -> SensorParams:
     # warm sensor: start at equilibrium so only the contact changes the signals
     p = sample_sensor("ff", 0, 7)
     return p
@@ -61,7 +66,7 @@ def params():
 # --------------------------------------------------------------------------- model invariants
 
 
-def test_press_drops_electrodes_under_contact_and_bulges_the_rest(params):
+def test_press_drops_electrodes_under_contact_and_bulges_the_rest(params: SensorParams) -> None:
     n = 300
     t = 3600.0 + np.arange(n) / RATE
     target = 16  # E17, pad centre
@@ -85,7 +90,7 @@ def test_press_drops_electrodes_under_contact_and_bulges_the_rest(params):
     assert pressed.pdc[200:250].mean() - idle.pdc[200:250].mean() > 100
 
 
-def test_electrode_response_saturates_varies_per_press_and_lags(params):
+def test_electrode_response_saturates_varies_per_press_and_lags(params: SensorParams) -> None:
     n = 400
     t = 3600.0 + np.arange(n) / RATE
     point = params.electrode_centre_mm[9]
@@ -110,7 +115,7 @@ def test_electrode_response_saturates_varies_per_press_and_lags(params):
     assert after[52] > 0.5 * r2
 
 
-def test_pdc_linear_to_about_2n_then_saturates(params):
+def test_pdc_linear_to_about_2n_then_saturates(params: SensorParams) -> None:
     n = 1000
     t = 3600.0 + np.arange(n) / RATE
     ramp = np.linspace(0.0, 5.0, n)
@@ -128,7 +133,7 @@ def test_pdc_linear_to_about_2n_then_saturates(params):
     assert dp[high].mean() == pytest.approx(gain * DEFAULT_CONSTANTS.pdc_saturation_n, rel=0.03)
 
 
-def test_pdc_gain_lower_on_fingertip_and_sides():
+def test_pdc_gain_lower_on_fingertip_and_sides() -> None:
     for seed in range(5):
         p = sample_sensor("ff", 0, seed)
         g = pdc_gain_at(ELECTRODE_SURFACE_MM, p.pdc_gain_nodes, DEFAULT_CONSTANTS.pdc_kernel_mm)
@@ -138,7 +143,7 @@ def test_pdc_gain_lower_on_fingertip_and_sides():
             assert region[weak] < region["centre_side"]
 
 
-def test_cold_start_temperature_curve():
+def test_cold_start_temperature_curve() -> None:
     p = sample_sensor("mf", 1, 4)
     t = np.arange(0, 45 * 60 * RATE) / RATE
     c = simulate_sensor(p, t, None, seed=5)
@@ -157,7 +162,7 @@ def test_cold_start_temperature_curve():
     assert abs(c.tac[-3000:].mean() - p.tac_offset) < 2
 
 
-def test_electrodes_follow_eq_3_6_during_cold_start():
+def test_electrodes_follow_eq_3_6_during_cold_start() -> None:
     p = sample_sensor("rf", 2, 11)
     t = np.arange(0, 20 * 60 * RATE) / RATE
     c = simulate_sensor(p, t, None, seed=6)
@@ -173,7 +178,7 @@ def test_electrodes_follow_eq_3_6_during_cold_start():
     assert np.abs(comp[:6000].mean(axis=0) - comp[-6000:].mean(axis=0)).max() < 1.0
 
 
-def test_cold_object_pulls_temperature_and_tac(params):
+def test_cold_object_pulls_temperature_and_tac(params: SensorParams) -> None:
     n = 2000
     t = 3600.0 + np.arange(n) / RATE
     on = (np.arange(n) >= 500) & (np.arange(n) < 1500)
@@ -196,7 +201,7 @@ def test_cold_object_pulls_temperature_and_tac(params):
     assert c.celsius[-1] > c.celsius[1499]
 
 
-def test_pac_bursts_at_contact_edges(params):
+def test_pac_bursts_at_contact_edges(params: SensorParams) -> None:
     n = 600
     t = 3600.0 + np.arange(n) / RATE
     on = (np.arange(n) >= 200) & (np.arange(n) < 400)
@@ -210,7 +215,7 @@ def test_pac_bursts_at_contact_edges(params):
     assert np.array_equal(c.pac0, c.pac[:, -2]) and np.array_equal(c.pac1, c.pac[:, -1])
 
 
-def test_unplugged_and_quantization():
+def test_unplugged_and_quantization() -> None:
     hand = sample_hand(3, unplugged=("lf",))
     t = np.arange(200) / RATE
     c = simulate_sensor(hand["lf"], t, None, seed=0)
@@ -221,7 +226,7 @@ def test_unplugged_and_quantization():
         assert arr.dtype == np.int16 and arr.min() >= 0 and arr.max() <= 4095
 
 
-def test_same_seed_same_hand_and_noise():
+def test_same_seed_same_hand_and_noise() -> None:
     a, b = sample_hand(5), sample_hand(5)
     for s in FINGERS:
         np.testing.assert_array_equal(a[s].alpha, b[s].alpha)
@@ -234,7 +239,7 @@ def test_same_seed_same_hand_and_noise():
     assert np.abs(d).max() < 0.1
 
 
-def test_electrode_pattern_hand_computed():
+def test_electrode_pattern_hand_computed() -> None:
     point = ELECTRODE_SURFACE_MM[0]
     pat = electrode_pattern(point)[0]
     assert pat[0] == pytest.approx(-DEFAULT_CONSTANTS.drop_counts)
@@ -250,7 +255,7 @@ def test_electrode_pattern_hand_computed():
 
 
 @pytest.mark.parametrize("cdr", [False, True])
-def test_bulk_biotac_bytes_read_back_by_rosbags(cdr):
+def test_bulk_biotac_bytes_read_back_by_rosbags(cdr: bool) -> None:
     ts = make_typestore(ros2=cdr)
     rng = np.random.default_rng(0)
     n = 7
@@ -267,7 +272,8 @@ def test_bulk_biotac_bytes_read_back_by_rosbags(cdr):
     rows = ser.rows(arr)
     for i in range(n):
         raw = bytes(rows[i])
-        msg = (ts.deserialize_cdr(raw, scenarios.BIOTAC_ALL) if cdr
+        # rosbags types its messages as object: they are classes built from the definitions
+        msg: Any = (ts.deserialize_cdr(raw, scenarios.BIOTAC_ALL) if cdr
                else ts.deserialize_ros1(raw, scenarios.BIOTAC_ALL))
         assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == stamps[i]
         if not cdr:
@@ -282,15 +288,15 @@ def test_bulk_biotac_bytes_read_back_by_rosbags(cdr):
 
 @pytest.mark.parametrize("cdr", [False, True])
 @pytest.mark.parametrize("frame", ["", "wireless_ft_3", "camera"])
-def test_bulk_wrench_and_tag_bytes_read_back_by_rosbags(cdr, frame):
+def test_bulk_wrench_and_tag_bytes_read_back_by_rosbags(cdr: bool, frame: str) -> None:
     ts = make_typestore(ros2=cdr)
     arr = ser.wrench_stamped_layout(cdr=cdr, frame_id=frame).new(3)
     ser.fill_stamp(arr, "header", np.array([5, 10**9 + 7, 2 * 10**9]))
     force = np.array([[0.1, -2.5, 3.25], [1e-9, 2.0, -1.0], [4.0, 5.0, 6.0]])
     arr["force"] = force
     arr["torque"] = -force / 100
-    msg = (ts.deserialize_cdr if cdr else ts.deserialize_ros1)(bytes(ser.rows(arr)[1]),
-                                                               scenarios.WRENCH_STAMPED)
+    msg: Any = (ts.deserialize_cdr if cdr else ts.deserialize_ros1)(bytes(ser.rows(arr)[1]),
+                                                                    scenarios.WRENCH_STAMPED)
     assert msg.header.frame_id == frame and msg.header.stamp.nanosec == 7
     assert (msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z) == (1e-9, 2.0, -1.0)
     assert msg.wrench.torque.z == 0.01
@@ -302,15 +308,15 @@ def test_bulk_wrench_and_tag_bytes_read_back_by_rosbags(cdr, frame):
             tag[f"d{j}.header.sec"] = 3
             tag[f"d{j}.position"] = [0.1 * j, 0.2, 0.3]
             tag[f"d{j}.orientation"] = [0.0, 0.0, 0.6, 0.8]
-        m = (ts.deserialize_cdr if cdr else ts.deserialize_ros1)(bytes(ser.rows(tag)[0]),
-                                                                 scenarios.APRILTAGS_ARRAY)
+        m: Any = (ts.deserialize_cdr if cdr else ts.deserialize_ros1)(bytes(ser.rows(tag)[0]),
+                                                                      scenarios.APRILTAGS_ARRAY)
         assert [d.id for d in m.detections] == [9 - j for j in range(k)]
         for j, d in enumerate(m.detections):
             assert d.pose.header.frame_id == frame and d.pose.header.stamp.sec == 3
             assert d.pose.pose.position.x == 0.1 * j and d.pose.pose.orientation.w == 0.8
 
 
-def test_layout_mismatch_is_caught():
+def test_layout_mismatch_is_caught() -> None:
     ts = make_typestore(ros2=True)
     arr = ser.wrench_stamped_layout(cdr=True, frame_id="abc").new(1)
     v = ts.types["geometry_msgs/msg/Vector3"]
@@ -327,7 +333,7 @@ def test_layout_mismatch_is_caught():
 
 
 @pytest.fixture(scope="module")
-def cold(tmp_path_factory):
+def cold(tmp_path_factory: pytest.TempPathFactory) -> Written:
     d = tmp_path_factory.mktemp("cold")
     syn = scenarios.build_coldstart(seed=3, minutes=0.5, unplugged=("rf",))
     res = {fmt: scenarios.write_synthesis(syn, d / f"cold.{fmt}", fmt=fmt)
@@ -336,7 +342,7 @@ def cold(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def probe_rec(tmp_path_factory):
+def probe_rec(tmp_path_factory: pytest.TempPathFactory) -> Written:
     d = tmp_path_factory.mktemp("probe")
     syn = scenarios.build_probe(seed=2, presses=24)
     res = {fmt: scenarios.write_synthesis(syn, d / f"probe.{fmt}", fmt=fmt)
@@ -344,7 +350,8 @@ def probe_rec(tmp_path_factory):
     return syn, res
 
 
-def _assert_sensors_equal(rec, syn, unplugged=()):
+def _assert_sensors_equal(rec: Recording, syn: scenarios.Synthesis,
+                          unplugged: tuple[str, ...] = ()) -> None:
     assert set(rec.sensors) == set(FINGERS) - set(unplugged)
     assert tuple(rec.unplugged) == tuple(unplugged)
     for s, stream in rec.sensors.items():
@@ -359,7 +366,7 @@ def _assert_sensors_equal(rec, syn, unplugged=()):
         np.testing.assert_array_equal(stream.pac, c.pac)
 
 
-def test_coldstart_reads_back_exactly_in_both_containers(cold):
+def test_coldstart_reads_back_exactly_in_both_containers(cold: Written) -> None:
     syn, res = cold
     for fmt in ("bag", "mcap"):
         rec = read_recording([res[fmt].recording])
@@ -371,8 +378,9 @@ def test_coldstart_reads_back_exactly_in_both_containers(cold):
     assert res["bag"].messages == res["mcap"].messages == {scenarios.TACTILE_TOPIC: 3000}
 
 
-def test_probe_reads_back_exactly_in_both_containers(probe_rec):
+def test_probe_reads_back_exactly_in_both_containers(probe_rec: Written) -> None:
     syn, res = probe_rec
+    assert syn.wrench is not None and syn.tags is not None
     recs = {fmt: read_recording([res[fmt].recording]) for fmt in ("bag", "mcap")}
     for rec in recs.values():
         _assert_sensors_equal(rec, syn)
@@ -392,10 +400,11 @@ def test_probe_reads_back_exactly_in_both_containers(probe_rec):
     a, b = recs["bag"], recs["mcap"]
     for s in FINGERS:
         np.testing.assert_array_equal(a.sensors[s].electrodes, b.sensors[s].electrodes)
+    assert a.wrench is not None and b.wrench is not None
     np.testing.assert_array_equal(a.wrench.force_n, b.wrench.force_n)
 
 
-def test_same_seed_same_bytes(tmp_path, cold):
+def test_same_seed_same_bytes(tmp_path: Path, cold: Written) -> None:
     _, res = cold
     for fmt in ("bag", "mcap"):
         again = scenarios.coldstart(tmp_path / f"again.{fmt}", fmt=fmt, seed=3, minutes=0.5,
@@ -407,14 +416,14 @@ def test_same_seed_same_bytes(tmp_path, cold):
     assert _sha(other.recording) != _sha(res["bag"].recording)
 
 
-def test_probe_same_seed_same_bytes(tmp_path):
+def test_probe_same_seed_same_bytes(tmp_path: Path) -> None:
     a = scenarios.probe(tmp_path / "a.mcap", fmt="mcap", seed=9, presses=3)
     b = scenarios.probe(tmp_path / "b.mcap", fmt="mcap", seed=9, presses=3)
     assert _sha(a.recording) == _sha(b.recording)
     assert a.truth.read_text() == b.truth.read_text()
 
 
-def test_truth_file_holds_generating_parameters(cold):
+def test_truth_file_holds_generating_parameters(cold: Written) -> None:
     _, res = cold
     text = res["bag"].truth.read_text()
     truth = yaml.safe_load(text)
@@ -440,10 +449,11 @@ def test_truth_file_holds_generating_parameters(cold):
     assert "e-" not in text.replace("model_version", "")
 
 
-def test_probe_geometry_matches_rig_conventions(tmp_path):
+def test_probe_geometry_matches_rig_conventions(tmp_path: Path) -> None:
     """inverse(T_cam_biotactag * T_biotactag_biotac) * T_cam_probetag * tip = contact + ..."""
     syn = scenarios.build_probe(seed=5, presses=19, tag_noise_m=0.0, tag_noise_deg=0.0,
                                 tag_dropout=0.0, ft_noise_n=0.0)
+    assert syn.plan is not None
     res = scenarios.write_synthesis(syn, tmp_path / "p.bag")
     rig = yaml.safe_load(res.rig.read_text())
     assert rig == scenarios.DEFAULT_RIG
@@ -487,7 +497,7 @@ def test_probe_geometry_matches_rig_conventions(tmp_path):
     np.testing.assert_allclose(np.einsum("ij,ij->i", f_bt, normals), fw[m], atol=1e-5)
 
 
-def test_probe_presses_cover_regions_and_forces(probe_rec):
+def test_probe_presses_cover_regions_and_forces(probe_rec: Written) -> None:
     syn, res = probe_rec
     presses = res["bag"].truth_data["presses"]
     assert len(presses) == 24
@@ -508,11 +518,12 @@ def test_probe_presses_cover_regions_and_forces(probe_rec):
     assert np.ptp(ff) > 150 and np.ptp(mf) < 30
 
 
-def test_probe_with_ground_truth_extraction(probe_rec):
+def test_probe_with_ground_truth_extraction(probe_rec: Written) -> None:
     """The other side of the rig convention: biotac_calib.groundtruth recovers the contacts."""
     from biotac_calib.groundtruth import ground_truth, load_rig
 
     syn, res = probe_rec
+    assert syn.plan is not None
     rec = read_recording([res["bag"].recording])
     gt = ground_truth(rec, load_rig(res["bag"].rig), sensor_id="ff")
     truth = res["bag"].truth_data
@@ -526,7 +537,7 @@ def test_probe_with_ground_truth_extraction(probe_rec):
     assert np.abs(gt.normal_force_n[v] - force[v]).mean() < 0.03
 
 
-def test_grasp_scenario(tmp_path):
+def test_grasp_scenario(tmp_path: Path) -> None:
     syn = scenarios.build_grasp(seed=1, grasps=3)
     res = scenarios.write_synthesis(syn, tmp_path / "g.mcap", fmt="mcap")
     rec = read_recording([res.recording])
@@ -539,7 +550,7 @@ def test_grasp_scenario(tmp_path):
     assert rec.wrench is None and not rec.tags
 
 
-def test_scenario_argument_errors(tmp_path):
+def test_scenario_argument_errors(tmp_path: Path) -> None:
     with pytest.raises(UsageError):
         scenarios.synthesize("nope", tmp_path / "x.bag")
     with pytest.raises(UsageError):
@@ -558,7 +569,7 @@ def test_scenario_argument_errors(tmp_path):
 # --------------------------------------------------------------------------- CLI and samples
 
 
-def test_cli_synth_writes_three_files(tmp_path, capsys):
+def test_cli_synth_writes_three_files(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from biotac_calib_cli.app import main
 
     out = tmp_path / "sub" / "cs.mcap"
@@ -585,14 +596,16 @@ def test_cli_synth_writes_three_files(tmp_path, capsys):
     ["synth", "coldstart"],
     ["synth", "probe", "-o", "{d}/x.txt"],
 ])
-def test_cli_synth_bad_arguments_exit_2_and_leave_nothing(tmp_path, args):
+def test_cli_synth_bad_arguments_exit_2_and_leave_nothing(tmp_path: Path, args: list[str]) -> None:
     from biotac_calib_cli.app import main
 
     assert main([a.replace("{d}", str(tmp_path)) for a in args]) == 2
     assert list(tmp_path.iterdir()) == []
 
 
-def test_sample_recording_generated_once_and_concurrently(tmp_path, monkeypatch):
+def test_sample_recording_generated_once_and_concurrently(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+) -> None:
     monkeypatch.setenv("BIOTAC_CALIB_CACHE", str(tmp_path / "cache"))
     monkeypatch.setitem(builtin.SAMPLE_SPECS, "grasp", {"grasps": 2})
     paths: list[Path] = []
@@ -625,7 +638,7 @@ def test_sample_recording_generated_once_and_concurrently(tmp_path, monkeypatch)
         builtin.sample_recording("nope")
 
 
-def test_cache_dir_default(monkeypatch, tmp_path):
+def test_cache_dir_default(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     from biotac_calib import __version__
 
     monkeypatch.delenv("BIOTAC_CALIB_CACHE", raising=False)

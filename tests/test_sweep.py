@@ -94,7 +94,9 @@ def test_csv_and_summary_shape() -> None:
     assert all(len(c.split(".")[1]) == 4 for c in lines[1].split(",")[1:5])
     s = res.summary()
     assert s["samples"] == 2000
-    assert set(s["original"]) >= {"best_n", "best_mean_error_mm", "heldout_mean_error_mm"}
+    original = s["original"]
+    assert isinstance(original, dict)
+    assert set(original) >= {"best_n", "best_mean_error_mm", "heldout_mean_error_mm"}
 
 
 def test_contact_section_has_the_best_n_of_every_method() -> None:
