@@ -260,6 +260,8 @@ def load_rig(path: str | Path) -> Rig:
         raise RigError(f"rig file {p} not found; pass the rig with --rig") from None
     except OSError as exc:
         raise RigError(f"rig file {p} cannot be read ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise RigError(f"rig file {p} is not a text (YAML) file; pass the rig with --rig") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:

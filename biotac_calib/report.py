@@ -3,16 +3,14 @@
 What a run leaves in its folder (after kalibr / mrcal): ``calibration.yaml`` (format
 ``biotac-calib/1`` with provenance), the lab runtime's ``lab/temperature_calibration.yaml``,
 ``results.txt`` (every figure of merit, the command line and the inputs with sha256),
-``sweep.csv`` and ``presses.csv``, ``plots/*.png`` and ``report.html`` that shows them. The
-folder is assembled beside the target and renamed into place at the end, so a failed run
-leaves nothing half-written.
+``sweep.csv`` and ``presses.csv``, ``plots/*.png`` and ``report.html`` that shows them.
+``run_report`` writes into the folder it is given; the command gives it a staging folder
+(``biotac_calib.files.StagedOutputs``) so a failed run leaves nothing half-written.
 """
 
 from __future__ import annotations
 
 import html
-import shutil
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -112,6 +110,8 @@ def run_report(
     folder: Path,
     provenance: dict[str, Any],
     sensor_id: str = "ff",
+    min_tdc_range: float = 30.0,
+    min_force_n: float = 0.3,
 ) -> ReportRun:
     """Fit temperature alpha on ``coldstart``, sweep the contact exponent on ``probe``, report.
 
@@ -119,9 +119,11 @@ def run_report(
         coldstart: An idle warm-up recording (every sensor fitted).
         probe: A probe session with wrench and tag streams.
         rig: The probe session's rig.
-        folder: Output folder (replaced as a whole at the end).
+        folder: Folder to write into (created; files of the same names are replaced).
         provenance: From ``biotac_calib.calibration.make_provenance`` (command line, inputs).
         sensor_id: The probed sensor.
+        min_tdc_range: Least idle tdc range of the temperature fit (counts).
+        min_force_n: Least force of a scored contact sample.
 
     Raises:
         FitError, RigError, RecordingError: From the fits and the ground truth.
@@ -142,36 +144,28 @@ def run_report(
     from biotac_calib.plots.pipeline import plot_replays
     from biotac_calib.plots.temperature import plot_temperature_fit
 
-    fit = fit_temperature(coldstart)
+    fit = fit_temperature(coldstart, min_tdc_range=min_tdc_range)
     cal = Calibration()
     for sid, f in fit.sensors.items():
         cal = cal.with_section(sid, "temperature", temperature_section(f))
     alpha = fit.sensors[sensor_id].alpha if sensor_id in fit.sensors else None
-    sweep = sweep_recording(probe, rig, sensor_id=sensor_id, alpha=alpha)
+    sweep = sweep_recording(probe, rig, sensor_id=sensor_id, alpha=alpha, min_force_n=min_force_n)
     cal = cal.with_section(sensor_id, "contact", contact_section(sweep.result))
     replays = {sensor_id: replay(probe.sensor(sensor_id), alpha=alpha)}
 
     folder = Path(folder)
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
-    try:
-        save_calibration(cal, staging / "calibration.yaml", provenance=provenance)
-        export_lab_temperature(load_calibration(staging / "calibration.yaml"), staging / "lab")
-        (staging / "sweep.csv").write_text(sweep.result.csv_text())
-        (staging / "presses.csv").write_text(sweep.truth.presses_csv())
-        plots = staging / "plots"
-        images = list(plot_temperature_fit(fit, coldstart.sensors, plots))
-        images += list(plot_sweep(sweep, plots).values())
-        images += plot_replays(replays, plots)
-        text = results_text(fit, sweep, replays, provenance, sensor_id=sensor_id)
-        (staging / "results.txt").write_text(text)
-        (staging / "report.html").write_text(_html(text, sorted(images), staging))
-        if folder.exists():
-            shutil.rmtree(folder)
-        staging.rename(folder)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
+    folder.mkdir(parents=True, exist_ok=True)
+    save_calibration(cal, folder / "calibration.yaml", provenance=provenance)
+    export_lab_temperature(load_calibration(folder / "calibration.yaml"), folder / "lab")
+    (folder / "sweep.csv").write_text(sweep.result.csv_text(), encoding="utf-8")
+    (folder / "presses.csv").write_text(sweep.truth.presses_csv(), encoding="utf-8")
+    plots = folder / "plots"
+    images = list(plot_temperature_fit(fit, coldstart.sensors, plots))
+    images += list(plot_sweep(sweep, plots).values())
+    images += plot_replays(replays, plots)
+    text = results_text(fit, sweep, replays, provenance, sensor_id=sensor_id)
+    (folder / "results.txt").write_text(text, encoding="utf-8")
+    (folder / "report.html").write_text(_html(text, sorted(images), folder), encoding="utf-8")
     files = tuple(sorted(p for p in folder.rglob("*") if p.is_file()))
     return ReportRun(folder=folder, files=files, temperature=fit, sweep=sweep, replays=replays,
                      provenance=provenance)

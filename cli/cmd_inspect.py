@@ -80,9 +80,11 @@ def export_cmd(
     tactile_topic: TactileTopicOpt = None,
 ) -> None:
     """Write one tidy table (time, sensor, channels) as CSV or Parquet."""
+    from biotac_calib.files import check_file_target
     from biotac_calib.ingest.export import export_table, table_format
 
     fmt = table_format(output)  # checked before reading: a usage error costs no decoding
+    check_file_target(output, option="-o", example="table.csv")
     rec = read(recordings, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic)
     rows = export_table(rec, output, units=units, fmt=fmt)
     info(f"wrote {output} ({rows} rows, {len(rec.sensors)} sensors)")

@@ -8,7 +8,17 @@ from typing import Annotated
 
 import typer
 
-from biotac_calib_cli._app import MsgDirOpt, TimeSourceOpt, app, info, read
+from biotac_calib_cli._app import (
+    MsgDirOpt,
+    TactileTopicOpt,
+    TagTopicOpt,
+    TimeSourceOpt,
+    WrenchTopicOpt,
+    app,
+    check_positive,
+    info,
+    read,
+)
 
 DEFAULT_OUTDIR = Path("reports") / "report"
 
@@ -24,29 +34,47 @@ def report_cmd(
         "--rig", help="Rig file of the probe session (default: <stem>.rig.yaml beside it).")] = None,
     sensor: Annotated[str, typer.Option("--sensor", help="The probed sensor.")] = "ff",
     output: Annotated[Path, typer.Option(
-        "-o", "--output", help="Report folder (replaced).")] = DEFAULT_OUTDIR,
+        "-o", "--output", help="Report folder (files of the same names are replaced).")] = DEFAULT_OUTDIR,
+    min_tdc_range: Annotated[float, typer.Option(
+        "--min-tdc-range", help="Refuse a cold start whose idle tdc changes less (counts).")] = 30.0,
+    min_force: Annotated[float, typer.Option(
+        "--min-force", help="Least force of a scored contact sample (N).")] = 0.3,
     msg_dir: MsgDirOpt = None,
     time_source: TimeSourceOpt = "header",
+    tactile_topic: TactileTopicOpt = None,
+    wrench_topic: WrenchTopicOpt = None,
+    tag_topic: TagTopicOpt = None,
 ) -> None:
     """Fit temperature alpha (cold start) and the contact exponent (probe session); write
     calibration.yaml, lab/temperature_calibration.yaml, results.txt, plots and report.html."""
     from biotac_calib.calibration import make_provenance
     from biotac_calib.errors import UsageError
+    from biotac_calib.files import StagedOutputs, check_folder_target
     from biotac_calib.groundtruth import load_rig
     from biotac_calib.report import run_report
     from biotac_calib.sim.scenarios import sidecar_paths
 
-    cold = read(coldstart, msg_dir=msg_dir, time_source=time_source, default="coldstart")
-    probe_rec = read([probe] if probe else None, msg_dir=msg_dir, time_source=time_source,
-                     default="probe")
+    check_positive(min_tdc_range=min_tdc_range, min_force=min_force)
+    check_folder_target(output, option="-o")  # before the slow part: a bad -o costs nothing
+    if rig is not None:
+        load_rig(rig)  # a bad rig fails before the recordings are read
+    topics = {"tactile_topic": tactile_topic, "msg_dir": msg_dir, "time_source": time_source}
+    cold = read(coldstart, default="coldstart", **topics)
+    probe_rec = read([probe] if probe else None, default="probe", wrench_topic=wrench_topic,
+                     tag_topic=tag_topic, **topics)
     probe_path = probe_rec.sources[0].path
     rig_path = rig or sidecar_paths(probe_path)[0]
     if not rig_path.exists():
         raise UsageError(f"no rig file: pass --rig RIG.yaml (none at {rig_path})")
+    probe_rec.sensor(sensor)  # an unknown --sensor is a usage error, before the fits
     inputs = [s.path for s in cold.sources] + [probe_path, rig_path]
     prov = make_provenance(command_line=["biotac-calib", *sys.argv[1:]], inputs=inputs)
-    run = run_report(coldstart=cold, probe=probe_rec, rig=load_rig(rig_path), folder=output,
-                     provenance=prov, sensor_id=sensor)
+    with StagedOutputs() as staged:
+        folder = staged.folder(output, option="-o")
+        run = run_report(coldstart=cold, probe=probe_rec, rig=load_rig(rig_path), folder=folder,
+                         provenance=prov, sensor_id=sensor, min_tdc_range=min_tdc_range,
+                         min_force_n=min_force)
+        staged.commit()
     res = run.sweep.result
     for sid, f in run.temperature.sensors.items():
         print(f"temperature {sid}: drift {float(f.drift_before_counts.mean()):.1f} -> "
@@ -54,5 +82,5 @@ def report_cmd(
     for name, m in res.methods.items():
         print(f"contact {sensor} {name}: best n = {m.best_n:g}, mean {m.best_mean_mm:.2f} mm "
               f"(held-out {m.heldout_mean_mm:.2f} mm)")
-    print(f"report: {run.folder / 'report.html'}")
-    info(f"wrote {len(run.files)} files under {run.folder}")
+    print(f"report: {output / 'report.html'}")
+    info(f"wrote {len(run.files)} files under {output}")

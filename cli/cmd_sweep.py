@@ -157,7 +157,6 @@ def sweep_exponent_cmd(
 
     run = sweep_recording(rec, rig_obj, sensor_id=sensor, alpha=alpha, tags=tags, exponents=grid,
                           min_force_n=min_force, max_offset_mm=max_offset, folds=folds, seed=seed)
-    _check_pressed(rec, run, sensor, alpha)
     res = run.result
     c = run.truth.counts
     if alpha is None:
@@ -210,51 +209,6 @@ def sweep_exponent_cmd(
           f"{res.methods[res.winner].best_n:g})")
     print(f"wrote: {', '.join(outputs.values())}")
     sys.stdout.flush()
-
-
-MIN_CONTACT_SHARE = 0.5
-"""Least share of the valid ground-truth samples in which the probed sensor must be in its
-normalization contact state (the probe touched it)."""
-
-
-def _contact_share(stream: Any, contact: Any, t_ns: Any) -> float:
-    """Share of the times ``t_ns`` at which ``stream`` was in its contact state."""
-    import numpy as np
-
-    t = np.asarray(stream.t_ns)
-    if t.size == 0 or len(t_ns) == 0:
-        return 0.0
-    inside = (t_ns >= t[0]) & (t_ns <= t[-1])
-    idx = np.clip(np.searchsorted(t, t_ns[inside]), 0, t.size - 1)
-    return float(np.asarray(contact)[idx].sum()) / len(t_ns)
-
-
-def _check_pressed(rec: Any, run: Any, sensor: str, alpha: Any) -> None:
-    """FitError when ``sensor`` shows (almost) no contact in the presses, naming the sensors
-    that do."""
-    import numpy as np
-
-    from biotac_calib.errors import FitError
-    from biotac_calib.pipeline import replay
-
-    truth = run.truth
-    valid = np.asarray(truth.valid, dtype=bool)
-    t_valid = np.asarray(truth.t_ns)[valid]
-    stream = rec.sensor(sensor)
-    share = _contact_share(stream, replay(stream, alpha=alpha).contact, t_valid)
-    if share >= MIN_CONTACT_SHARE:
-        return
-    pressed = [sid for sid, s in rec.sensors.items()
-               if sid != sensor and _contact_share(s, replay(s).contact, t_valid)
-               >= MIN_CONTACT_SHARE]
-    way_out = (f"the probe pressed {', '.join(pressed)}: pass --sensor {pressed[0]}" if pressed
-               else "no sensor of the recording shows contact then; check the rig file and "
-                    "--tactile-topic")
-    raise FitError(
-        f"sensor {sensor} shows no contact in the presses (normalization state idle in "
-        f"{100.0 * (1.0 - share):.0f}% of the {t_valid.size} valid ground-truth samples); "
-        f"{way_out}"
-    )
 
 
 def _write_calibration(path: Path, cal: Any, sensor: str, res: Any, paths: list[Path],

@@ -160,14 +160,26 @@ def test_export_split_bags_and_mixed_electrode_counts(tmp_path: Path,
     assert both[both["sensor"] == "lh_ff"]["e24"].notna().all()
 
 
-def test_write_failure_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_write_failure_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                   monkeypatch: pytest.MonkeyPatch) -> None:
     write_biotac_all(tmp_path / "r.bag", n=5)
     (tmp_path / "afile").write_text("")
-    code, _, err = run_cli(["export", str(tmp_path / "r.bag"), "-o", str(tmp_path / "afile" / "t.csv")],
-                           capsys)
-    assert code == 1
+    args = ["export", str(tmp_path / "r.bag"), "-o", str(tmp_path / "afile" / "t.csv")]
+    code, _, err = run_cli(args, capsys)
+    assert code == 2  # a file in the way is caught before any work
     assert_one_line_error(err)
     assert "afile" in err
+
+    def disk_full(*_: object, **__: object) -> int:
+        raise OSError(28, "No space left on device", str(tmp_path / "t.csv"))
+
+    import biotac_calib.ingest.export as export
+
+    monkeypatch.setattr(export, "export_table", disk_full)
+    code, _, err = run_cli(["export", str(tmp_path / "r.bag"), "-o", str(tmp_path / "t.csv")], capsys)
+    assert code == 1
+    assert_one_line_error(err)
+    assert "No space left on device" in err
 
 
 @pytest.mark.parametrize("args", [["inspect", "--no-such-flag"], ["export"], ["no-such-command"],

@@ -380,3 +380,20 @@ def test_gaps_are_reported(tmp_path: Path) -> None:
     assert len(summary["gaps"]) == 1
     assert summary["gaps"][0]["duration_s"] == pytest.approx(0.51, abs=1e-3)
     assert summary["gaps"][0]["at_s"] == pytest.approx(0.19, abs=1e-3)
+
+
+def test_same_recording_twice_is_refused(tmp_path: Path) -> None:
+    from biotac_calib.errors import UsageError
+
+    write_biotac_all(tmp_path / "a.bag", n=5)
+    with pytest.raises(UsageError, match="given twice"):
+        read_recording([tmp_path / "a.bag", tmp_path / ".." / tmp_path.name / "a.bag"])
+
+
+def test_multiline_reader_errors_become_one_line(tmp_path: Path) -> None:
+    write_biotac_all(tmp_path / "gb", fmt="mcap-folder", n=5)
+    meta = tmp_path / "gb" / "metadata.yaml"
+    meta.write_text(meta.read_text().replace("storage_identifier:", "storage_identifier: [\n  x: {"))
+    with pytest.raises(RecordingError) as info:
+        read_recording([tmp_path / "gb"])
+    assert "\n" not in str(info.value)

@@ -61,3 +61,38 @@ def test_report_bad_rig_leaves_nothing(recordings: dict[str, Path], tmp_path: Pa
     assert code == 1
     assert err.startswith("error: ") and len(err.strip().splitlines()) == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.rig.yaml"]
+
+
+def test_report_output_checks_and_keeps_other_files(recordings: dict[str, Path], tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    args = ["report", "--coldstart", str(recordings["cold"]), "--probe", str(recordings["probe"])]
+    (tmp_path / "afile").write_text("x")
+    code = main([*args, "-o", str(tmp_path / "afile")])
+    _, err = capsys.readouterr()
+    assert code == 2 and "is a file" in err and len(err.strip().splitlines()) == 1
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    (folder / "canary.txt").write_text("keep me")
+    assert main([*args, "-o", str(folder)]) == 0
+    capsys.readouterr()
+    assert (folder / "canary.txt").read_text() == "keep me"  # a report never deletes a folder
+    assert (folder / "calibration.yaml").is_file() and (folder / "report.html").is_file()
+    assert not [p for p in folder.iterdir() if p.name.startswith(".")]
+
+
+def test_report_refuses_an_unpressed_sensor(recordings: dict[str, Path], tmp_path: Path,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["report", "--coldstart", str(recordings["cold"]), "--probe", str(recordings["probe"]),
+                 "--sensor", "mf", "-o", str(tmp_path / "rep")])
+    _, err = capsys.readouterr()
+    assert code == 1 and "the probe pressed ff" in err
+    assert not (tmp_path / "rep").exists()
+
+
+def test_binary_rig_is_one_line(recordings: dict[str, Path], tmp_path: Path,
+                                capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "rig.yaml").write_bytes(bytes(range(256)))
+    code = main(["report", "--probe", str(recordings["probe"]), "--rig", str(tmp_path / "rig.yaml"),
+                 "-o", str(tmp_path / "rep")])
+    _, err = capsys.readouterr()
+    assert code == 1 and "not a text" in err and len(err.strip().splitlines()) == 1

@@ -389,6 +389,46 @@ class SweepRun:
                 for name, m in self.result.methods.items()}
 
 
+MIN_CONTACT_SHARE = 0.5
+"""Least share of the valid ground-truth samples in which the probed sensor must be in its
+normalization contact state (the probe touched it)."""
+
+
+def _contact_share(stream_t_ns: npt.ArrayLike, contact: npt.ArrayLike, t_ns: npt.ArrayLike) -> float:
+    """Share of the times ``t_ns`` at which a stream was in its contact state."""
+    t = np.asarray(stream_t_ns)
+    when = np.asarray(t_ns)
+    if t.size == 0 or when.size == 0:
+        return 0.0
+    inside = (when >= t[0]) & (when <= t[-1])
+    idx = np.clip(np.searchsorted(t, when[inside]), 0, t.size - 1)
+    return float(np.asarray(contact)[idx].sum()) / when.size
+
+
+def _check_pressed(recording: Recording, truth: Truth, sensor_id: str,
+                   contact: npt.NDArray[np.bool_]) -> None:
+    """FitError when ``sensor_id`` shows (almost) no contact in the presses: scoring it would
+    write a calibration from a sensor the probe never touched. Names the sensors that do."""
+    from biotac_calib.pipeline import replay
+
+    valid = np.asarray(truth.valid, dtype=bool)
+    share = float(contact[valid].mean()) if valid.any() else 0.0
+    if share >= MIN_CONTACT_SHARE:
+        return
+    t_valid = np.asarray(truth.t_ns)[valid]
+    pressed = [sid for sid, s in recording.sensors.items()
+               if sid != sensor_id and _contact_share(s.t_ns, replay(s).contact, t_valid)
+               >= MIN_CONTACT_SHARE]
+    way_out = (f"the probe pressed {', '.join(pressed)}: pass --sensor {pressed[0]}" if pressed
+               else "no sensor of the recording shows contact then; check the rig file and "
+                    "--tactile-topic")
+    raise FitError(
+        f"sensor {sensor_id} shows no contact in the presses (normalization state idle in "
+        f"{100.0 * (1.0 - share):.0f}% of the {int(valid.sum())} valid ground-truth samples); "
+        f"{way_out}"
+    )
+
+
 def sweep_recording(
     recording: Recording,
     rig: Rig,
@@ -442,6 +482,7 @@ def sweep_recording(
             "skin; check the rig file and --min-force"
         )
     res = replay(stream, alpha=None if alpha is None else np.asarray(alpha, dtype=np.float64))
+    _check_pressed(recording, truth, sensor_id, np.asarray(res.contact, dtype=bool))
     sel = truth.valid
     e = np.asarray(res.normalized_electrodes, dtype=np.float64)[sel]
     c_mm = np.asarray(truth.contact_mm)[sel]

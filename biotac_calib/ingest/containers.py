@@ -248,6 +248,10 @@ class Source:
         if not paths:
             raise UsageError("no recording given")
         self.paths = [Path(p) for p in paths]
+        resolved = [p.resolve() for p in self.paths]
+        if len(set(resolved)) != len(resolved):
+            twice = next(str(p) for p, r in zip(self.paths, resolved, strict=True) if resolved.count(r) > 1)
+            raise UsageError(f"{twice} is given twice; each recording counts once")
         self.containers = [detect_container(p) for p in self.paths]
         if len(self.paths) > 1 and set(self.containers) != {"ros1"}:
             raise UsageError(
@@ -326,7 +330,8 @@ class Source:
 
     def _open_error(self, exc: Exception) -> str:
         names = ", ".join(str(p) for p in self.paths)
-        text = " ".join(str(a) for a in exc.args) or type(exc).__name__
+        # rosbags' messages can span lines (YAML parser output): errors here are one line.
+        text = " ".join(" ".join(str(a) for a in exc.args).split()) or type(exc).__name__
         low = text.lower()
         if any(k in low for k in ("magic", "header", "truncat", "unexpected end", "eof", "damaged",
                                   "invalid", "database disk image", "not a database", "crc",
