@@ -841,31 +841,11 @@ def build_probe(
                      wrench=wrench, tags=frames, plan=plan)
 
 
-def probe(
-    path: Path | str,
-    *,
-    fmt: str = "bag",
-    seed: int = 0,
-    presses: int = 200,
-    sensor: str = "ff",
-    rate_hz: float = 100.0,
-    wrench_rate_hz: float = 250.0,
-    tag_rate_hz: float = 30.0,
-    on_before_s: float = 1800.0,
-    tag_noise_m: float = 0.0003,
-    tag_noise_deg: float = 0.3,
-    tag_dropout: float = 0.02,
-    ft_noise_n: float = 0.004,
-    unplugged: Sequence[str] = (),
-) -> SynthResult:
-    """Write the probe session at ``path`` (format ``fmt``); the rest as in ``build_probe``."""
-    _check_common(fmt, seed, unplugged)
-    syn = build_probe(seed=seed, presses=presses, sensor=sensor, rate_hz=rate_hz,
-                      wrench_rate_hz=wrench_rate_hz, tag_rate_hz=tag_rate_hz,
-                      on_before_s=on_before_s, tag_noise_m=tag_noise_m,
-                      tag_noise_deg=tag_noise_deg, tag_dropout=tag_dropout,
-                      ft_noise_n=ft_noise_n, unplugged=unplugged)
-    return write_synthesis(syn, path, fmt=fmt)
+def probe(path: Path | str, *, fmt: str = "bag", **params: Any) -> SynthResult:
+    """Write the probe session at ``path`` (format ``fmt``); ``params`` (seed, presses, sensor,
+    rates, noise, ...) as in ``build_probe``, which owns their defaults."""
+    _check_common(fmt, int(params.get("seed", 0)), params.get("unplugged", ()))
+    return write_synthesis(build_probe(**params), path, fmt=fmt)
 
 
 # ---------------------------------------------------------------------------------------------
