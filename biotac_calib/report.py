@@ -11,7 +11,7 @@ What a run leaves in its folder (after kalibr / mrcal): ``calibration.yaml`` (fo
 from __future__ import annotations
 
 import html
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -112,6 +112,7 @@ def run_report(
     sensor_id: str = "ff",
     min_tdc_range: float = 30.0,
     min_force_n: float = 0.3,
+    progress: Callable[[str], None] | None = None,
 ) -> ReportRun:
     """Fit temperature alpha on ``coldstart``, sweep the contact exponent on ``probe``, report.
 
@@ -124,6 +125,7 @@ def run_report(
         sensor_id: The probed sensor.
         min_tdc_range: Least idle tdc range of the temperature fit (counts).
         min_force_n: Least force of a scored contact sample.
+        progress: Called with the name of each step as it starts (for a progress bar).
 
     Raises:
         FitError, RigError, RecordingError: From the fits and the ground truth.
@@ -144,15 +146,19 @@ def run_report(
     from biotac_calib.plots.pipeline import plot_replays
     from biotac_calib.plots.temperature import plot_temperature_fit
 
+    step = progress or (lambda _name: None)
+    step("temperature fit")
     fit = fit_temperature(coldstart, min_tdc_range=min_tdc_range)
     cal = Calibration()
     for sid, f in fit.sensors.items():
         cal = cal.with_section(sid, "temperature", temperature_section(f))
     alpha = fit.sensors[sensor_id].alpha if sensor_id in fit.sensors else None
+    step("ground truth and exponent sweep")
     sweep = sweep_recording(probe, rig, sensor_id=sensor_id, alpha=alpha, min_force_n=min_force_n)
     cal = cal.with_section(sensor_id, "contact", contact_section(sweep.result))
     replays = {sensor_id: replay(probe.sensor(sensor_id), alpha=alpha)}
 
+    step("calibration and plots")
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     save_calibration(cal, folder / "calibration.yaml", provenance=provenance)

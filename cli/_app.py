@@ -112,3 +112,37 @@ def check_positive(**options: float) -> None:
     for name, x in options.items():
         if not math.isfinite(x) or x <= 0:
             raise UsageError(f"--{name.replace('_', '-')} must be a finite number > 0, not {x:g}")
+
+
+class Steps:
+    """A rich progress bar on stderr for a command's long steps (silent when not a terminal).
+
+    ``advance(name)`` is passed to library functions as their ``progress`` callback: the
+    library says which step starts, only the command line draws.
+    """
+
+    def __init__(self, total: int, description: str) -> None:
+        from rich.console import Console
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+        console = Console(stderr=True)
+        self._progress = Progress(TextColumn("{task.description}"), BarColumn(),
+                                  TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
+                                  console=console, transient=True, disable=not console.is_terminal)
+        self._task = self._progress.add_task(description, total=total)
+        self._description = description
+        self._started = False
+
+    def __enter__(self) -> Steps:
+        self._progress.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._progress.stop()
+
+    def advance(self, name: str) -> None:
+        """Mark the previous step done and show ``name`` as the current one."""
+        if self._started:
+            self._progress.advance(self._task)
+        self._started = True
+        self._progress.update(self._task, description=f"{self._description}: {name}")

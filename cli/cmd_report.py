@@ -10,6 +10,7 @@ import typer
 
 from biotac_calib_cli._app import (
     MsgDirOpt,
+    Steps,
     TactileTopicOpt,
     TagTopicOpt,
     TimeSourceOpt,
@@ -59,22 +60,25 @@ def report_cmd(
     if rig is not None:
         load_rig(rig)  # a bad rig fails before the recordings are read
     topics = {"tactile_topic": tactile_topic, "msg_dir": msg_dir, "time_source": time_source}
-    cold = read(coldstart, default="coldstart", **topics)
-    probe_rec = read([probe] if probe else None, default="probe", wrench_topic=wrench_topic,
-                     tag_topic=tag_topic, **topics)
-    probe_path = probe_rec.sources[0].path
-    rig_path = rig or sidecar_paths(probe_path)[0]
-    if not rig_path.exists():
-        raise UsageError(f"no rig file: pass --rig RIG.yaml (none at {rig_path})")
-    probe_rec.sensor(sensor)  # an unknown --sensor is a usage error, before the fits
-    inputs = [s.path for s in cold.sources] + [probe_path, rig_path]
-    prov = make_provenance(command_line=["biotac-calib", *sys.argv[1:]], inputs=inputs)
-    with StagedOutputs() as staged:
-        folder = staged.folder(output, option="-o")
-        run = run_report(coldstart=cold, probe=probe_rec, rig=load_rig(rig_path), folder=folder,
-                         provenance=prov, sensor_id=sensor, min_tdc_range=min_tdc_range,
-                         min_force_n=min_force)
-        staged.commit()
+    with Steps(total=5, description="report") as steps:
+        steps.advance("reading the cold start")
+        cold = read(coldstart, default="coldstart", **topics)
+        steps.advance("reading the probe session")
+        probe_rec = read([probe] if probe else None, default="probe", wrench_topic=wrench_topic,
+                         tag_topic=tag_topic, **topics)
+        probe_path = probe_rec.sources[0].path
+        rig_path = rig or sidecar_paths(probe_path)[0]
+        if not rig_path.exists():
+            raise UsageError(f"no rig file: pass --rig RIG.yaml (none at {rig_path})")
+        probe_rec.sensor(sensor)  # an unknown --sensor is a usage error, before the fits
+        inputs = [s.path for s in cold.sources] + [probe_path, rig_path]
+        prov = make_provenance(command_line=["biotac-calib", *sys.argv[1:]], inputs=inputs)
+        with StagedOutputs() as staged:
+            folder = staged.folder(output, option="-o")
+            run = run_report(coldstart=cold, probe=probe_rec, rig=load_rig(rig_path), folder=folder,
+                             provenance=prov, sensor_id=sensor, min_tdc_range=min_tdc_range,
+                             min_force_n=min_force, progress=steps.advance)
+            staged.commit()
     res = run.sweep.result
     for sid, f in run.temperature.sensors.items():
         print(f"temperature {sid}: drift {float(f.drift_before_counts.mean()):.1f} -> "

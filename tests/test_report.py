@@ -96,3 +96,17 @@ def test_binary_rig_is_one_line(recordings: dict[str, Path], tmp_path: Path,
                  "-o", str(tmp_path / "rep")])
     _, err = capsys.readouterr()
     assert code == 1 and "not a text" in err and len(err.strip().splitlines()) == 1
+
+
+def test_run_report_names_its_steps(recordings: dict[str, Path], tmp_path: Path) -> None:
+    from biotac_calib.groundtruth import load_rig
+    from biotac_calib.ingest import read_recording
+    from biotac_calib.report import run_report
+
+    steps: list[str] = []
+    run = run_report(coldstart=read_recording([recordings["cold"]]),
+                     probe=read_recording([recordings["probe"]]), rig=load_rig(recordings["rig"]),
+                     folder=tmp_path / "rep", provenance={"command_line": ["test"]},
+                     progress=steps.append)
+    assert steps == ["temperature fit", "ground truth and exponent sweep", "calibration and plots"]
+    assert (tmp_path / "rep" / "report.html") in run.files
