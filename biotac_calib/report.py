@@ -141,7 +141,6 @@ def run_report(
     )
     from biotac_calib.fit.exponent import contact_section, sweep_recording
     from biotac_calib.fit.temperature import fit_temperature, temperature_section
-    from biotac_calib.pipeline import replay
     from biotac_calib.plots.contact import plot_sweep
     from biotac_calib.plots.pipeline import plot_replays
     from biotac_calib.plots.temperature import plot_temperature_fit
@@ -156,7 +155,7 @@ def run_report(
     step("ground truth and exponent sweep")
     sweep = sweep_recording(probe, rig, sensor_id=sensor_id, alpha=alpha, min_force_n=min_force_n)
     cal = cal.with_section(sensor_id, "contact", contact_section(sweep.result))
-    replays = {sensor_id: replay(probe.sensor(sensor_id), alpha=alpha)}
+    replays = {sensor_id: sweep.replay}  # the replay the sweep was scored on, not a second one
 
     step("calibration and plots")
     folder = Path(folder)

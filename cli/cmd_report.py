@@ -57,8 +57,7 @@ def report_cmd(
 
     check_positive(min_tdc_range=min_tdc_range, min_force=min_force)
     check_folder_target(output, option="-o")  # before the slow part: a bad -o costs nothing
-    if rig is not None:
-        load_rig(rig)  # a bad rig fails before the recordings are read
+    rig_obj = load_rig(rig) if rig is not None else None  # a bad rig fails before the reading
     topics = {"tactile_topic": tactile_topic, "msg_dir": msg_dir, "time_source": time_source}
     with Steps(total=5, description="report") as steps:
         steps.advance("reading the cold start")
@@ -75,8 +74,8 @@ def report_cmd(
         prov = make_provenance(command_line=["biotac-calib", *sys.argv[1:]], inputs=inputs)
         with StagedOutputs() as staged:
             folder = staged.folder(output, option="-o")
-            run = run_report(coldstart=cold, probe=probe_rec, rig=load_rig(rig_path), folder=folder,
-                             provenance=prov, sensor_id=sensor, min_tdc_range=min_tdc_range,
+            run = run_report(coldstart=cold, probe=probe_rec, rig=rig_obj or load_rig(rig_path),
+                             folder=folder, provenance=prov, sensor_id=sensor, min_tdc_range=min_tdc_range,
                              min_force_n=min_force, progress=steps.advance)
             staged.commit()
     res = run.sweep.result

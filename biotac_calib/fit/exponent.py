@@ -28,6 +28,7 @@ from biotac_calib.geometry import SKIN_RADIUS_MM
 if TYPE_CHECKING:
     from biotac_calib.groundtruth import Rig, Truth
     from biotac_calib.ingest.recording import Recording, TagPoses
+    from biotac_calib.pipeline.replay import ReplayResult
 
 FloatArray = npt.NDArray[np.float64]
 F32Array = npt.NDArray[np.float32]
@@ -372,7 +373,7 @@ class SweepRun:
         electrodes_norm: Normalized electrodes of the scored samples, m x 19.
         contact_mm: Their true contacts, m x 3.
         press_id: Their presses, m.
-        temperature_compensated: Whether the pipeline subtracted the temperature (alpha given).
+        replay: The pipeline replay of the probed sensor the sweep was scored on.
     """
 
     truth: Truth
@@ -380,7 +381,12 @@ class SweepRun:
     electrodes_norm: FloatArray
     contact_mm: FloatArray
     press_id: IntArray
-    temperature_compensated: bool
+    replay: ReplayResult
+
+    @property
+    def temperature_compensated(self) -> bool:
+        """Whether the pipeline subtracted the temperature (alpha given)."""
+        return self.replay.temperature_compensated
 
     def errors_at_best(self) -> dict[str, FloatArray]:
         """Per-sample errors of each method at its own best exponent."""
@@ -491,7 +497,7 @@ def sweep_recording(
                             radius_mm=rig.biotac_radius_m * 1000.0, folds=folds, seed=seed)
     m = result.scored_mask
     return SweepRun(truth=truth, result=result, electrodes_norm=e[m], contact_mm=c_mm[m],
-                    press_id=press[m], temperature_compensated=res.temperature_compensated)
+                    press_id=press[m], replay=res)
 
 
 def contact_section(result: SweepResult) -> dict[str, Any]:
