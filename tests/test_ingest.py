@@ -183,7 +183,7 @@ def test_no_biotac_topic_names_the_topics(tmp_path: Path) -> None:
         vec = w.msg("geometry_msgs/msg/Vector3", x=0.0, y=0.0, z=1.0)
         wr = w.msg("geometry_msgs/msg/Wrench", force=vec, torque=vec)
         w.write("/wrench", T0, w.msg("geometry_msgs/msg/WrenchStamped", header=w.header(T0), wrench=wr))
-    with pytest.raises(TopicError, match=r"/wrench \[geometry_msgs/msg/WrenchStamped\].*--tactile-topic"):
+    with pytest.raises(TopicError, match=r"/wrench \[geometry_msgs/msg/WrenchStamped\].*`tactile_topics`"):
         read_recording([tmp_path / "w.bag"])
     with pytest.raises(TopicError, match="not a BioTac type"):
         read_recording([tmp_path / "w.bag"], tactile_topics=["/wrench"])
@@ -228,7 +228,7 @@ def test_unknown_type_without_definition_and_msg_dir(tmp_path: Path) -> None:
             w.write("/lab/tactile", int(exp.t_ns[i]),
                     w.msg("lab_msgs/msg/Tactile5", header=w.header(int(exp.t_ns[i])), tactiles=tactiles))
     _strip_definitions(tmp_path / "lab")
-    with pytest.raises(MessageDefinitionError, match="lab_msgs/msg/Tactile5.*--msg-dir"):
+    with pytest.raises(MessageDefinitionError, match="lab_msgs/msg/Tactile5.*`msg_dirs`"):
         read_recording([tmp_path / "lab"], tactile_topics=["/lab/tactile"])
     msgs = tmp_path / "defs" / "lab_msgs" / "msg"
     msgs.mkdir(parents=True)
@@ -249,7 +249,7 @@ def test_timestamps_going_backwards(tmp_path: Path) -> None:
     stamps[12] = stamps[5]
     log_ns = T0 + np.arange(20, dtype=np.int64) * 10_000_000 + 1
     write_biotac_all(tmp_path / "back.bag", n=20, stamps_ns=stamps, log_ns=log_ns)
-    with pytest.raises(RecordingError, match="backwards at message 12.*--time-source log"):
+    with pytest.raises(RecordingError, match="backwards at message 12.*`time_source` log"):
         read_recording([tmp_path / "back.bag"])
     rec = read_recording([tmp_path / "back.bag"], time_source="log")
     assert len(rec.sensors["ff"]) == 20

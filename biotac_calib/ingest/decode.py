@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.errors import RecordingError
+from biotac_calib.errors import RecordingError, param
 
 U8Array = npt.NDArray[np.uint8]
 IntArray = npt.NDArray[np.int64]
@@ -290,7 +290,7 @@ def decode_batch(
         except Exception as exc:
             raise RecordingError(
                 f"message {i} of type {msgtype} cannot be deserialized ({exc}); "
-                "the recording may be corrupt or the message definition wrong (see --msg-dir)"
+                f"the recording may be corrupt or the message definition wrong (see {param('msg_dirs')})"
             ) from None
         flat = flatten_message(message, msgtype, fielddefs)
         pieces.append((np.array([i], np.int64), {k: np.asarray(v)[None] for k, v in flat.items()}))

@@ -9,9 +9,10 @@ from typing import Any
 
 import numpy as np
 
-from biotac_calib.errors import RecordingError, TopicError, UsageError
+from biotac_calib.errors import OptionError, RecordingError, TopicError, param
 from biotac_calib.ingest import types as T  # noqa: N812
-from biotac_calib.ingest.containers import RawBatch, Source
+from biotac_calib.ingest.batch import RawBatch
+from biotac_calib.ingest.containers import Source
 from biotac_calib.ingest.decode import Columns, decode_batch
 from biotac_calib.ingest.recording import (
     FINGERS,
@@ -52,7 +53,7 @@ def _topic_list(topics: Sequence[TopicInfo]) -> str:
 
 def _pick_topics(
     topics: Sequence[TopicInfo], requested: Sequence[str] | None, types: Sequence[str] | None,
-    what: str, flag: str,
+    what: str, parameter: str,
 ) -> list[TopicInfo]:
     by_name = {t.name: t for t in topics}
     if requested:
@@ -61,7 +62,7 @@ def _pick_topics(
             if name not in by_name:
                 raise TopicError(
                     f"no topic {name} in the recording (topics: {_topic_list(topics)}); "
-                    f"pick one with {flag}"
+                    f"pick one with {param(parameter)}"
                 )
             info = by_name[name]
             if types is not None and info.msgtype not in types:
@@ -77,7 +78,7 @@ def _tactile_kind(src: Source, info: TopicInfo) -> str:
     """``all`` (BiotacAll layout), ``hand`` (BioTacHand layout) for a tactile topic.
 
     Forks of the Shadow and Penn messages live in other packages; a type counts by its
-    fields (``tactiles`` or ``bt_data``), so ``--tactile-topic`` plus ``--msg-dir`` reads them.
+    fields (``tactiles`` or ``bt_data``), so ``tactile_topics`` plus ``msg_dirs`` reads them.
     """
     if info.msgtype == T.BIOTAC_ALL:
         return "all"
@@ -125,7 +126,7 @@ def _check_monotonic(t: np.ndarray, topic: str, time_source: str) -> None:
         raise RecordingError(
             f"{topic}: {time_source} timestamps go backwards at message {i} "
             f"({t[i - 1] / 1e9:.6f} s -> {t[i] / 1e9:.6f} s, {back.size} times); "
-            f"try --time-source {other}"
+            f"try {param('time_source')} {other}"
         )
 
 
@@ -310,7 +311,7 @@ def _under_camera(rows: dict[int, list[tuple[int, str, tuple[float, ...]]]], top
     if not parents:
         if required:
             raise TopicError(f"no AprilTag frames (tag_<id>, tag36h11:<id>) in {topic}; "
-                             "pick the detections topic with --tag-topic")
+                             f"pick the detections topic with {param('tag_topic')}")
         return rows
     camera = max(sorted(parents), key=lambda f: parents[f])
     if len(parents) > 1:
@@ -356,20 +357,20 @@ def read_recording(
         MessageDefinitionError: A needed message type has no definition.
     """
     if time_source not in TIME_SOURCES:
-        raise UsageError(f"--time-source must be header or log, not {time_source!r}")
+        raise OptionError("time_source", f"must be header or log, not {time_source!r}")
     warnings: list[str] = []
     with Source([Path(p) for p in paths], msg_dirs=msg_dirs) as src:
         topics = src.topics()
         names = ", ".join(str(p) for p in paths)
         if sum(t.count for t in topics) == 0:
             raise RecordingError(f"{names} holds no messages (empty recording)")
-        tactile = _pick_topics(topics, tactile_topics, None, "BioTac", "--tactile-topic") \
+        tactile = _pick_topics(topics, tactile_topics, None, "BioTac", "tactile_topics") \
             if tactile_topics else [t for t in topics if t.msgtype in TACTILE_TYPES]
         if not tactile and require_tactile:
             raise TopicError(
                 f"no BioTac topic in {names} (topics: {_topic_list(topics)}); BioTac data is "
-                f"{' or '.join(TACTILE_TYPES)}: pick a topic with --tactile-topic (and give its "
-                "definition with --msg-dir)"
+                f"{' or '.join(TACTILE_TYPES)}: pick a topic with {param('tactile_topics')} (and "
+                f"give its definition with {param('msg_dirs')})"
             )
         sensors: dict[str, SensorStream] = {}
         unplugged: list[str] = []
@@ -395,7 +396,7 @@ def read_recording(
                 if stream.id in sensors:
                     raise RecordingError(
                         f"sensor {stream.id} appears on {sensors[stream.id].topic} and "
-                        f"{stream.topic}; read one of them with --tactile-topic"
+                        f"{stream.topic}; read one of them with {param('tactile_topics')}"
                     )
                 sensors[stream.id] = stream
             unplugged += dead
@@ -417,7 +418,7 @@ def read_recording(
 def _read_wrench(src: Source, topics: Sequence[TopicInfo], wrench_topic: str | None,
                  time_source: str, warnings: list[str]) -> Wrench | None:
     candidates = _pick_topics(topics, [wrench_topic] if wrench_topic else None,
-                              (T.WRENCH_STAMPED,), "wrench", "--wrench-topic")
+                              (T.WRENCH_STAMPED,), "wrench", "wrench_topic")
     if not candidates:
         return None
     if len(candidates) > 1:
@@ -425,7 +426,7 @@ def _read_wrench(src: Source, topics: Sequence[TopicInfo], wrench_topic: str | N
         if not preferred:
             warnings.append(
                 f"several wrench topics ({', '.join(c.name for c in candidates)}); using "
-                f"{candidates[0].name}, pick another with --wrench-topic"
+                f"{candidates[0].name}, pick another with {param('wrench_topic')}"
             )
         candidates = preferred or candidates[:1]
     info = candidates[0]
@@ -442,7 +443,7 @@ def _read_wrench(src: Source, topics: Sequence[TopicInfo], wrench_topic: str | N
 
 def _pick_tag_topic(topics: Sequence[TopicInfo], tag_topic: str | None) -> TopicInfo | None:
     if tag_topic:
-        return _pick_topics(topics, [tag_topic], (*TAG_TYPES, T.TF_MESSAGE), "tag", "--tag-topic")[0]
+        return _pick_topics(topics, [tag_topic], (*TAG_TYPES, T.TF_MESSAGE), "tag", "tag_topic")[0]
     detections = [t for t in topics if t.msgtype in TAG_TYPES and t.count]
     if detections:
         preferred = [t for t in detections if t.name == DEFAULT_TAG_TOPIC]

@@ -219,7 +219,7 @@ class Recording:
 
     def sensor(self, sensor_id: str) -> SensorStream:
         """The stream of ``sensor_id``; raises an UnknownSensorError naming the ids that exist."""
-        from biotac_calib.errors import UnknownSensorError
+        from biotac_calib.errors import UnknownSensorError, param
 
         try:
             return self.sensors[sensor_id]
@@ -228,5 +228,5 @@ class Recording:
             why = " reads as unplugged" if sensor_id in self.unplugged else ""
             raise UnknownSensorError(
                 f"no BioTac sensor {sensor_id!r} in the recording{why} (sensors: {have}); "
-                "pick one with --sensor",
+                f"pick one with {param('sensor_id')}",
             ) from None

@@ -1,4 +1,4 @@
-"""Message definitions: the shipped fallbacks, ``--msg-dir`` folders, typestores.
+"""Message definitions: the shipped fallbacks, ``msg_dirs`` folders, typestores.
 
 Recordings normally embed their definitions (ROS1 connection headers, mcap schemas) and
 those win; the shipped ones serve recordings that have none (many sqlite3 bags).
@@ -10,7 +10,7 @@ from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from biotac_calib.errors import MessageDefinitionError
+from biotac_calib.errors import MessageDefinitionError, param
 
 if TYPE_CHECKING:
     from rosbags.typesys.store import Typestore
@@ -70,7 +70,7 @@ def load_msg_dir(folder: Path) -> dict[str, object]:
     from rosbags.typesys import get_types_from_msg
 
     if not folder.is_dir():
-        raise MessageDefinitionError(f"--msg-dir {folder} is not a folder")
+        raise MessageDefinitionError(f"{param('msg_dirs')} {folder} is not a folder")
     types: dict[str, object] = {}
     for path in sorted(folder.rglob("*.msg")):
         if "__" in path.stem:
@@ -86,7 +86,7 @@ def load_msg_dir(folder: Path) -> dict[str, object]:
         except Exception as exc:  # rosbags raises its own parse errors
             raise MessageDefinitionError(f"cannot parse {path}: {exc}") from None
     if not types:
-        raise MessageDefinitionError(f"--msg-dir {folder} holds no .msg files")
+        raise MessageDefinitionError(f"{param('msg_dirs')} {folder} holds no .msg files")
     return types
 
 
