@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
+from biotac_calib.groundtruth import Rig, RigStreams, Transform, rig_from_dict
+from biotac_calib.ingest.recording import TagPoses, Wrench
 from biotac_calib.ingest.writers import RecordingWriter
 
 T0 = 1_700_000_000_000_000_000
@@ -181,3 +185,150 @@ def write_biotac_hand(path: Path, *, fmt: str = "bag", n: int = 30, seed: int = 
                         hand_id="left", bt_data=data, bt_time=bt_time)
             w.write("/biotac_pub", int(t_ns[i]), msg)
     return exp
+
+
+# --------------------------------------------------------------------------- ground-truth rig
+
+S2 = math.sqrt(0.5)
+
+
+def hand_rig() -> Rig:
+    """BioTac 1 cm along its tag's x; F/T frame flipped 180 deg about x."""
+    return rig_from_dict({
+        "biotac_tag_id": 1, "probe_tag_id": 9,
+        "T_biotactag_biotac": {"translation": [0.01, 0.0, 0.0], "rotation_xyzw": [0, 0, 0, 1]},
+        "T_probetag_tip": {"translation": [0.0, 0.0, 0.03], "rotation_xyzw": [0, 0, 0, 1]},
+        "T_probetag_ft": {"translation": [0.0, 0.0, 0.012], "rotation_xyzw": [1, 0, 0, 0]},
+        "probe_tip_radius": 0.002, "biotac_radius": 0.007,
+    })
+
+
+def tags_static(t_ns: np.ndarray, tag_id: int, trans: list[float], quat: list[float]) -> TagPoses:
+    """One tag at a fixed camera pose at every stamp of ``t_ns``."""
+    n = t_ns.size
+    return TagPoses(tag_id, "camera", t_ns.astype(np.int64), np.tile(trans, (n, 1)).astype(float),
+                    np.tile(quat, (n, 1)).astype(float))
+
+
+def wrench_of(t_ns: np.ndarray, force: np.ndarray) -> Wrench:
+    """An F/T stream with these forces and zero torque."""
+    return Wrench("/wireless_ft/wrench_3", "ft", t_ns.astype(np.int64), force.astype(float),
+                  np.zeros_like(force, dtype=float))
+
+
+def hand_streams(force_ft: np.ndarray | None = None, *, tactile_s: float = 2.0) -> RigStreams:
+    """BioTac tag at (0.1, 0, 0.5) m rotated +90 deg about the camera z; probe tag unrotated.
+
+    By hand: a BioTac point (a, b, c) is at camera (0.1 - b, 0.01 + a, 0.5 + c). The probe tag at
+    (0.1, 0.005, 0.461) puts the tip centre at camera (0.1, 0.005, 0.491) = BioTac (-5, 0, -9) mm.
+    """
+    t_tag = np.arange(0, 2_100_000_000, 33_333_333)
+    t_w = np.arange(0, 2_100_000_000, 2_000_000)
+    t_tac = np.arange(0, int(tactile_s * 1e9), 10_000_000)
+    tags = {1: tags_static(t_tag, 1, [0.1, 0.0, 0.5], [0, 0, S2, S2]),
+            9: tags_static(t_tag, 9, [0.1, 0.005, 0.461], [0, 0, 0, 1])}
+    if force_ft is None:
+        force_ft = np.tile([0.0, 0.0, 2.0], (t_w.size, 1))
+    return RigStreams(t_tac, tags, wrench_of(t_w, force_ft))
+
+
+# --------------------------------------------------------------------------- camera recordings
+
+
+def render_tag(image: np.ndarray, marker: np.ndarray, K: np.ndarray, rot: Rotation,
+               t: np.ndarray, size_m: float) -> None:
+    """Warp ``marker`` (its outer black square = ``size_m``) into ``image`` at pose (rot, t)."""
+    import cv2
+
+    h = size_m / 2
+    obj = np.array([[-h, h, 0], [h, h, 0], [h, -h, 0], [-h, -h, 0]])  # TL, TR, BR, BL
+    cam = rot.apply(obj) + t
+    uv = (cam @ K.T)[:, :2] / cam[:, 2:3]
+    side = marker.shape[0]
+    pad = side // 4
+    src_img = cv2.copyMakeBorder(marker, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=255)
+    a, b = pad - 0.5, pad + side - 0.5
+    src = np.array([[a, a], [b, a], [b, b], [a, b]], dtype=np.float32)
+    H = cv2.getPerspectiveTransform(src, uv.astype(np.float32))
+    warped = cv2.warpPerspective(src_img, H, image.shape[::-1], flags=cv2.INTER_LINEAR,
+                                 borderValue=0)
+    mask = cv2.warpPerspective(np.full_like(src_img, 255), H, image.shape[::-1],
+                               flags=cv2.INTER_NEAREST, borderValue=0)
+    image[mask > 0] = warped[mask > 0]
+
+
+CAM_K = np.array([[600.0, 0, 320], [0, 600.0, 240], [0, 0, 1]])
+CAM_POSES = {1: (Rotation.from_euler("xyz", [180 + 15, 10, 20], degrees=True),
+                 np.array([-0.045, 0.01, 0.35])),
+             9: (Rotation.from_euler("xyz", [180 - 10, -12, -30], degrees=True),
+                 np.array([0.05, -0.02, 0.37]))}
+TIP_BIOTAC_M = np.array([-0.005, 0.0, -0.009])  # tip centre in the BioTac frame
+
+
+def camera_rig() -> Rig:
+    """A rig that puts the probe tip centre (3 cm along the probe tag's z) at BioTac
+    (-5, 0, -9) mm for the poses of ``CAM_POSES`` (BioTac axes = camera axes)."""
+    r1, t1 = CAM_POSES[1]
+    r9, t9 = CAM_POSES[9]
+    tip_cam = t9 + r9.apply([0.0, 0.0, 0.03])
+    T_cam_bt = Transform(tip_cam - TIP_BIOTAC_M, np.array([0.0, 0.0, 0.0, 1.0]))
+    T_btag_bt = Transform.from_rotation(r1, t1).inverse() * T_cam_bt
+    return rig_from_dict({
+        "biotac_tag_id": 1, "probe_tag_id": 9,
+        "T_biotactag_biotac": {"translation": T_btag_bt.translation_m.tolist(),
+                               "rotation_xyzw": T_btag_bt.rotation_xyzw.tolist()},
+        "T_probetag_tip": {"translation": [0.0, 0.0, 0.03], "rotation_xyzw": [0, 0, 0, 1]},
+        "T_probetag_ft": {"translation": [0.0, 0.0, 0.012], "rotation_xyzw": [0, 0, 0, 1]},
+        "probe_tip_radius": 0.002, "biotac_radius": 0.007,
+    })
+
+
+def write_camera_recording(path: Path, *, fmt: str = "bag", seconds: float = 1.0) -> None:
+    """Tactile (100 Hz, E17 pressed), wrench (1 N along the probe) and 30 Hz mono8 images of
+    tags 36h11 ids 1 and 9 with a CameraInfo; no tag detections."""
+    import cv2
+
+    d = cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11)
+    scene = np.full((480, 640), 190, dtype=np.uint8)
+    for tag, (rot, t_cam_tag) in CAM_POSES.items():
+        render_tag(scene, cv2.aruco.generateImageMarker(d, tag, 200), CAM_K, rot, t_cam_tag, 0.04)
+    t0 = 1_600_000_000_000_000_000
+    n = int(seconds * 100)
+    with RecordingWriter(path, fmt=fmt) as w:
+        ros2 = fmt != "bag"
+        w.add_topic("/rh/tactile", "sr_robot_msgs/msg/BiotacAll")
+        w.add_topic("/wireless_ft/wrench_3", "geometry_msgs/msg/WrenchStamped")
+        w.add_topic("/camera/camera_info", "sensor_msgs/msg/CameraInfo")
+        w.add_topic("/camera/image_raw", "sensor_msgs/msg/Image")
+        vec = "geometry_msgs/msg/Vector3"
+        for i in range(n):
+            t = t0 + i * 10_000_000
+            e = np.full(19, 3000, np.int16)
+            if i >= 5:
+                e[16] -= 200  # E17 pressed
+                e[3] += 20
+            bts = [w.msg("sr_robot_msgs/msg/Biotac", pac0=0, pac1=0, pac=np.zeros(2, np.int16),
+                         pdc=2000, tac=2000, tdc=1500, electrodes=e) for _ in range(5)]
+            w.write("/rh/tactile", t, w.msg("sr_robot_msgs/msg/BiotacAll",
+                                           header=w.header(t, "rh", i), tactiles=bts))
+            # the F/T feels +1 N along the probe tag's z (toward the camera): the probe pushes
+            # the BioTac away from the camera, camera +z = BioTac +z, into the pad
+            wr = w.msg("geometry_msgs/msg/Wrench", force=w.msg(vec, x=0.0, y=0.0, z=1.0),
+                       torque=w.msg(vec, x=0.0, y=0.0, z=0.0))
+            w.write("/wireless_ft/wrench_3", t + 1000, w.msg(
+                "geometry_msgs/msg/WrenchStamped", header=w.header(t + 1000, "ft", i), wrench=wr))
+        cam = "camera_optical"
+        for j in range(int(seconds * 30) + 1):
+            t = t0 + j * 33_333_333
+            info = {"header": w.header(t, cam, j), "height": 480, "width": 640,
+                    "distortion_model": "plumb_bob",
+                    ("d" if ros2 else "D"): np.zeros(5), ("k" if ros2 else "K"): CAM_K.ravel(),
+                    ("r" if ros2 else "R"): np.eye(3).ravel(),
+                    ("p" if ros2 else "P"): np.c_[CAM_K, np.zeros(3)].ravel(),
+                    "binning_x": 0, "binning_y": 0,
+                    "roi": w.msg("sensor_msgs/msg/RegionOfInterest", x_offset=0, y_offset=0,
+                                 height=0, width=0, do_rectify=False)}
+            w.write("/camera/camera_info", t, w.msg("sensor_msgs/msg/CameraInfo", **info))
+            w.write("/camera/image_raw", t, w.msg(
+                "sensor_msgs/msg/Image", header=w.header(t, cam, j), height=480, width=640,
+                encoding="mono8", is_bigendian=0, step=640, data=scene.ravel()))
