@@ -31,7 +31,7 @@ SAMPLE_SEED = 0
 """All samples share the hand of seed 0, so a calibration fitted on the cold start applies to
 the probe session."""
 
-SAMPLE_SPECS: dict[str, dict[str, Any]] = {
+SAMPLE_SPECS: dict[str, dict[str, Any]] = {  # fields of each scenario's parameters
     "coldstart": {"minutes": 15.0},
     "probe": {"presses": 100},
     "grasp": {"grasps": 12},
@@ -78,16 +78,14 @@ def _lock(folder: Path, kind: str) -> Iterator[None]:
 
 def generate_sample(kind: str, folder: Path) -> Path:
     """Write sample ``kind`` as ``folder/<kind>.bag`` (+ rig, truth); returns the recording."""
-    from biotac_calib.sim import scenarios
+    from biotac_calib.sim.streams import write_synthesis
+    from biotac_calib.sim.synth import SCENARIO_TABLE
 
-    spec = SAMPLE_SPECS[kind]
+    entry = SCENARIO_TABLE[kind]
+    # the scenario's parameters own every default; the sample only sets its size and seed
+    params = entry.params(seed=SAMPLE_SEED, **SAMPLE_SPECS[kind])
     path = folder / f"{kind}.bag"
-    if kind == "coldstart":
-        scenarios.coldstart(path, fmt="bag", seed=SAMPLE_SEED, **spec)
-    elif kind == "probe":
-        scenarios.probe(path, fmt="bag", seed=SAMPLE_SEED, **spec)
-    else:
-        scenarios.grasp(path, fmt="bag", seed=SAMPLE_SEED, **spec)
+    write_synthesis(entry.build(params), path, fmt="bag")
     return path
 
 
