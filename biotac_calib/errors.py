@@ -41,3 +41,20 @@ class CalibrationFileError(BiotacCalibError):
 
 class UnknownSensorError(UsageError):
     """A sensor id (``--sensor``) that the input does not have; exit code 2 (usage)."""
+
+
+class OptionError(UsageError):
+    """An option of a library job out of its range; names the parameter, never a CLI flag.
+
+    Library messages name parameters in backticks (```min_force_n```); the command line
+    replaces each backticked name by its flag (``--min-force``) when it prints.
+    """
+
+    def __init__(self, parameter: str, problem: str) -> None:
+        self.parameter = parameter
+        super().__init__(f"`{parameter}` {problem}")
+
+
+def param(name: str) -> str:
+    """A parameter's name as library messages write it (the CLI turns it into a flag)."""
+    return f"`{name}`"
