@@ -7,9 +7,10 @@ layout of the first row is walked once from the message definition, and every fi
 one strided column copy viewed as its numpy dtype.
 
 The layout walk reads every length prefix (strings, sequences) of every row; rows whose
-prefixes differ from the template row cannot share its layout and are handed to the generic
-rosbags deserializer instead (``Columns.generic_rows``), so the result is always exactly what
-the generic deserializer gives. Strings are skipped (only their lengths are checked).
+prefixes differ from the template row cannot share its layout and get a template of their own.
+Rows that no template can lay out, and big-endian CDR, are handed to the generic rosbags
+deserializer instead (``Columns.generic_rows``), so the result is always exactly what the
+generic deserializer gives. Strings are skipped (only their lengths are checked).
 
 Column names are dotted field paths: ``header.stamp.sec``, ``tactiles.0.electrodes``,
 ``bt_data.1.pdc_data``. Scalars are 1-D (n), arrays 2-D (n x k).
