@@ -11,7 +11,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from biotac_calib.groundtruth import Rig, RigStreams, Transform, rig_from_dict
-from biotac_calib.ingest.recording import TagPoses, Wrench
+from biotac_calib.ingest.recording import SensorStream, TagPoses, Wrench
 from biotac_calib.ingest.writers import RecordingWriter
 
 T0 = 1_700_000_000_000_000_000
@@ -332,3 +332,27 @@ def write_camera_recording(path: Path, *, fmt: str = "bag", seconds: float = 1.0
             w.write("/camera/image_raw", t, w.msg(
                 "sensor_msgs/msg/Image", header=w.header(t, cam, j), height=480, width=640,
                 encoding="mono8", is_bigendian=0, step=640, data=scene.ravel()))
+
+
+# --------------------------------------------------------------------------- ingest checks
+
+
+def assert_sensors_match(rec_sensors: dict[str, SensorStream], exp: Expected, *,
+                         pac_in_msg: bool = True) -> None:
+    """The streams read back hold exactly what ``write_biotac_all`` / ``write_biotac_hand`` wrote.
+
+    ``pac_in_msg``: the messages carry a pac buffer (not the 2011/2015 ``Biotac`` variants).
+    """
+    assert sorted(rec_sensors) == sorted(exp.electrodes)
+    for sid, stream in rec_sensors.items():
+        np.testing.assert_array_equal(stream.t_ns, exp.t_ns)
+        np.testing.assert_array_equal(stream.electrodes, exp.electrodes[sid])
+        np.testing.assert_array_equal(stream.pdc, exp.pdc[sid])
+        np.testing.assert_array_equal(stream.tdc, exp.tdc[sid])
+        np.testing.assert_array_equal(stream.tac, exp.tac[sid])
+        if pac_in_msg:
+            np.testing.assert_array_equal(stream.pac_values, np.concatenate(exp.pac[sid]))
+            np.testing.assert_array_equal(np.diff(stream.pac_offsets), [len(p) for p in exp.pac[sid]])
+        if sid in exp.pac0:
+            np.testing.assert_array_equal(stream.pac0, exp.pac0[sid])
+            np.testing.assert_array_equal(stream.pac1, exp.pac1[sid])
