@@ -21,7 +21,7 @@ demo: $(STAMP)
 	MPLBACKEND=Agg bash recordings/demo.sh
 
 bench: $(STAMP)
-	MPLBACKEND=Agg $(BIN)/python bench/bench.py
+	MPLBACKEND=Agg PYTHONPATH=tests $(BIN)/python bench/bench.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check biotac_calib cli tests bench

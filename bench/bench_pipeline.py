@@ -1,6 +1,6 @@
 """Benchmark of the whole pipeline on a synthetic 45-minute, 100 Hz, five-finger session.
 
-Arrays are built with numpy (no files, ``biotac_calib.pipeline.bench.synthetic_stream``): a
+Arrays are built with numpy (no files, ``builders.synthetic_stream``): a
 first-order warm-up of tdc, electrodes with a temperature term, noise and a press every half
 minute. Target: 10,000x real time (45 min of five fingers in under 0.3 s), and the vectorized
 EMA equal to the plain per-sample loop.
@@ -11,9 +11,9 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from builders import synthetic_stream
 
 from biotac_calib.ingest.recording import FINGERS
-from biotac_calib.pipeline.bench import synthetic_stream
 from biotac_calib.pipeline.config import PipelineConfig
 from biotac_calib.pipeline.filter import ema, ema_reference
 from biotac_calib.pipeline.replay import contact_intervals, replay, replay_all

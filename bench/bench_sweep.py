@@ -11,9 +11,9 @@ import time
 
 import numpy as np
 import numpy.typing as npt
+from builders import synthetic_presses
 
 from biotac_calib.fit.exponent import exponent_grid, sweep_exponent
-from biotac_calib.fit.synthetic import synthetic_presses
 from biotac_calib.geometry import ELECTRODE_POSITIONS_MM, project_to_surface
 
 

@@ -231,16 +231,21 @@ def make_provenance(
     command_line: Sequence[str],
     inputs: Sequence[Path],
     time_window_ns: tuple[int, int] | None = None,
+    options: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Provenance of a calibration write.
 
     Args:
-        command_line: The command as run (``sys.argv``).
-        inputs: Input files or bag folders.
+        command_line: The command as run (the tool's name and its arguments).
+        inputs: Every file the command read: recordings or bag folders, rig and calibration
+            files.
         time_window_ns: First and last sample time used (ns), if known.
+        options: The job's resolved options (every default included), so a run can be
+            repeated.
 
     Returns:
-        ``{tool, version, command_line, inputs: [{name, size, sha256}], time_window_ns, utc}``.
+        ``{tool, version, command_line, inputs: [{name, size, sha256}], time_window_ns, utc,
+        options}``.
     """
     from biotac_calib import __version__
 
@@ -253,6 +258,8 @@ def make_provenance(
     }
     if time_window_ns is not None:
         prov["time_window_ns"] = [int(time_window_ns[0]), int(time_window_ns[1])]
+    if options is not None:
+        prov["options"] = dict(options)
     return prov
 
 
@@ -280,6 +287,39 @@ def alphas_for_sensors(
             f"{', '.join(sensor_ids)}; fit them with fit-temperature on this hand's cold start"
         )
     return out
+
+
+def alpha_for_stream(cal: Calibration, sensor_id: str, n_electrodes: int, *,
+                     source: str = "the calibration file") -> npt.NDArray[np.float64] | None:
+    """The alpha of ``sensor_id`` checked against the recording's electrode count (or None).
+
+    Raises:
+        CalibrationFileError: The file has another number of alphas than the sensor has
+            electrodes.
+    """
+    a = alpha_for(cal, sensor_id)
+    if a is not None and a.shape[0] != n_electrodes:
+        raise CalibrationFileError(
+            f"{source}: sensor {sensor_id} has {a.shape[0]} alphas but the recording has "
+            f"{n_electrodes} electrodes; fit this sensor again"
+        )
+    return a
+
+
+def lab_prefix(cal: Calibration) -> str:
+    """Id prefix of the hand (``""`` or ``lh_``) whose fingers have temperature fits.
+
+    Raises:
+        CalibrationFileError: No Shadow hand finger (ff mf rf lf th) has one.
+    """
+    fitted = [sid for sid in cal.sensors if cal.section(sid, "temperature")]
+    for prefix in ("", "lh_"):
+        if any(prefix + f in fitted for f in LAB_FINGERS):
+            return prefix
+    raise CalibrationFileError(
+        f"no Shadow hand finger (ff mf rf lf th) among the fitted sensors "
+        f"({', '.join(fitted) or 'none'}); the lab file holds one hand's five fingers"
+    )
 
 
 def export_lab_temperature(

@@ -10,7 +10,7 @@ import contextlib
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from types import TracebackType
 
@@ -83,6 +83,19 @@ def check_folder_target(target: Path, *, option: str) -> Path:
     return _existing_anchor(target, option=option)
 
 
+def check_targets(*targets: tuple[str, Path | None, str | None]) -> None:
+    """Check output targets in order, before the slow part of a command: each is (name in the
+    messages, path or None to skip, example file name for a file target or None for a
+    folder), see ``check_file_target`` / ``check_folder_target``."""
+    for name, path, example in targets:
+        if path is None:
+            continue
+        if example is None:
+            check_folder_target(path, option=name)
+        else:
+            check_file_target(path, option=name, example=example)
+
+
 class StagedOutputs:
     """Outputs written into hidden folders beside their targets, moved into place by ``commit``.
 
@@ -127,6 +140,14 @@ class StagedOutputs:
         staging = self._mkdtemp(target, anchor, option=option)
         self._items.append((staging, target, True))
         return staging
+
+    def folder_or_none(self, target: Path | None, *, option: str) -> Path | None:
+        """``folder(target)``, or None when there is no target."""
+        return None if target is None else self.folder(target, option=option)
+
+    def finals(self, paths: Sequence[Path]) -> list[Path]:
+        """``final`` of each path."""
+        return [self.final(p) for p in paths]
 
     def final(self, path: Path) -> Path:
         """The place a staged ``path`` goes to."""

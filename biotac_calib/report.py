@@ -3,48 +3,111 @@
 What a run leaves in its folder (after kalibr / mrcal): ``calibration.yaml`` (format
 ``biotac-calib/1`` with provenance), the lab runtime's ``lab/temperature_calibration.yaml``,
 ``results.txt`` (every figure of merit, the command line and the inputs with sha256),
-``sweep.csv`` and ``presses.csv``, ``plots/*.png`` and ``report.html`` that shows them.
-``run_report`` writes into the folder it is given; the command gives it a staging folder
+``sweep.csv`` and ``presses.csv``, ``results.npz`` + ``options.yaml`` (every array behind the
+figures, so ``ReportRun.load`` redraws them without the recordings), ``plots/*.png`` and
+``report.html`` that shows them. ``report_job`` computes, ``write_report_outputs`` writes into
+the folder it is given; the command gives it a staging folder
 (``biotac_calib.files.StagedOutputs``) so a failed run leaves nothing half-written.
 """
 
 from __future__ import annotations
 
 import html
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from biotac_calib import __version__
-from biotac_calib.fit.exponent import SweepRun
-from biotac_calib.fit.temperature import TemperatureFit
-from biotac_calib.groundtruth import Rig
-from biotac_calib.ingest.recording import Recording
-from biotac_calib.pipeline.replay import ReplayResult
+from biotac_calib.fit.sweep import SweepOptions, SweepRun
+from biotac_calib.fit.temperature import TemperatureFit, TemperatureOptions
+from biotac_calib.outputs import Written
+from biotac_calib.runs import (
+    check_positive,
+    load_run,
+    options_dict,
+    options_from_dict,
+    prefixed,
+    save_run,
+    sub_arrays,
+)
+
+if TYPE_CHECKING:
+    from biotac_calib.groundtruth import Rig
+    from biotac_calib.ingest.recording import Recording
+
+
+@dataclass(frozen=True)
+class ReportOptions:
+    """Options of ``report_job`` (``biotac-calib report``).
+
+    Attributes:
+        sensor: The probed sensor.
+        min_tdc_range: Least idle tdc range of the temperature fit (counts).
+        min_force_n: Least force of a scored contact sample (N).
+    """
+
+    sensor: str = "ff"
+    min_tdc_range: float = 30.0
+    min_force_n: float = 0.3
+
+    def __post_init__(self) -> None:
+        check_positive(min_tdc_range=self.min_tdc_range, min_force_n=self.min_force_n)
+
+    def temperature(self) -> TemperatureOptions:
+        """The temperature fit's options (every sensor of the cold start)."""
+        return TemperatureOptions(min_tdc_range=self.min_tdc_range)
+
+    def sweep(self) -> SweepOptions:
+        """The exponent sweep's options."""
+        return SweepOptions(sensor=self.sensor, min_force_n=self.min_force_n)
+
+    def resolved(self) -> dict[str, Any]:
+        """Every option of the run, the steps' included."""
+        return {**options_dict(self), "temperature": options_dict(self.temperature()),
+                "sweep": options_dict(self.sweep())}
 
 
 @dataclass(frozen=True)
 class ReportRun:
-    """What ``run_report`` computed and where it wrote it."""
+    """What ``report_job`` computed: the temperature fit and the exponent sweep."""
 
-    folder: Path
-    files: tuple[Path, ...]
     temperature: TemperatureFit
     sweep: SweepRun
-    replays: dict[str, ReplayResult]
-    provenance: dict[str, Any]
+    options: ReportOptions = field(default_factory=ReportOptions)
+
+    def save(self, folder: str | Path) -> list[Path]:
+        """``results.npz`` + ``options.yaml`` into ``folder`` (both steps' arrays)."""
+        t_arrays, t_meta = self.temperature.to_arrays()
+        s_arrays, s_meta = self.sweep.to_arrays()
+        arrays = {**prefixed(t_arrays, "temperature"), **prefixed(s_arrays, "sweep")}
+        return save_run(folder, kind="report", arrays=arrays,
+                        meta={"temperature": t_meta, "sweep": s_meta},
+                        options=self.options.resolved())
+
+    @classmethod
+    def load(cls, folder: str | Path) -> ReportRun:
+        """A run saved with ``save``."""
+        arrays, meta, options = load_run(folder, kind="report")
+        own = {k: v for k, v in options.items() if k not in ("temperature", "sweep")}
+        return cls(
+            temperature=TemperatureFit.from_arrays(sub_arrays(arrays, "temperature"),
+                                                   meta["temperature"],
+                                                   options.get("temperature", {})),
+            sweep=SweepRun.from_arrays(sub_arrays(arrays, "sweep"), meta["sweep"],
+                                       options.get("sweep", {})),
+            options=options_from_dict(ReportOptions, own))
 
 
 def _f(x: float, digits: int = 3) -> str:
     return "nan" if not np.isfinite(x) else f"{x:.{digits}f}"
 
 
-def results_text(fit: TemperatureFit, sweep: SweepRun, replays: dict[str, ReplayResult],
-                 provenance: dict[str, Any], *, sensor_id: str) -> str:
+def results_text(run: ReportRun, provenance: Mapping[str, Any]) -> str:
     """``results.txt``: every figure of merit of a run, fixed precision, stable order."""
+    fit, sweep, sensor_id = run.temperature, run.sweep, run.options.sensor
     lines = [f"biotac-calib {__version__} calibration results", ""]
     lines.append(f"command: {' '.join(provenance.get('command_line', []))}")
     for item in provenance.get("inputs", []):
@@ -60,9 +123,9 @@ def results_text(fit: TemperatureFit, sweep: SweepRun, replays: dict[str, Replay
                          f"{_f(float(f.r2[i]), 4):>7} {f.drift_before_counts[i]:>13.2f} "
                          f"{f.drift_after_counts[i]:>12.2f}")
     res = sweep.result
-    c = sweep.truth.counts
+    c = sweep.counts
     lines += ["", f"== contact point (eq. 3.8 original, eq. 3.11 improved), sensor {sensor_id} =="]
-    lines.append(f"ground truth: {c['samples']} tactile samples, {len(sweep.truth.presses)} presses, "
+    lines.append(f"ground truth: {c['samples']} tactile samples, {sweep.presses} presses, "
                  f"{c['valid']} valid; scored {res.samples} samples in {res.presses} presses; "
                  f"temperature compensated: {sweep.temperature_compensated}")
     lines.append("  method     best_n  mean_mm  median_mm  p95_mm  heldout_mean_mm")
@@ -71,14 +134,10 @@ def results_text(fit: TemperatureFit, sweep: SweepRun, replays: dict[str, Replay
                      f"{m.best_p95_mm:>7.3f} {_f(float(m.heldout_mean_mm)):>16}")
     lines.append(f"chosen: {res.winner}, n = {res.methods[res.winner].best_n:g}")
     lines += ["", "== preprocessing replay of the probe session (3.2) =="]
-    from biotac_calib.pipeline.replay import contact_intervals
-
-    for sid, r in replays.items():
-        idle = ~np.asarray(r.contact)
-        pdc = np.asarray(r.normalized_pdc)[idle]
-        lines.append(f"sensor {sid}: {len(contact_intervals(r))} contact intervals, "
-                     f"{len(r.offset_reset_indices)} offset resets, idle pdc median "
-                     f"{_f(float(np.median(pdc)) if pdc.size else float('nan'), 2)} counts")
+    tr = sweep.replay
+    lines.append(f"sensor {tr.sensor_id}: {len(tr.contacts_s)} contact intervals, "
+                 f"{tr.reset_t_s.size} offset resets, idle pdc median "
+                 f"{_f(tr.idle_pdc_median, 2)} counts")
     return "\n".join(lines) + "\n"
 
 
@@ -102,75 +161,67 @@ def _html(results: str, images: Sequence[Path], folder: Path) -> str:
     )
 
 
-def run_report(
-    *,
+def report_job(
     coldstart: Recording,
     probe: Recording,
     rig: Rig,
-    folder: Path,
-    provenance: dict[str, Any],
-    sensor_id: str = "ff",
-    min_tdc_range: float = 30.0,
-    min_force_n: float = 0.3,
+    options: ReportOptions = ReportOptions(),
+    *,
     progress: Callable[[str], None] | None = None,
 ) -> ReportRun:
-    """Fit temperature alpha on ``coldstart``, sweep the contact exponent on ``probe``, report.
+    """Fit temperature alpha on ``coldstart`` and sweep the contact exponent on ``probe``.
 
     Args:
         coldstart: An idle warm-up recording (every sensor fitted).
         probe: A probe session with wrench and tag streams.
         rig: The probe session's rig.
-        folder: Folder to write into (created; files of the same names are replaced).
-        provenance: From ``biotac_calib.calibration.make_provenance`` (command line, inputs).
-        sensor_id: The probed sensor.
-        min_tdc_range: Least idle tdc range of the temperature fit (counts).
-        min_force_n: Least force of a scored contact sample.
+        options: Sensor and limits.
         progress: Called with the name of each step as it starts (for a progress bar).
 
     Raises:
         FitError, RigError, RecordingError: From the fits and the ground truth.
     """
+    from biotac_calib.fit.sweep import sweep_job
+    from biotac_calib.fit.temperature import fit_temperature_job
+
+    fit = fit_temperature_job(coldstart, options.temperature(), progress=progress)
+    sensor = options.sensor
+    alpha = fit.sensors[sensor].alpha if sensor in fit.sensors else None
+    sweep = sweep_job(probe, rig, options.sweep(), alpha=alpha, progress=progress)
+    return ReportRun(temperature=fit, sweep=sweep, options=options)
+
+
+def write_report_outputs(run: ReportRun, folder: Path, *, provenance: Mapping[str, Any],
+                         progress: Callable[[str], None] | None = None) -> Written:
+    """Every file of a report run into ``folder`` (created; files of the same names are
+    replaced), from the run alone: a loaded run rewrites the same report."""
     import matplotlib
 
     matplotlib.use("Agg")
-    from biotac_calib.calibration import (
-        Calibration,
-        export_lab_temperature,
-        load_calibration,
-        save_calibration,
+    from biotac_calib.files import atomic_write_text
+    from biotac_calib.outputs import (
+        temperature_calibration,
+        write_lab_temperature,
+        write_sweep_outputs,
     )
-    from biotac_calib.fit.exponent import contact_section, sweep_recording
-    from biotac_calib.fit.temperature import fit_temperature, temperature_section
-    from biotac_calib.plots.contact import plot_sweep
     from biotac_calib.plots.pipeline import plot_replays
     from biotac_calib.plots.temperature import plot_temperature_fit
 
-    step = progress or (lambda _name: None)
-    step("temperature fit")
-    fit = fit_temperature(coldstart, min_tdc_range=min_tdc_range)
-    cal = Calibration()
-    for sid, f in fit.sensors.items():
-        cal = cal.with_section(sid, "temperature", temperature_section(f))
-    alpha = fit.sensors[sensor_id].alpha if sensor_id in fit.sensors else None
-    step("ground truth and exponent sweep")
-    sweep = sweep_recording(probe, rig, sensor_id=sensor_id, alpha=alpha, min_force_n=min_force_n)
-    cal = cal.with_section(sensor_id, "contact", contact_section(sweep.result))
-    replays = {sensor_id: sweep.replay}  # the replay the sweep was scored on, not a second one
-
-    step("calibration and plots")
+    if progress is not None:
+        progress("calibration and plots")
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    save_calibration(cal, folder / "calibration.yaml", provenance=provenance)
-    export_lab_temperature(load_calibration(folder / "calibration.yaml"), folder / "lab")
-    (folder / "sweep.csv").write_text(sweep.result.csv_text(), encoding="utf-8")
-    (folder / "presses.csv").write_text(sweep.truth.presses_csv(), encoding="utf-8")
     plots = folder / "plots"
-    images = list(plot_temperature_fit(fit, coldstart.sensors, plots))
-    images += list(plot_sweep(sweep, plots).values())
-    images += plot_replays(replays, plots)
-    text = results_text(fit, sweep, replays, provenance, sensor_id=sensor_id)
-    (folder / "results.txt").write_text(text, encoding="utf-8")
-    (folder / "report.html").write_text(_html(text, sorted(images), folder), encoding="utf-8")
-    files = tuple(sorted(p for p in folder.rglob("*") if p.is_file()))
-    return ReportRun(folder=folder, files=files, temperature=fit, sweep=sweep, replays=replays,
-                     provenance=provenance)
+    cal = temperature_calibration(run.temperature)
+    out = write_sweep_outputs(run.sweep, folder, calibration=folder / "calibration.yaml",
+                              provenance=provenance, base=cal, plots=plots)
+    out.extend(write_lab_temperature(folder / "calibration.yaml", folder / "lab"))
+    out.files += run.save(folder)  # the report's run replaces the sweep's own results.npz
+    images = list(plot_temperature_fit(run.temperature, plots))
+    images += [p for p in out.files if p.parent == plots]
+    images += plot_replays({run.sweep.replay.sensor_id: run.sweep.replay}, plots)
+    text = results_text(run, provenance)
+    atomic_write_text(folder / "results.txt", text)
+    atomic_write_text(folder / "report.html", _html(text, sorted(images), folder))
+    out.files = sorted({p for p in folder.rglob("*") if p.is_file()})
+    return out

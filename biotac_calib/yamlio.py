@@ -93,3 +93,9 @@ def dump_yaml(
     return yaml.dump(to_plain(data, float_digits=float_digits, fixed_point=fixed_point),
                      Dumper=_Dumper, sort_keys=True, default_flow_style=False if flow_lists_only
                      else None, width=width, allow_unicode=True)
+
+
+def json_floats(values: Any, digits: int = 9) -> list[float | None]:
+    """JSON-safe floats (NaN and infinities -> null) with ``digits`` significant digits."""
+    return [None if not math.isfinite(float(v)) else float(f"{float(v):.{digits}g}")
+            for v in values]

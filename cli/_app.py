@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import sys
 from pathlib import Path
 from typing import Annotated, Any
@@ -15,21 +14,53 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
-    rich_markup_mode=None,
+    rich_markup_mode="rich",
 )
 
-STATE: dict[str, bool] = {"debug": False}
+STATE: dict[str, Any] = {"debug": False, "argv": []}
+
+INPUT, METHOD, OUTPUT = "Input", "Method", "Output"
+"""Help panels of the options."""
+
+PARAM_FLAGS = {
+    "sensor_id": "--sensor", "sensors": "--sensor", "msg_dirs": "--msg-dir",
+    "tactile_topics": "--tactile-topic", "min_force_n": "--min-force",
+    "max_offset_mm": "--max-offset", "reset_at_s": "--reset-at", "stages": "--stage",
+    "tag_size_m": "--tag-size", "camera_info_topic": "--camera-info", "family": "--tag-family",
+    "output": "-o", "export_lab": "--export-lab",
+}
+"""Library parameter names whose flag is not ``--`` + the name with dashes."""
+
+
+def flag_of(parameter: str) -> str:
+    """The command-line flag of a library parameter (``min_force_n`` -> ``--min-force``)."""
+    return PARAM_FLAGS.get(parameter, "--" + parameter.replace("_", "-"))
+
+
+def flags_in(message: str) -> str:
+    """A library message with its backticked parameter names as flags."""
+    import re
+
+    return re.sub(r"`([A-Za-z_][A-Za-z0-9_]*)`", lambda m: flag_of(m.group(1)), message)
+
+
+def command_line() -> list[str]:
+    """The command as the user ran it (the arguments given to ``main``)."""
+    return ["biotac-calib", *STATE["argv"]]
 
 RecordingArg = Annotated[
     list[Path] | None,
-    typer.Argument(help="Recording(s): ROS1 .bag (split bags merged), ROS2 bag folder, .mcap or .db3."),
+    typer.Argument(help="Recording(s): ROS1 .bag (split bags merged), ROS2 bag folder, .mcap or .db3.",
+                   metavar="RECORDING..."),
 ]
 MsgDirOpt = Annotated[
     list[Path] | None,
-    typer.Option("--msg-dir", help="Folder of extra .msg definitions (package/msg/Name.msg)."),
+    typer.Option("--msg-dir", help="Folder of extra .msg definitions (package/msg/Name.msg).",
+                 metavar="DIR", rich_help_panel=INPUT),
 ]
 TimeSourceOpt = Annotated[
-    str, typer.Option("--time-source", help="header (message stamps) or log (bag receive time).")
+    str, typer.Option("--time-source", help="header (message stamps) or log (bag receive time).",
+                      metavar="header|log", rich_help_panel=INPUT)
 ]
 
 
@@ -48,10 +79,11 @@ def version_callback(value: bool) -> None:
 
 @app.callback()
 def _root(
-    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks on errors.")] = False,
+    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks on errors.", metavar="")] = False,
     version: Annotated[
         bool,
-        typer.Option("--version", callback=version_callback, is_eager=True, help="Print the version."),
+        typer.Option("--version", callback=version_callback, is_eager=True,
+                     help="Print the version.", metavar=""),
     ] = False,
 ) -> None:
     """Calibrate SynTouch BioTac tactile sensors from ROS recordings."""
@@ -60,15 +92,55 @@ def _root(
 
 TactileTopicOpt = Annotated[
     list[str] | None,
-    typer.Option("--tactile-topic", help="BioTac topic(s) to read (default: every BioTac topic)."),
+    typer.Option("--tactile-topic", help="BioTac topic(s) to read (default: every BioTac topic).",
+                 metavar="TOPIC", rich_help_panel=INPUT),
 ]
 WrenchTopicOpt = Annotated[
-    str | None, typer.Option("--wrench-topic", help="WrenchStamped topic (default /wireless_ft/wrench_3).")
+    str | None, typer.Option("--wrench-topic", help="WrenchStamped topic (default /wireless_ft/wrench_3).",
+                             metavar="TOPIC", rich_help_panel=INPUT)
 ]
 TagTopicOpt = Annotated[
     str | None,
-    typer.Option("--tag-topic", help="AprilTag detections or /tf topic (default /tag_detections)."),
+    typer.Option("--tag-topic", help="AprilTag detections or /tf topic (default /tag_detections).",
+                 metavar="TOPIC", rich_help_panel=INPUT),
 ]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object.", metavar="",
+                                       rich_help_panel=OUTPUT)]
+
+
+def examples(*lines: str) -> str:
+    """A command's epilog: example invocations."""
+    return "Examples:\n\n" + "\n\n".join(f"  $ {line}" for line in lines)
+
+
+def options(cls: Any, **values: Any) -> Any:
+    """Build a library options object from flag values (its own checks raise OptionError,
+    which ``main`` prints with the flags' names)."""
+    return cls(**values)
+
+
+def print_notes(notes: list[str]) -> None:
+    for note in notes:
+        info(flags_in(note))
+
+
+def recording_paths(recordings: list[Path] | None, *, default: str | None = None) -> list[Path]:
+    """The recordings given, or the built-in sample ``default`` (said on stderr).
+
+    The built-in samples stand in only when no recording is given at all.
+    """
+    from biotac_calib.errors import UsageError
+
+    paths = list(recordings or [])
+    if paths:
+        return paths
+    if default is None:
+        raise UsageError("no recording given: pass a .bag, .mcap, .db3 file or ROS2 bag folder")
+    from biotac_calib.sim.builtin import sample_recording
+
+    path = sample_recording(default)
+    info(f"no recording given: using the built-in sample {path}")
+    return [path]
 
 
 def read(
@@ -83,35 +155,16 @@ def read(
     require_tactile: bool = True,
 ) -> Any:
     """Read the recording(s) a command was given, or the built-in sample ``default``."""
-    from biotac_calib.errors import UsageError
     from biotac_calib.ingest import read_recording
 
-    paths = list(recordings or [])
-    if not paths:
-        if default is None:
-            raise UsageError("no recording given: pass a .bag, .mcap, .db3 file or ROS2 bag folder")
-        from biotac_calib.sim.builtin import sample_recording
-
-        path = sample_recording(default)
-        info(f"no recording given: using the built-in sample {path}")
-        paths = [path]
+    paths = recording_paths(recordings, default=default)
     rec = read_recording(
         paths, tactile_topics=tactile_topic, wrench_topic=wrench_topic, tag_topic=tag_topic,
         time_source=time_source, msg_dirs=tuple(msg_dir or ()), require_tactile=require_tactile,
     )
     for warning in rec.warnings:
-        info(f"warning: {warning}")
+        info(f"warning: {flags_in(warning)}")
     return rec
-
-
-def check_positive(**options: float) -> None:
-    """UsageError for an option (``min_force=...`` is ``--min-force``) that is NaN, infinite
-    or <= 0."""
-    from biotac_calib.errors import UsageError
-
-    for name, x in options.items():
-        if not math.isfinite(x) or x <= 0:
-            raise UsageError(f"--{name.replace('_', '-')} must be a finite number > 0, not {x:g}")
 
 
 class Steps:

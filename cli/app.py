@@ -6,19 +6,19 @@ Exit codes: 0 success, 1 bad data (``BiotacCalibError``), 2 usage (click's usage
 
 from __future__ import annotations
 
+import importlib
 import sys
 
 import typer
 
-from biotac_calib_cli import (  # noqa: F401
-    cmd_fit_temperature,
-    cmd_inspect,
-    cmd_replay,
-    cmd_report,
-    cmd_sweep,
-    cmd_synth,
-)
-from biotac_calib_cli._app import STATE, app
+from biotac_calib_cli._app import STATE, app, flags_in
+
+COMMAND_MODULES = ("cmd_inspect", "cmd_synth", "cmd_replay", "cmd_fit_temperature", "cmd_sweep",
+                   "cmd_report")
+"""Imported in the order of the workflow: ``--help`` lists the commands in registration order
+(inspect and export live in ``cmd_inspect``)."""
+for _name in COMMAND_MODULES:
+    importlib.import_module(f"biotac_calib_cli.{_name}")
 
 
 def _usage_line(exc: typer.TyperException, args: list[str]) -> str:
@@ -31,11 +31,10 @@ def _usage_line(exc: typer.TyperException, args: list[str]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns (and, called without argv, exits with) the exit code."""
-    from typer._click.exceptions import NoArgsIsHelpError
-
     from biotac_calib.errors import BiotacCalibError
 
     args = sys.argv[1:] if argv is None else list(argv)
+    STATE["argv"] = args
     debug = STATE["debug"] or "--debug" in args
     command = typer.main.get_command(app)
     try:
@@ -43,19 +42,20 @@ def main(argv: list[str] | None = None) -> int:
         code = result if isinstance(result, int) else 0
     except typer.Exit as exc:
         code = exc.exit_code
-    except NoArgsIsHelpError as exc:
-        print(exc.format_message(), file=sys.stderr)
-        code = 2
     except typer.TyperException as exc:  # click's usage errors: bad option, missing argument
-        print(_usage_line(exc, args), file=sys.stderr)
-        code = exc.exit_code
+        if type(exc).__name__ == "NoArgsIsHelpError":  # the help text, not an error line
+            print(exc.format_message(), file=sys.stderr)
+            code = 2
+        else:
+            print(_usage_line(exc, args), file=sys.stderr)
+            code = exc.exit_code
     except typer.Abort:
         print("error: aborted", file=sys.stderr)
         code = 1
     except BiotacCalibError as exc:
         if debug:
             raise
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {flags_in(str(exc))}", file=sys.stderr)
         code = exc.exit_code
     except OSError as exc:  # cannot write an output, disk full, permission denied
         if debug:

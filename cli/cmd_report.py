@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from biotac_calib_cli._app import (
+    INPUT,
+    METHOD,
+    OUTPUT,
     MsgDirOpt,
     Steps,
     TactileTopicOpt,
@@ -16,30 +18,43 @@ from biotac_calib_cli._app import (
     TimeSourceOpt,
     WrenchTopicOpt,
     app,
-    check_positive,
+    command_line,
+    examples,
     info,
+    options,
+    print_notes,
     read,
+    recording_paths,
 )
 
-DEFAULT_OUTDIR = Path("reports") / "report"
 
-
-@app.command("report")
+@app.command("report", short_help="The whole calibration in one run: fits, calibration file, "
+             "plots and report.html.", epilog=examples(
+                 "biotac-calib report -o reports/demo",
+                 "biotac-calib report --coldstart cold.bag --probe probe.bag --rig probe.rig.yaml "
+                 "-o reports/hand1"))
 def report_cmd(
     coldstart: Annotated[list[Path] | None, typer.Option(
         "--coldstart", help="Idle warm-up recording(s) for the temperature fit "
-                            "(default: the built-in sample).")] = None,
+                            "(default: the built-in sample).", metavar="RECORDING",
+        rich_help_panel=INPUT)] = None,
     probe: Annotated[Path | None, typer.Option(
-        "--probe", help="Probe session with F/T and tags (default: the built-in sample).")] = None,
+        "--probe", help="Probe session with F/T and tags (default: the built-in sample).",
+        metavar="RECORDING", rich_help_panel=INPUT)] = None,
     rig: Annotated[Path | None, typer.Option(
-        "--rig", help="Rig file of the probe session (default: <stem>.rig.yaml beside it).")] = None,
-    sensor: Annotated[str, typer.Option("--sensor", help="The probed sensor.")] = "ff",
+        "--rig", help="Rig file of the probe session (default: <stem>.rig.yaml beside it).",
+        metavar="FILE", rich_help_panel=INPUT)] = None,
+    sensor: Annotated[str, typer.Option("--sensor", help="The probed sensor.", metavar="ID",
+                                        rich_help_panel=METHOD)] = "ff",
     output: Annotated[Path, typer.Option(
-        "-o", "--output", help="Report folder (files of the same names are replaced).")] = DEFAULT_OUTDIR,
+        "-o", "--output", help="Report folder (files of the same names are replaced).",
+        metavar="DIR", rich_help_panel=OUTPUT)] = Path("reports/report"),
     min_tdc_range: Annotated[float, typer.Option(
-        "--min-tdc-range", help="Refuse a cold start whose idle tdc changes less (counts).")] = 30.0,
+        "--min-tdc-range", help="Refuse a cold start whose idle tdc changes less (counts).",
+        metavar="FLOAT", rich_help_panel=METHOD)] = 30.0,
     min_force: Annotated[float, typer.Option(
-        "--min-force", help="Least force of a scored contact sample (N).")] = 0.3,
+        "--min-force", help="Least force of a scored contact sample (N).", metavar="FLOAT",
+        rich_help_panel=METHOD)] = 0.3,
     msg_dir: MsgDirOpt = None,
     time_source: TimeSourceOpt = "header",
     tactile_topic: TactileTopicOpt = None,
@@ -47,36 +62,36 @@ def report_cmd(
     tag_topic: TagTopicOpt = None,
 ) -> None:
     """Fit temperature alpha (cold start) and the contact exponent (probe session); write
-    calibration.yaml, lab/temperature_calibration.yaml, results.txt, plots and report.html."""
+    calibration.yaml, lab/temperature_calibration.yaml, results.txt, results.npz, plots and
+    report.html."""
     from biotac_calib.calibration import make_provenance
-    from biotac_calib.errors import UsageError
-    from biotac_calib.files import StagedOutputs, check_folder_target
+    from biotac_calib.files import StagedOutputs, check_targets
     from biotac_calib.groundtruth import load_rig
-    from biotac_calib.report import run_report
-    from biotac_calib.sim.scenarios import sidecar_paths
+    from biotac_calib.inputs import resolve_rig
+    from biotac_calib.report import ReportOptions, report_job, write_report_outputs
 
-    check_positive(min_tdc_range=min_tdc_range, min_force=min_force)
-    check_folder_target(output, option="-o")  # before the slow part: a bad -o costs nothing
-    rig_obj = load_rig(rig) if rig is not None else None  # a bad rig fails before the reading
+    opts = options(ReportOptions, sensor=sensor, min_tdc_range=min_tdc_range,
+                   min_force_n=min_force)
+    check_targets(("-o", output, None))  # before the slow part: a bad -o costs nothing
+    given_rig = load_rig(rig) if rig is not None else None  # a bad rig fails before reading
     topics = {"tactile_topic": tactile_topic, "msg_dir": msg_dir, "time_source": time_source}
     with Steps(total=5, description="report") as steps:
         steps.advance("reading the cold start")
         cold = read(coldstart, default="coldstart", **topics)
         steps.advance("reading the probe session")
-        probe_rec = read([probe] if probe else None, default="probe", wrench_topic=wrench_topic,
-                         tag_topic=tag_topic, **topics)
-        probe_path = probe_rec.sources[0].path
-        rig_path = rig or sidecar_paths(probe_path)[0]
-        if not rig_path.exists():
-            raise UsageError(f"no rig file: pass --rig RIG.yaml (none at {rig_path})")
+        probe_paths = recording_paths([probe] if probe else None, default="probe")
+        rig_path, notes = resolve_rig(rig, probe_paths[0])
+        rig_obj = given_rig or load_rig(rig_path)
+        probe_rec = read(probe_paths, wrench_topic=wrench_topic, tag_topic=tag_topic, **topics)
         probe_rec.sensor(sensor)  # an unknown --sensor is a usage error, before the fits
-        inputs = [s.path for s in cold.sources] + [probe_path, rig_path]
-        prov = make_provenance(command_line=["biotac-calib", *sys.argv[1:]], inputs=inputs)
+        print_notes(notes)
+        inputs = [s.path for s in cold.sources] + [*probe_paths, rig_path]
+        prov = make_provenance(command_line=command_line(), inputs=inputs,
+                               options=opts.resolved())
+        run = report_job(cold, probe_rec, rig_obj, opts, progress=steps.advance)
         with StagedOutputs() as staged:
-            folder = staged.folder(output, option="-o")
-            run = run_report(coldstart=cold, probe=probe_rec, rig=rig_obj or load_rig(rig_path),
-                             folder=folder, provenance=prov, sensor_id=sensor, min_tdc_range=min_tdc_range,
-                             min_force_n=min_force, progress=steps.advance)
+            written = write_report_outputs(run, staged.folder(output, option="-o"),
+                                           provenance=prov, progress=steps.advance)
             staged.commit()
     res = run.sweep.result
     for sid, f in run.temperature.sensors.items():
@@ -86,4 +101,4 @@ def report_cmd(
         print(f"contact {sensor} {name}: best n = {m.best_n:g}, mean {m.best_mean_mm:.2f} mm "
               f"(held-out {m.heldout_mean_mm:.2f} mm)")
     print(f"report: {output / 'report.html'}")
-    info(f"wrote {len(run.files)} files under {output}")
+    info(f"wrote {len(written.files)} files under {output}")

@@ -1,4 +1,5 @@
-"""Build small recordings of every supported variant in a test's tmp_path, with known values."""
+"""Test builders, in one place: small recordings of every supported variant (built in a test's
+tmp_path, with known values) and running the command line in-process."""
 
 from __future__ import annotations
 
@@ -8,11 +9,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
+import pytest
 from scipy.spatial.transform import Rotation
 
+from biotac_calib.geometry import ELECTRODE_SURFACE_MM, project_to_surface
 from biotac_calib.groundtruth import Rig, RigStreams, Transform, rig_from_dict
-from biotac_calib.ingest.recording import SensorStream, TagPoses, Wrench
+from biotac_calib.ingest.recording import FINGERS, SensorStream, TagPoses, Wrench
 from biotac_calib.ingest.writers import RecordingWriter
+from biotac_calib_cli.app import main
 
 T0 = 1_700_000_000_000_000_000
 
@@ -186,6 +191,19 @@ def write_biotac_hand(path: Path, *, fmt: str = "bag", n: int = 30, seed: int = 
             w.write("/biotac_pub", int(t_ns[i]), msg)
     return exp
 
+def run_cli(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    """Run ``biotac-calib ARGS``; (exit code, stdout, stderr)."""
+    code = main(args)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def assert_one_line_error(err: str) -> None:
+    """stderr is exactly one ``error: ...`` line and no traceback."""
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1, err
+    assert lines[0].startswith("error: ") and "Traceback" not in err
+
 
 # --------------------------------------------------------------------------- ground-truth rig
 
@@ -356,3 +374,106 @@ def assert_sensors_match(rec_sensors: dict[str, SensorStream], exp: Expected, *,
         if sid in exp.pac0:
             np.testing.assert_array_equal(stream.pac0, exp.pac0[sid])
             np.testing.assert_array_equal(stream.pac1, exp.pac1[sid])
+
+
+def assert_error_last(err: str) -> None:
+    """Notes on stderr (``info``) may come first; then exactly one ``error: ...`` line, last,
+    and no traceback."""
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert lines and "Traceback" not in err, err
+    assert_one_line_error(lines[-1])
+    assert sum(line.startswith("error: ") for line in lines) == 1, err
+
+
+def snapshot(root: Path) -> dict[str, bytes | None]:
+    """Every file (its bytes) and folder (None) under ``root``, by relative path."""
+    return {str(p.relative_to(root)): (p.read_bytes() if p.is_file() else None)
+            for p in sorted(root.rglob("*"))}
+
+
+def write_hand(path: Path, electrodes: np.ndarray, pdc: np.ndarray, tdc: np.ndarray, *,
+               fmt: str = "bag") -> None:
+    """A BiotacAll recording whose five fingers all carry the given counts."""
+    n = electrodes.shape[0]
+    with RecordingWriter(path, fmt=fmt) as w:
+        w.add_topic("/rh/tactile", "sr_robot_msgs/msg/BiotacAll")
+        for i in range(n):
+            tactiles = [w.msg("sr_robot_msgs/msg/Biotac", pac0=0, pac1=0,
+                              pac=np.zeros(2, np.int16), pdc=int(pdc[i]), tac=2000,
+                              tdc=int(tdc[i]), electrodes=electrodes[i].astype(np.int16))
+                        for _ in FINGERS]
+            t = T0 + i * 10_000_000
+            w.write("/rh/tactile", t, w.msg("sr_robot_msgs/msg/BiotacAll",
+                                            header=w.header(t, "rh_palm", i), tactiles=tactiles))
+
+
+# --- synthetic arrays (no files), shared with bench/ (PYTHONPATH=tests)
+
+def stream_from_arrays(
+    electrodes: npt.ArrayLike,
+    pdc: npt.ArrayLike,
+    tdc: npt.ArrayLike,
+    *,
+    t_ns: npt.ArrayLike | None = None,
+    sensor_id: str = "ff",
+    rate_hz: float = 100.0,
+) -> SensorStream:
+    """A SensorStream from count arrays (rounded to int16; tac and pac zero), for tests/benches.
+
+    Args:
+        electrodes: n x k counts.
+        pdc: n counts.
+        tdc: n counts.
+        t_ns: Sample times (default: ``rate_hz`` from 0).
+        sensor_id: Sensor id.
+        rate_hz: Rate of the default times.
+    """
+    e = np.rint(np.asarray(electrodes, np.float64)).astype(np.int16)
+    n = e.shape[0]
+    t = (np.arange(n, dtype=np.int64) * round(1e9 / rate_hz) if t_ns is None
+         else np.asarray(t_ns, np.int64))
+    z = np.zeros(n, np.int16)
+    return SensorStream(
+        id=sensor_id, topic="/rh/tactile", msgtype="sr_robot_msgs/msg/BiotacAll", t_ns=t.copy(),
+        electrodes=e, pdc=np.rint(np.asarray(pdc, np.float64)).astype(np.int16),
+        tdc=np.rint(np.asarray(tdc, np.float64)).astype(np.int16), tac=z, pac0=z.copy(),
+        pac1=z.copy(), pac_values=np.zeros(0, np.int16), pac_offsets=np.zeros(n + 1, np.int64),
+    )
+
+
+def synthetic_stream(
+    sensor_id: str, *, minutes: float = 45.0, rate_hz: float = 100.0, seed: int = 0
+) -> tuple[SensorStream, np.ndarray]:
+    """A warm-up with presses, as a SensorStream; returns (stream, generating alpha)."""
+    rng = np.random.default_rng(seed)
+    n = int(minutes * 60 * rate_hz)
+    t_s = np.arange(n) / rate_hz
+    tdc = 1182.0 + 590.0 * (1.0 - np.exp(-t_s / 300.0)) + rng.normal(0, 0.5, n)
+    alpha = rng.uniform(0.1, 0.9, 19)
+    base = rng.uniform(2800, 3600, 19)
+    press = ((t_s % 30.0) > 20.0) & ((t_s % 30.0) < 24.0)
+    depth = rng.uniform(50, 300, 19)
+    e = base + np.multiply.outer(tdc, alpha) - np.multiply.outer(press, depth)
+    e += rng.normal(0, 1.0, e.shape)
+    pdc = 850.0 + 120.0 * press + rng.normal(0, 0.7, n)
+    return stream_from_arrays(e, pdc, tdc, sensor_id=sensor_id, rate_hz=rate_hz), alpha
+
+
+def synthetic_presses(n: int = 100_000, *, seed: int = 0, presses: int = 500
+                      ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64],
+                                 npt.NDArray[np.int64]]:
+    """Electrodes, true contacts and press ids of ``n`` samples in ``presses`` presses.
+
+    Each press touches near a random electrode; electrodes drop with a Gaussian of the
+    distance on the skin (sigma 3 mm, depth 40-400 counts), bulge by up to 20 counts elsewhere,
+    and carry 2 counts of noise.
+    """
+    rng = np.random.default_rng(seed)
+    press = np.sort(rng.integers(0, presses, n))
+    centre = ELECTRODE_SURFACE_MM[rng.integers(0, 19, presses)] + rng.normal(0, 1.5, (presses, 3))
+    contact = project_to_surface(centre)[press]
+    d = np.linalg.norm(contact[:, None, :] - ELECTRODE_SURFACE_MM[None], axis=2)
+    depth = rng.uniform(40, 400, presses)[press][:, None]
+    e = -depth * np.exp(-(d / 3.0) ** 2) + rng.uniform(0, 20, presses)[press][:, None] * (d > 6)
+    e += rng.normal(0, 2.0, e.shape)
+    return e, contact, press

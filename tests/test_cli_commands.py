@@ -8,31 +8,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from clitools import assert_one_line_error, run_cli
+from builders import assert_error_last, assert_one_line_error, run_cli, snapshot, write_hand
 
 from biotac_calib.errors import FitError
-
-
-def assert_error_last(err: str) -> None:
-    """Notes on stderr (``info``) may come first; then exactly one ``error: ...`` line, last,
-    and no traceback."""
-    lines = [line for line in err.splitlines() if line.strip()]
-    assert lines and "Traceback" not in err, err
-    assert_one_line_error(lines[-1])
-    assert sum(line.startswith("error: ") for line in lines) == 1, err
-
-
-def snapshot(root: Path) -> dict[str, bytes | None]:
-    """Every file (its bytes) and folder (None) under ``root``, by relative path."""
-    return {str(p.relative_to(root)): (p.read_bytes() if p.is_file() else None)
-            for p in sorted(root.rglob("*"))}
 
 
 @pytest.fixture()
 def hand(tmp_path: Path) -> Path:
     """A 10 s idle recording of a hand (ff mf rf lf th), 100 Hz."""
-    from test_fit_temperature import write_hand
-
     n = 1000
     rec = tmp_path / "hand.bag"
     write_hand(rec, np.full((n, 19), 3000), np.full(n, 900), np.full(n, 1500))
@@ -73,8 +56,9 @@ def test_replay_success_moves_table_and_plots_into_place(
                                  "--plot", str(plots)], capsys)
     assert code == 0, err
     assert out.read_text().startswith("sensor,t_ns,")
-    assert sorted(p.name for p in plots.iterdir()) == ["keep.txt", "replay_ff.png"]
-    assert f"wrote: {out}, {plots / 'replay_ff.png'}" in stdout
+    assert sorted(p.name for p in plots.iterdir()) == ["keep.txt", "options.yaml", "replay_ff.png",
+                                                      "results.npz"]
+    assert f"wrote: {out}, {plots / 'replay_ff.png'}, {plots / 'results.npz'}" in stdout
     assert sorted(p.name for p in tmp_path.iterdir()) == ["hand.bag", "new", "plots"]
 
 

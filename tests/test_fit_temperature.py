@@ -8,16 +8,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from clitools import assert_one_line_error, run_cli
+from builders import (
+    assert_error_last,
+    assert_one_line_error,
+    run_cli,
+    snapshot,
+    stream_from_arrays,
+    write_hand,
+)
 from conftest import PENN, needs_penn
-from test_cli_commands import assert_error_last, snapshot
 
 from biotac_calib.calibration import Calibration, alpha_for, load_calibration, save_calibration
 from biotac_calib.errors import FitError, UnknownSensorError
 from biotac_calib.fit.temperature import fit_temperature, idle_mask
 from biotac_calib.ingest.recording import FINGERS, SensorStream
-from biotac_calib.ingest.writers import RecordingWriter
-from biotac_calib.pipeline.bench import stream_from_arrays
 
 T0 = 1_600_000_000_000_000_000
 
@@ -108,22 +112,6 @@ def test_single_sample_constant_tdc_small_range_no_idle_are_refused() -> None:
 # ----------------------------------------------------------------- recordings and the CLI
 
 
-def write_hand(path: Path, electrodes: np.ndarray, pdc: np.ndarray, tdc: np.ndarray, *,
-               fmt: str = "bag") -> None:
-    """A BiotacAll recording whose five fingers all carry the given counts."""
-    n = electrodes.shape[0]
-    with RecordingWriter(path, fmt=fmt) as w:
-        w.add_topic("/rh/tactile", "sr_robot_msgs/msg/BiotacAll")
-        for i in range(n):
-            tactiles = [w.msg("sr_robot_msgs/msg/Biotac", pac0=0, pac1=0,
-                              pac=np.zeros(2, np.int16), pdc=int(pdc[i]), tac=2000,
-                              tdc=int(tdc[i]), electrodes=electrodes[i].astype(np.int16))
-                        for _ in FINGERS]
-            t = T0 + i * 10_000_000
-            w.write("/rh/tactile", t, w.msg("sr_robot_msgs/msg/BiotacAll",
-                                            header=w.header(t, "rh_palm", i), tactiles=tactiles))
-
-
 
 
 @pytest.mark.parametrize("fmt", ["bag", "mcap"])
@@ -182,7 +170,8 @@ def test_fit_temperature_keeps_other_sections_and_plots(
     assert alpha_for(cal, "mf") is None
     assert cal.provenance["history"][0]["command_line"] == ["sweep"]
     assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == [
-        "alpha_layout.png", "compensation_ff.png", "compensation_th.png"]
+        "alpha_layout.png", "compensation_ff.png", "compensation_th.png", "options.yaml",
+        "results.npz"]
 
 
 @pytest.mark.parametrize(("case", "match"), [
@@ -313,8 +302,8 @@ def test_replay_writes_stages_and_json(tmp_path: Path, capsys: pytest.CaptureFix
     ff_rows = table[table.sensor == "ff"]
     np.testing.assert_array_equal(ff_rows.raw_e1.to_numpy(), s.electrodes[:, 0])
     assert ff_rows.offset_reset.sum() == ff["offset_resets"]
-    assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == ["replay_ff.png",
-                                                                      "replay_mf.png"]
+    assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == [
+        "options.yaml", "replay_ff.png", "replay_mf.png", "results.npz"]
 
 
 def test_replay_usage_and_calibration_errors(tmp_path: Path,

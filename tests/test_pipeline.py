@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from builders import stream_from_arrays, synthetic_stream
 from conftest import PENN, PENN_FILES, REPO, needs_penn
 
 from biotac_calib.errors import UsageError
 from biotac_calib.ingest import SensorStream
 from biotac_calib.pipeline import PipelineConfig, ReplayResult, contact_intervals, replay, replay_all
-from biotac_calib.pipeline.bench import stream_from_arrays, synthetic_stream
 from biotac_calib.pipeline.calibrate import calibrate, steps_from_sections
 from biotac_calib.pipeline.filter import ema, ema_reference
 from biotac_calib.pipeline.normalization import NormalizationResult, normalize, normalize_reference

@@ -101,12 +101,12 @@ def test_binary_rig_is_one_line(recordings: dict[str, Path], tmp_path: Path,
 def test_run_report_names_its_steps(recordings: dict[str, Path], tmp_path: Path) -> None:
     from biotac_calib.groundtruth import load_rig
     from biotac_calib.ingest import read_recording
-    from biotac_calib.report import run_report
+    from biotac_calib.report import report_job, write_report_outputs
 
     steps: list[str] = []
-    run = run_report(coldstart=read_recording([recordings["cold"]]),
-                     probe=read_recording([recordings["probe"]]), rig=load_rig(recordings["rig"]),
-                     folder=tmp_path / "rep", provenance={"command_line": ["test"]},
-                     progress=steps.append)
+    run = report_job(read_recording([recordings["cold"]]), read_recording([recordings["probe"]]),
+                     load_rig(recordings["rig"]), progress=steps.append)
+    written = write_report_outputs(run, tmp_path / "rep", provenance={"command_line": ["test"]},
+                                   progress=steps.append)
     assert steps == ["temperature fit", "ground truth and exponent sweep", "calibration and plots"]
-    assert (tmp_path / "rep" / "report.html") in run.files
+    assert (tmp_path / "rep" / "report.html") in written.files

@@ -10,21 +10,13 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
-from clitools import assert_one_line_error, run_cli
-from test_cli_commands import assert_error_last, snapshot
+from builders import assert_error_last, assert_one_line_error, run_cli, snapshot, synthetic_presses
 
 from biotac_calib.calibration import Calibration, make_provenance, save_calibration
 from biotac_calib.contact import contact_improved
 from biotac_calib.errors import FitError
-from biotac_calib.fit.exponent import (
-    contact_section,
-    errors_at,
-    exponent_grid,
-    press_folds,
-    sweep_exponent,
-    sweep_recording,
-)
-from biotac_calib.fit.synthetic import synthetic_presses
+from biotac_calib.fit.exponent import errors_at, exponent_grid, press_folds, sweep_exponent
+from biotac_calib.fit.sweep import contact_section, sweep_recording
 from biotac_calib.geometry import ELECTRODE_POSITIONS_MM, project_to_surface
 from biotac_calib.groundtruth import ground_truth, load_rig
 from biotac_calib.ingest import read_recording
@@ -347,7 +339,7 @@ def test_cli_with_a_temperature_calibration(sessions: dict[int, Any], tmp_path: 
 
 def test_cli_detects_tags_in_camera_images(tmp_path: Path,
                                            capsys: pytest.CaptureFixture[str]) -> None:
-    from test_groundtruth import camera_rig, write_camera_recording
+    from builders import camera_rig, write_camera_recording
 
     from biotac_calib.groundtruth import rig_to_dict
 
@@ -379,7 +371,7 @@ def test_cli_runs_on_the_builtin_sample(tmp_path: Path, monkeypatch: pytest.Monk
     code, stdout, err = run_cli(["sweep-exponent", "--n-min", "0.5", "--n-max", "2.5",
                                  "--n-step", "1.0", "--no-plots"], capsys)
     assert code == 0, err
-    assert "using the built-in probe sample" in err and "probe.rig.yaml" in err
+    assert "using the built-in sample" in err and "probe.rig.yaml" in err
     out = tmp_path / "reports" / "sweep-exponent"
     assert (out / "sweep.csv").exists() and (out / "calibration.yaml").exists()
     assert "improved  best n = " in stdout
@@ -401,12 +393,12 @@ def test_cli_foreign_calibration_out_fails_before_writing(
     foreign = tmp_path / "f.yaml"
     foreign.write_text("foo: 1\n")
     before = snapshot(tmp_path)
-    import biotac_calib.fit.exponent
+    import biotac_calib.fit.sweep
 
     def no_sweep(*args: object, **kwargs: object) -> None:
         raise AssertionError("the sweep ran before the targets were checked")
 
-    monkeypatch.setattr(biotac_calib.fit.exponent, "sweep_recording", no_sweep)
+    monkeypatch.setattr(biotac_calib.fit.sweep, "sweep_recording", no_sweep)
     code, stdout, err = run_cli(["sweep-exponent", str(s.recording), "--rig", str(s.rig),
                                  "-o", str(tmp_path / "out"), "--calibration-out", str(foreign)],
                                 capsys)

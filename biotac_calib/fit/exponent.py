@@ -14,25 +14,28 @@ both methods are always compared on the same samples.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.contact import METHODS, iter_weighted_sums, log_ratios, undefined_mask
-from biotac_calib.errors import FitError, TopicError
+from biotac_calib.errors import FitError, OptionError, param
 from biotac_calib.geometry import SKIN_RADIUS_MM
-
-if TYPE_CHECKING:
-    from biotac_calib.groundtruth import Rig, Truth
-    from biotac_calib.ingest.recording import Recording, TagPoses
-    from biotac_calib.pipeline.replay import ReplayResult
 
 FloatArray = npt.NDArray[np.float64]
 F32Array = npt.NDArray[np.float32]
 IntArray = npt.NDArray[np.int64]
+
+
+MAX_EXPONENTS = 5000
+"""Most exponents a sweep scores (each costs a pass over the samples)."""
+
+
+def exponent_count(n_min: float, n_max: float, n_step: float) -> int:
+    """How many exponents ``exponent_grid`` gives (without building it)."""
+    return int(np.floor((n_max - n_min) / n_step + 1e-9)) + 1
 
 
 def exponent_grid(n_min: float = 0.1, n_max: float = 5.0, n_step: float = 0.1) -> FloatArray:
@@ -40,13 +43,18 @@ def exponent_grid(n_min: float = 0.1, n_max: float = 5.0, n_step: float = 0.1) -
 
     Raises:
         ValueError: Non-positive bounds or step, or ``n_max < n_min``.
+        OptionError: More than ``MAX_EXPONENTS`` values.
     """
     if not (n_min > 0 and n_step > 0 and n_max >= n_min):
         raise ValueError(
-            f"exponent grid needs 0 < n-min <= n-max and n-step > 0 "
+            f"exponent grid needs 0 < n_min <= n_max and n_step > 0 "
             f"(got {n_min}, {n_max}, {n_step})"
         )
-    count = int(np.floor((n_max - n_min) / n_step + 1e-9)) + 1
+    count = exponent_count(n_min, n_max, n_step)
+    if count > MAX_EXPONENTS:
+        raise OptionError("n_step", f"{n_step:g} gives {count:.3g} exponents from {n_min:g} to "
+                                    f"{n_max:g}; at most {MAX_EXPONENTS} are scored, take a "
+                                    "larger step or a narrower range")
     return np.round(n_min + n_step * np.arange(count), 9)
 
 
@@ -116,7 +124,7 @@ class SweepResult:
         return min(self.methods, key=lambda m: (self.methods[m].best_mean_mm, m))
 
     def summary(self) -> dict[str, object]:
-        """JSON-ready summary (the ``--json`` shape of ``sweep-exponent`` plus held-out)."""
+        """JSON-ready summary (the JSON shape of ``sweep-exponent`` plus held-out)."""
         out: dict[str, object] = {"samples": self.samples}
         for name, m in self.methods.items():
             out[name] = {
@@ -289,7 +297,7 @@ def sweep_exponent(
         raise FitError(
             f"no sample to score the contact estimate on ({e.shape[0]} given, "
             f"{int((~truth_ok).sum())} without truth, {int(und['improved'].sum())} without a "
-            "negative electrode); record presses with force above --min-force"
+            f"negative electrode); record presses with force above {param('min_force_n')}"
         )
     errs = sample_errors(e[scored], truth[scored], ns, radius_mm=radius_mm)
     press_s = press[scored]
@@ -361,156 +369,3 @@ def errors_at(
     """Per-sample distance errors (mm) of the given methods at one exponent (for the plots)."""
     errs = sample_errors(electrodes_norm, truth_contact_mm, [float(exponent)], radius_mm=radius_mm)
     return {name: errs[name][0].astype(np.float64) for name in methods}
-
-
-@dataclass(frozen=True)
-class SweepRun:
-    """A sweep over one recording: the ground truth, the scored samples and the result.
-
-    Attributes:
-        truth: Ground truth of every tactile sample.
-        result: The sweep.
-        electrodes_norm: Normalized electrodes of the scored samples, m x 19.
-        contact_mm: Their true contacts, m x 3.
-        press_id: Their presses, m.
-        replay: The pipeline replay of the probed sensor the sweep was scored on.
-    """
-
-    truth: Truth
-    result: SweepResult
-    electrodes_norm: FloatArray
-    contact_mm: FloatArray
-    press_id: IntArray
-    replay: ReplayResult
-
-    @property
-    def temperature_compensated(self) -> bool:
-        """Whether the pipeline subtracted the temperature (alpha given)."""
-        return self.replay.temperature_compensated
-
-    def errors_at_best(self) -> dict[str, FloatArray]:
-        """Per-sample errors of each method at its own best exponent."""
-        return {name: errors_at(self.electrodes_norm, self.contact_mm, m.best_n,
-                                methods=(name,), radius_mm=self.result.radius_mm)[name]
-                for name, m in self.result.methods.items()}
-
-
-MIN_CONTACT_SHARE = 0.5
-"""Least share of the valid ground-truth samples in which the probed sensor must be in its
-normalization contact state (the probe touched it)."""
-
-
-def _contact_share(stream_t_ns: npt.ArrayLike, contact: npt.ArrayLike, t_ns: npt.ArrayLike) -> float:
-    """Share of the times ``t_ns`` at which a stream was in its contact state."""
-    t = np.asarray(stream_t_ns)
-    when = np.asarray(t_ns)
-    if t.size == 0 or when.size == 0:
-        return 0.0
-    inside = (when >= t[0]) & (when <= t[-1])
-    idx = np.clip(np.searchsorted(t, when[inside]), 0, t.size - 1)
-    return float(np.asarray(contact)[idx].sum()) / when.size
-
-
-def _check_pressed(recording: Recording, truth: Truth, sensor_id: str,
-                   contact: npt.NDArray[np.bool_]) -> None:
-    """FitError when ``sensor_id`` shows (almost) no contact in the presses: scoring it would
-    write a calibration from a sensor the probe never touched. Names the sensors that do."""
-    from biotac_calib.pipeline import replay
-
-    valid = np.asarray(truth.valid, dtype=bool)
-    share = float(contact[valid].mean()) if valid.any() else 0.0
-    if share >= MIN_CONTACT_SHARE:
-        return
-    t_valid = np.asarray(truth.t_ns)[valid]
-    pressed = [sid for sid, s in recording.sensors.items()
-               if sid != sensor_id and _contact_share(s.t_ns, replay(s).contact, t_valid)
-               >= MIN_CONTACT_SHARE]
-    way_out = (f"the probe pressed {', '.join(pressed)}: pass --sensor {pressed[0]}" if pressed
-               else "no sensor of the recording shows contact then; check the rig file and "
-                    "--tactile-topic")
-    raise FitError(
-        f"sensor {sensor_id} shows no contact in the presses (normalization state idle in "
-        f"{100.0 * (1.0 - share):.0f}% of the {int(valid.sum())} valid ground-truth samples); "
-        f"{way_out}"
-    )
-
-
-def sweep_recording(
-    recording: Recording,
-    rig: Rig,
-    *,
-    sensor_id: str = "ff",
-    alpha: npt.ArrayLike | None = None,
-    tags: Mapping[int, TagPoses] | None = None,
-    exponents: npt.ArrayLike | None = None,
-    min_force_n: float = 0.3,
-    max_offset_mm: float = 5.0,
-    folds: int = 5,
-    seed: int = 0,
-) -> SweepRun:
-    """Ground truth, pipeline replay and exponent sweep of one probe recording.
-
-    Args:
-        recording: The probe session.
-        rig: Its rig.
-        sensor_id: The probed BioTac.
-        alpha: Temperature coefficients of that sensor (None: no temperature stage).
-        tags: Tag poses to use instead of the recording's (e.g. from camera images).
-        exponents: Grid (default 0.1 .. 5.0 step 0.1).
-        min_force_n: Least force of a scored sample (and press threshold).
-        max_offset_mm: Tip-to-skin limit while pressing.
-        folds: Press folds of the held-out score.
-        seed: Seed of the press permutation.
-
-    Raises:
-        RigError, TopicError, RecordingError: From the ground truth.
-        FitError: No sample to score.
-    """
-    from biotac_calib.groundtruth import RigStreams, ground_truth
-    from biotac_calib.pipeline import replay
-
-    stream = recording.sensor(sensor_id)
-    if tags is None:
-        source: Recording | RigStreams = recording
-    elif recording.wrench is None or len(recording.wrench) == 0:
-        raise TopicError("no F/T wrench stream (geometry_msgs/WrenchStamped) in the recording; "
-                         "pick its topic with --wrench-topic")
-    else:
-        source = RigStreams(stream.t_ns, tags, recording.wrench, f"{stream.topic} ({sensor_id})")
-    truth = ground_truth(source, rig, sensor_id=sensor_id, min_force_n=min_force_n,
-                         max_offset_mm=max_offset_mm)
-    if truth.counts["valid"] == 0:
-        c = truth.counts
-        raise FitError(
-            f"no valid ground-truth sample for {sensor_id}: {c['samples']} samples, "
-            f"{c['aligned']} aligned, {c['in_press']} in presses, {c['below_force']} below "
-            f"{min_force_n:g} N, {c['off_surface']} with the tip > {max_offset_mm:g} mm off the "
-            "skin; check the rig file and --min-force"
-        )
-    res = replay(stream, alpha=None if alpha is None else np.asarray(alpha, dtype=np.float64))
-    _check_pressed(recording, truth, sensor_id, np.asarray(res.contact, dtype=bool))
-    sel = truth.valid
-    e = np.asarray(res.normalized_electrodes, dtype=np.float64)[sel]
-    c_mm = np.asarray(truth.contact_mm)[sel]
-    press = np.asarray(truth.press_id)[sel]
-    result = sweep_exponent(e, c_mm, press, exponents=exponents,
-                            radius_mm=rig.biotac_radius_m * 1000.0, folds=folds, seed=seed)
-    m = result.scored_mask
-    return SweepRun(truth=truth, result=result, electrodes_norm=e[m], contact_mm=c_mm[m],
-                    press_id=press[m], replay=res)
-
-
-def contact_section(result: SweepResult) -> dict[str, Any]:
-    """The ``sensors.<id>.contact`` section: the winning method, its best exponent, the radius,
-    and under ``methods`` each method's best exponent and its mean error (mm)."""
-    win = result.methods[result.winner]
-    return {
-        "method": result.winner,
-        "exponent": round(float(win.best_n), 6),
-        "radius_mm": round(float(result.radius_mm), 6),
-        "methods": {
-            name: {"exponent": round(float(m.best_n), 6),
-                   "mean_error_mm": round(float(m.best_mean_mm), 4)}
-            for name, m in sorted(result.methods.items())
-        },
-    }

@@ -25,17 +25,30 @@ e_i and of e'_i over the idle samples, the drift eq. 3.6 leaves).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.errors import FitError, UnknownSensorError
+from biotac_calib.errors import FitError, OptionError, UnknownSensorError, param
 from biotac_calib.ingest.recording import Recording, SensorStream
 from biotac_calib.pipeline.config import DEFAULT_CONFIG, PipelineConfig
 from biotac_calib.pipeline.replay import contact_intervals, replay
+from biotac_calib.runs import (
+    FIGURE_POINTS,
+    check_int_at_least,
+    check_positive,
+    load_run,
+    options_dict,
+    options_from_dict,
+    prefixed,
+    save_run,
+    sub_arrays,
+    thin,
+)
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -74,16 +87,134 @@ class SensorTemperatureFit:
 
 
 @dataclass(frozen=True)
+class TemperatureOptions:
+    """Options of ``fit_temperature_job`` (``biotac-calib fit-temperature``).
+
+    Attributes:
+        sensors: Only these sensor ids (None: every sensor of the recording).
+        min_tdc_range: Smallest idle tdc range (counts) a fit accepts.
+        guard_samples: Samples dropped around contacts (None: HISTORY * SKIP).
+    """
+
+    sensors: tuple[str, ...] | None = None
+    min_tdc_range: float = 30.0
+    guard_samples: int | None = None
+
+    def __post_init__(self) -> None:
+        check_positive(min_tdc_range=self.min_tdc_range)
+        if self.guard_samples is not None:
+            check_int_at_least("guard_samples", self.guard_samples, 0)
+        if self.sensors is not None:
+            object.__setattr__(self, "sensors", tuple(str(s) for s in self.sensors))
+            if not self.sensors:
+                raise OptionError("sensors", "must name at least one sensor id, or be None")
+
+
+@dataclass(frozen=True)
+class CompensationTrace:
+    """What fig. 3.7 / 3.9 draws for one sensor: its first input stream, thinned to
+    ``FIGURE_POINTS`` samples by a constant stride.
+
+    Attributes:
+        t_s: Time since the stream's first sample (s).
+        tdc: Raw tdc (counts).
+        electrodes: Raw electrodes (counts), n x k.
+        idle: The idle samples of the fit.
+    """
+
+    t_s: FloatArray
+    tdc: FloatArray
+    electrodes: FloatArray
+    idle: BoolArray
+
+    @classmethod
+    def of(cls, stream: SensorStream, idle: BoolArray) -> CompensationTrace:
+        sel = thin(len(stream), FIGURE_POINTS)
+        return cls(t_s=(stream.t_ns[sel] - stream.t_ns[0]) / 1e9,
+                   tdc=stream.tdc[sel].astype(np.float64),
+                   electrodes=stream.electrodes[sel].astype(np.float64),
+                   idle=np.asarray(idle, dtype=bool)[sel])
+
+
+_FIT_ARRAYS = ("alpha", "residual_counts", "r2", "drift_before_counts", "drift_after_counts")
+
+
+@dataclass(frozen=True)
 class TemperatureFit:
-    """Fits of all sensors.
+    """Fits of all sensors: the result of ``fit_temperature`` and ``fit_temperature_job``.
 
     Attributes:
         sensors: Fit by sensor id, in input order.
         time_window_ns: First and last sample time of the inputs.
+        traces: Per sensor, what the compensation figure draws (``fit_temperature_job``
+            fills it; empty from ``fit_temperature``).
+        options: The options of the job that made it.
     """
 
     sensors: dict[str, SensorTemperatureFit]
     time_window_ns: tuple[int, int]
+    traces: dict[str, CompensationTrace] = field(default_factory=dict)
+    options: TemperatureOptions = field(default_factory=TemperatureOptions)
+
+    def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        """The arrays behind the figures and tables, and the rest as plain data."""
+        arrays: dict[str, Any] = {}
+        meta: dict[str, Any] = {"time_window_ns": list(self.time_window_ns), "sensors": {}}
+        for sid, f in self.sensors.items():
+            arrays.update(prefixed({k: getattr(f, k) for k in _FIT_ARRAYS}, f"fit/{sid}"))
+            meta["sensors"][sid] = {"n_samples": f.n_samples, "n_idle": f.n_idle,
+                                    "tdc_range_counts": f.tdc_range_counts}
+        for sid, tr in self.traces.items():
+            arrays.update(prefixed({"t_s": tr.t_s, "tdc": tr.tdc, "electrodes": tr.electrodes,
+                                    "idle": tr.idle}, f"trace/{sid}"))
+        meta["order"] = list(self.sensors)
+        return arrays, meta
+
+    @classmethod
+    def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
+                    options: Mapping[str, Any]) -> TemperatureFit:
+        """The inverse of ``to_arrays`` (the fits' full-length idle masks are not kept)."""
+        sensors: dict[str, SensorTemperatureFit] = {}
+        traces: dict[str, CompensationTrace] = {}
+        for sid in meta["order"]:
+            a = sub_arrays(arrays, f"fit/{sid}")
+            m = meta["sensors"][sid]
+            sensors[sid] = SensorTemperatureFit(
+                sensor_id=sid, **{k: np.asarray(a[k], np.float64) for k in _FIT_ARRAYS},
+                n_samples=int(m["n_samples"]), n_idle=int(m["n_idle"]),
+                tdc_range_counts=float(m["tdc_range_counts"]), idle_masks=())
+            t = sub_arrays(arrays, f"trace/{sid}")
+            if t:
+                traces[sid] = CompensationTrace(t_s=t["t_s"], tdc=t["tdc"],
+                                                electrodes=t["electrodes"], idle=t["idle"])
+        window = meta["time_window_ns"]
+        return cls(sensors=sensors, time_window_ns=(int(window[0]), int(window[1])),
+                   traces=traces, options=options_from_dict(TemperatureOptions, options))
+
+    def summary_lines(self) -> list[str]:
+        """One line of fit quality per sensor (what ``fit-temperature`` prints)."""
+        lines = []
+        for sid, f in self.sensors.items():
+            r2 = f.r2[np.isfinite(f.r2)]
+            lines.append(
+                f"{sid}: alpha {f.alpha.min():.3f} .. {f.alpha.max():.3f} counts/tdc count, "
+                f"residual median {np.median(f.residual_counts):.2f} counts, R^2 min "
+                f"{(r2.min() if r2.size else float('nan')):.4f}, drift "
+                f"{np.median(f.drift_before_counts):.1f} -> {np.median(f.drift_after_counts):.2f}"
+                f" counts (median), idle {f.n_idle}/{f.n_samples} samples, tdc range "
+                f"{f.tdc_range_counts:.0f}")
+        return lines
+
+    def save(self, folder: str | Path) -> list[Path]:
+        """``results.npz`` + ``options.yaml`` into ``folder``."""
+        arrays, meta = self.to_arrays()
+        return save_run(folder, kind="temperature", arrays=arrays, meta=meta,
+                        options=options_dict(self.options))
+
+    @classmethod
+    def load(cls, folder: str | Path) -> TemperatureFit:
+        """A fit saved with ``save``."""
+        return cls.from_arrays(*load_run(folder, kind="temperature"))
 
 
 def idle_mask(
@@ -174,7 +305,7 @@ def _least_squares(
     if tdc_range < min_tdc_range:
         raise FitError(
             f"sensor {sid}: tdc changes by only {tdc_range:.0f} counts over the idle samples "
-            f"(need >= {min_tdc_range:.0f}); record a longer cold start or lower --min-tdc-range"
+            f"(need >= {min_tdc_range:.0f}); record a longer cold start or lower {param('min_tdc_range')}"
         )
     alpha = sxy / sxx
     ss_res = np.zeros(k)
@@ -222,7 +353,7 @@ def fit_temperature(
         if unknown:
             raise UnknownSensorError(
                 f"no sensor {', '.join(unknown)} in the input (sensors: "
-                f"{', '.join(groups) or 'none'}); pick one with --sensor"
+                f"{', '.join(groups) or 'none'}); pick one with {param('sensors')}"
             )
         groups = {sid: groups[sid] for sid in sensors}
     if not groups:
@@ -270,3 +401,26 @@ def temperature_section(fit: SensorTemperatureFit) -> dict[str, Any]:
         "residual_counts": fit.residual_counts,
         "r2": [None if not np.isfinite(v) else float(v) for v in fit.r2.tolist()],
     }
+
+
+def fit_temperature_job(
+    recording: Recording,
+    options: TemperatureOptions = TemperatureOptions(),
+    *,
+    progress: Callable[[str], None] | None = None,
+) -> TemperatureFit:
+    """``biotac-calib fit-temperature`` as a library call: the fits plus the figure traces.
+
+    Raises:
+        FitError, UnknownSensorError: See ``fit_temperature``.
+    """
+    for sid in options.sensors or ():
+        recording.sensor(sid)  # an unknown id is a usage error naming the ids that exist
+    if progress is not None:
+        progress("temperature fit")
+    fit = fit_temperature(recording, sensors=options.sensors, min_tdc_range=options.min_tdc_range,
+                          guard_samples=options.guard_samples)
+    traces = {sid: CompensationTrace.of(recording.sensors[sid], f.idle_masks[0])
+              for sid, f in fit.sensors.items()}
+    return TemperatureFit(sensors=fit.sensors, time_window_ns=fit.time_window_ns,
+                          traces=traces, options=options)

@@ -22,7 +22,7 @@ from matplotlib.colors import Normalize
 
 from biotac_calib.geometry import ELECTRODE_SURFACE_MM, N_ELECTRODES, SKIN_RADIUS_MM
 from biotac_calib.plots import save_png
-from biotac_calib.plots.pipeline import plot_channels
+from biotac_calib.plots.pipeline import index_spans, plot_channels
 from biotac_calib.units import tdc_celsius
 
 if TYPE_CHECKING:
@@ -31,7 +31,6 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from biotac_calib.fit.temperature import TemperatureFit
-    from biotac_calib.ingest.recording import SensorStream
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -118,15 +117,16 @@ def plot_compensation(
 
     e = np.asarray(electrodes, dtype=np.float64)
     c = np.asarray(compensated, dtype=np.float64)
-    iv = contact_intervals(~np.asarray(idle, dtype=bool)) if idle is not None else []
+    iv = (index_spans(t_s, contact_intervals(~np.asarray(idle, dtype=bool)))
+          if idle is not None else np.zeros((0, 2)))
     plot_channels(axes[0], t_s, tdc_celsius(tdc), ylabel="temperature (°C)",
-                  title="thermistor temperature (eq. 3.4)", intervals=iv, color="tab:red",
+                  title="thermistor temperature (eq. 3.4)", spans_s=iv, color="tab:red",
                   label="tdc")
     plot_channels(axes[1], t_s, e - e[:1], ylabel="e - e(0) (counts)",
-                  title="electrodes before compensation", intervals=iv)
+                  title="electrodes before compensation", spans_s=iv)
     plot_channels(axes[2], t_s, c - c[:1], ylabel="e' - e'(0) (counts)",
                   title="electrodes after compensation e' = e - tdc * alpha (eq. 3.6)",
-                  intervals=iv)
+                  spans_s=iv)
     axes[2].set_xlabel("time (s)")
 
 
@@ -145,13 +145,14 @@ def compensation_figure(
     return fig
 
 
-def plot_temperature_fit(fit: TemperatureFit, streams: Mapping[str, SensorStream],
-                         folder: str | Path) -> list[Path]:
+def plot_temperature_fit(fit: TemperatureFit, folder: str | Path) -> list[Path]:
     """Write ``alpha_layout.png`` and ``compensation_<id>.png`` for a temperature fit.
 
+    Draws from the fit alone (its traces), so a fit loaded from its run folder redraws the
+    same figures.
+
     Args:
-        fit: A ``biotac_calib.fit.temperature.TemperatureFit``.
-        streams: The fitted streams by sensor id (the first stream of each sensor is drawn).
+        fit: A ``biotac_calib.fit.temperature.TemperatureFit`` from ``fit_temperature_job``.
         folder: Output folder.
 
     Returns:
@@ -161,10 +162,11 @@ def plot_temperature_fit(fit: TemperatureFit, streams: Mapping[str, SensorStream
     written = [save_png(alpha_layout_figure({sid: f.alpha for sid, f in fit.sensors.items()}),
                         out / "alpha_layout.png")]
     for sid, f in fit.sensors.items():
-        s = streams[sid]
-        t = (s.t_ns - s.t_ns[0]) / 1e9
+        tr = fit.traces.get(sid)
+        if tr is None:
+            continue
         fig = compensation_figure(
-            t, s.tdc, s.electrodes, f.alpha, idle=f.idle_masks[0],
+            tr.t_s, tr.tdc, tr.electrodes, f.alpha, idle=tr.idle,
             title=f"{sid}: warm-up {f.tdc_range_counts:.0f} tdc counts, residual "
                   f"{np.median(f.residual_counts):.2f} counts (median), drift left "
                   f"{np.median(f.drift_after_counts):.1f} counts",

@@ -1,0 +1,110 @@
+"""A probe job's side inputs: the rig file (beside the recording by default), the temperature
+alpha of a calibration file (checked against the sensor), and tag poses from camera images.
+
+Resolving them is the same for ``sweep-exponent`` and the jobs that follow it, so it lives
+here once; every file read is named in ``files`` for the provenance.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
+
+from biotac_calib.errors import UsageError, param
+from biotac_calib.sidecars import sidecar_paths
+
+if TYPE_CHECKING:
+    from biotac_calib.calibration import Calibration
+    from biotac_calib.groundtruth import Rig
+    from biotac_calib.ingest.recording import Recording, TagPoses
+    from biotac_calib.ingest.tags import CameraTagOptions
+
+
+def resolve_rig(rig: Path | None, recording: Path) -> tuple[Path, list[str]]:
+    """The rig file: ``rig``, or ``<stem>.rig.yaml`` beside the recording; and a note when the
+    one beside was taken.
+
+    Raises:
+        UsageError: No rig given and none beside the recording.
+    """
+    if rig is not None:
+        return rig, []
+    beside = sidecar_paths(recording)[0]
+    if beside.is_file():
+        return beside, [f"using the rig file beside the recording: {beside}"]
+    raise UsageError(f"no rig file: pass {param('rig')} RIG.yaml (none at {beside})")
+
+
+@dataclass(frozen=True)
+class ProbeInputs:
+    """What a probe job needs besides the recording.
+
+    Attributes:
+        rig: The rig.
+        alpha: Temperature coefficients of the probed sensor (None: no temperature stage).
+        base: The calibration file given (its sections are kept in the output), or None.
+        tags: Tag poses detected in camera images (None: the recording's detections).
+        files: Every file read: recordings, rig, calibration.
+        time_window_ns: First and last sample of the probed sensor.
+        notes: Things worth telling the user.
+    """
+
+    rig: Rig
+    alpha: npt.NDArray[np.float64] | None
+    base: Calibration | None
+    tags: dict[int, TagPoses] | None
+    files: list[Path]
+    time_window_ns: tuple[int, int]
+    notes: list[str] = field(default_factory=list)
+
+
+def probe_inputs(
+    recording: Recording,
+    *,
+    sensor: str,
+    rig: Rig,
+    rig_path: Path,
+    calibration: Path | None = None,
+    camera: CameraTagOptions | None = None,
+    time_source: str = "header",
+    msg_dirs: tuple[Path, ...] = (),
+) -> ProbeInputs:
+    """Load the calibration's alpha for ``sensor`` and detect camera tags if asked.
+
+    Raises:
+        UnknownSensorError: ``sensor`` is not in the recording.
+        CalibrationFileError: A bad calibration file, or alphas for another electrode count.
+        TopicError: Camera topics missing.
+    """
+    stream = recording.sensor(sensor)
+    notes: list[str] = []
+    base = alpha = None
+    files = [s.path for s in recording.sources] + [rig_path]
+    if calibration is not None:
+        from biotac_calib.calibration import alpha_for_stream, alphas_for_sensors, load_calibration
+
+        base = load_calibration(calibration)
+        alphas_for_sensors(base, [sensor], source=str(calibration))  # refuses foreign files
+        alpha = alpha_for_stream(base, sensor, stream.n_electrodes, source=str(calibration))
+        files.append(calibration)
+    if alpha is None:
+        notes.append(f"no temperature alpha for {sensor}: the pipeline skipped the temperature "
+                     f"stage (run fit-temperature and pass {param('calibration')})")
+    tags = None
+    if camera is not None:
+        from biotac_calib.ingest.tags import tag_poses_from_camera
+
+        assert camera.tag_size_m is not None
+        tags = tag_poses_from_camera(
+            [s.path for s in recording.sources], camera_info_topic=camera.camera_info_topic,
+            image_topic=camera.image_topic, tag_size_m=camera.tag_size_m, family=camera.family,
+            time_source=time_source, msg_dirs=msg_dirs)
+        notes.append("tags detected in the camera images: " + (", ".join(
+            f"id {k} ({len(v)} poses)" for k, v in tags.items()) or "none"))
+    window = (int(stream.t_ns[0]), int(stream.t_ns[-1]))
+    return ProbeInputs(rig=rig, alpha=alpha, base=base, tags=tags, files=files,
+                       time_window_ns=window, notes=notes)

@@ -1,0 +1,296 @@
+"""``biotac-calib replay`` as a library job: options, the run, and what its figures draw.
+
+``replay_job(recording, options, alphas=...)`` replays every chosen sensor (``replay_all``)
+and keeps, besides the full stage arrays, a ``ReplayTrace`` per sensor: the series fig. 3.2/3.3
+draws, thinned to ``FIGURE_POINTS``, with the contact intervals and offset resets at full
+resolution. A ``ReplayRun`` saves the traces and the summary (not the stage arrays: those are
+the exported table), so the figures redraw from the run folder alone.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from biotac_calib.errors import OptionError, UsageError, param
+from biotac_calib.ingest.recording import Recording
+from biotac_calib.pipeline.config import PipelineConfig
+from biotac_calib.pipeline.replay import ReplayResult, contact_intervals, replay_all
+from biotac_calib.runs import (
+    FIGURE_POINTS,
+    check_positive,
+    load_run,
+    options_dict,
+    options_from_dict,
+    prefixed,
+    save_run,
+    sub_arrays,
+    thin,
+)
+
+if TYPE_CHECKING:
+    from biotac_calib.calibration import Calibration
+
+FloatArray = npt.NDArray[np.float64]
+
+STAGES = ("raw", "temperature", "filtered", "normalized", "calibrated")
+"""Stages ``replay`` can export, in pipeline order."""
+
+
+@dataclass(frozen=True)
+class ReplayOptions:
+    """Options of ``replay_job`` (``biotac-calib replay``); the pipeline settings of 3.2.
+
+    Attributes:
+        sensors: Only these sensor ids (None: every plugged-in sensor).
+        stages: Stages of the exported table.
+        ema_alpha, skip, history, pdc_threshold, electrode_threshold: ``PipelineConfig``.
+        reset_at_s: Manual offset resets, seconds from the recording start.
+    """
+
+    sensors: tuple[str, ...] | None = None
+    stages: tuple[str, ...] = STAGES
+    ema_alpha: float = 0.5
+    skip: int = 25
+    history: int = 5
+    pdc_threshold: float = 5.0
+    electrode_threshold: float = 15.0
+    reset_at_s: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        check_positive(ema_alpha=self.ema_alpha, pdc_threshold=self.pdc_threshold,
+                       electrode_threshold=self.electrode_threshold)
+        stages = tuple(dict.fromkeys(self.stages))
+        bad = [s for s in stages if s not in STAGES]
+        if bad or not stages:
+            raise UsageError(f"unknown {param('stages')} {', '.join(bad) or '(none)'}; choose "
+                             f"from {', '.join(STAGES)}")
+        object.__setattr__(self, "stages", stages)
+        bad_times = [s for s in self.reset_at_s if not math.isfinite(s)]
+        if bad_times:
+            raise OptionError("reset_at_s", f"{bad_times[0]:g}: give a time in seconds from "
+                                            "the recording start")
+        object.__setattr__(self, "reset_at_s", tuple(float(s) for s in self.reset_at_s))
+        if self.sensors is not None:
+            object.__setattr__(self, "sensors", tuple(str(s) for s in self.sensors))
+        self.config(0)  # the pipeline's own checks (EMA alpha in (0, 1], integer skip/history)
+
+    def config(self, t0_ns: int) -> PipelineConfig:
+        """The pipeline settings, manual resets on the clock of a recording starting at
+        ``t0_ns``."""
+        return PipelineConfig(
+            ema_alpha=self.ema_alpha, skip=self.skip, history=self.history,
+            pdc_threshold=self.pdc_threshold, electrode_threshold=self.electrode_threshold,
+            manual_resets_ns=tuple(t0_ns + round(s * 1e9) for s in self.reset_at_s))
+
+
+@dataclass(frozen=True)
+class ReplayTrace:
+    """What fig. 3.2/3.3 draws for one sensor.
+
+    Attributes:
+        sensor_id: The sensor.
+        t_s: Times (s from the run's time origin), thinned.
+        raw_electrodes, normalized_electrodes: n x k, thinned.
+        raw_pdc, filtered_pdc, normalized_pdc: n, thinned.
+        contacts_s: Contact intervals (first, last sample time in s), full resolution, c x 2.
+        reset_t_s: Offset resets (s), full resolution.
+        reset_pdc: Normalized pdc at those resets.
+        idle_pdc_median: Median normalized pdc over the idle samples, full resolution (NaN
+            without idle samples).
+        temperature_compensated: Whether the temperature stage ran.
+    """
+
+    sensor_id: str
+    t_s: FloatArray
+    raw_electrodes: FloatArray
+    normalized_electrodes: FloatArray
+    raw_pdc: FloatArray
+    filtered_pdc: FloatArray
+    normalized_pdc: FloatArray
+    contacts_s: FloatArray
+    reset_t_s: FloatArray
+    reset_pdc: FloatArray
+    idle_pdc_median: float
+    temperature_compensated: bool
+
+    _ARRAYS = ("t_s", "raw_electrodes", "normalized_electrodes", "raw_pdc", "filtered_pdc",
+               "normalized_pdc", "contacts_s", "reset_t_s", "reset_pdc")
+
+    @classmethod
+    def of(cls, result: ReplayResult, *, t0_ns: int) -> ReplayTrace:
+        t = (result.t_ns - t0_ns) / 1e9
+        sel = thin(len(result), FIGURE_POINTS)
+        iv = contact_intervals(result)
+        resets = result.offset_reset_indices
+        idle = np.asarray(result.normalized_pdc)[~np.asarray(result.contact)]
+        return cls(
+            sensor_id=result.sensor_id, t_s=t[sel],
+            raw_electrodes=np.asarray(result.raw_electrodes[sel], np.float64),
+            normalized_electrodes=np.asarray(result.normalized_electrodes[sel], np.float64),
+            raw_pdc=np.asarray(result.raw_pdc[sel], np.float64),
+            filtered_pdc=np.asarray(result.filtered_pdc[sel], np.float64),
+            normalized_pdc=np.asarray(result.normalized_pdc[sel], np.float64),
+            contacts_s=np.array([[t[a], t[b - 1]] for a, b in iv], np.float64).reshape(-1, 2),
+            reset_t_s=np.asarray(t[resets], np.float64),
+            reset_pdc=np.asarray(result.normalized_pdc[resets], np.float64),
+            idle_pdc_median=float(np.median(idle)) if idle.size else float("nan"),
+            temperature_compensated=bool(result.temperature_compensated),
+        )
+
+    def to_arrays(self) -> dict[str, Any]:
+        out: dict[str, Any] = {k: getattr(self, k) for k in self._ARRAYS}
+        out["temperature_compensated"] = np.array(self.temperature_compensated)
+        out["idle_pdc_median"] = np.array(self.idle_pdc_median)
+        return out
+
+    @classmethod
+    def from_arrays(cls, sensor_id: str, arrays: Mapping[str, np.ndarray]) -> ReplayTrace:
+        return cls(sensor_id=sensor_id, **{k: np.asarray(arrays[k]) for k in cls._ARRAYS},
+                   idle_pdc_median=float(arrays["idle_pdc_median"]),
+                   temperature_compensated=bool(arrays["temperature_compensated"]))
+
+
+def replay_summary(result: ReplayResult, *, t0_ns: int) -> dict[str, Any]:
+    """Contacts (s), offset resets and the idle normalized pdc median of one sensor."""
+    t = (result.t_ns - t0_ns) / 1e9
+    idle = result.normalized_pdc[~result.contact]
+    return {
+        "contacts_s": [[round(float(t[a]), 6), round(float(t[b - 1]), 6)]
+                       for a, b in contact_intervals(result)],
+        "offset_resets": int(result.offset_reset_indices.size),
+        "idle_pdc_median": round(float(np.median(idle)), 6) if idle.size else None,
+    }
+
+
+@dataclass(frozen=True)
+class ReplayRun:
+    """The result of ``replay_job``.
+
+    Attributes:
+        t0_ns: Time origin of every time in seconds (the recording start).
+        traces: Per sensor, what its figure draws.
+        summary: Per sensor, ``replay_summary``.
+        options: The job's options.
+        results: The full replays (in memory only; empty after ``load``).
+    """
+
+    t0_ns: int
+    traces: dict[str, ReplayTrace]
+    summary: dict[str, dict[str, Any]]
+    options: ReplayOptions = field(default_factory=ReplayOptions)
+    results: dict[str, ReplayResult] = field(default_factory=dict, repr=False)
+
+    def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        arrays: dict[str, Any] = {}
+        for sid, tr in self.traces.items():
+            arrays.update(prefixed(tr.to_arrays(), f"trace/{sid}"))
+        return arrays, {"t0_ns": self.t0_ns, "order": list(self.traces), "summary": self.summary}
+
+    @classmethod
+    def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
+                    options: Mapping[str, Any]) -> ReplayRun:
+        traces = {sid: ReplayTrace.from_arrays(sid, sub_arrays(arrays, f"trace/{sid}"))
+                  for sid in meta["order"]}
+        return cls(t0_ns=int(meta["t0_ns"]), traces=traces, summary=dict(meta["summary"]),
+                   options=options_from_dict(ReplayOptions, options))
+
+    def save(self, folder: str | Path) -> list[Path]:
+        """``results.npz`` + ``options.yaml`` into ``folder``."""
+        arrays, meta = self.to_arrays()
+        return save_run(folder, kind="replay", arrays=arrays, meta=meta,
+                        options=options_dict(self.options))
+
+    @classmethod
+    def load(cls, folder: str | Path) -> ReplayRun:
+        """A run saved with ``save``."""
+        return cls.from_arrays(*load_run(folder, kind="replay"))
+
+
+def recording_duration_s(recording: Recording) -> float:
+    """Seconds from the recording's start to its last sample of any stream."""
+    t0 = int(recording.start_ns)
+    lasts = [int(s.t_ns[-1]) for s in recording.sensors.values() if len(s)]
+    if recording.wrench is not None and len(recording.wrench):
+        lasts.append(int(recording.wrench.t_ns[-1]))
+    lasts += [int(t.t_ns[-1]) for t in recording.tags.values() if len(t)]
+    return (max(lasts, default=t0) - t0) / 1e9
+
+
+def replay_job(
+    recording: Recording,
+    options: ReplayOptions = ReplayOptions(),
+    *,
+    alphas: Mapping[str, FloatArray | None] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> ReplayRun:
+    """Replay the pipeline of fig. 3.6 over the chosen sensors of a recording.
+
+    Args:
+        recording: The recording.
+        options: Sensors, stages and pipeline settings.
+        alphas: Temperature coefficients by sensor id (missing or None: no compensation).
+        progress: Called with the name of each step as it starts.
+
+    Raises:
+        UnknownSensorError: A sensor id the recording does not have.
+        OptionError: A reset time outside the recording.
+        UsageError: No plugged-in sensor.
+    """
+    ids = list(options.sensors) if options.sensors else list(recording.sensors)
+    streams = {sid: recording.sensor(sid) for sid in ids}
+    if not streams:
+        raise UsageError("the recording has no plugged-in BioTac sensor to replay")
+    t0 = int(recording.start_ns)
+    if options.reset_at_s:
+        duration_s = recording_duration_s(recording)
+        outside = [s for s in options.reset_at_s if not 0.0 <= s <= duration_s]
+        if outside:
+            raise OptionError("reset_at_s", f"{outside[0]:g}: outside the recording (0 .. "
+                                            f"{duration_s:.3f} s from its start); give a time "
+                                            "in that span")
+    if progress is not None:
+        progress("replay")
+    results = replay_all(streams, alphas=alphas or {}, config=options.config(t0))
+    return ReplayRun(
+        t0_ns=t0,
+        traces={sid: ReplayTrace.of(r, t0_ns=t0) for sid, r in results.items()},
+        summary={sid: replay_summary(r, t0_ns=t0) for sid, r in results.items()},
+        options=options, results=results,
+    )
+
+
+def checked_alphas(
+    recording: Recording,
+    options: ReplayOptions,
+    calibration: Calibration | None,
+    *,
+    source: str = "the calibration file",
+) -> tuple[dict[str, FloatArray | None], list[str]]:
+    """The temperature alphas of the sensors to replay, checked against the recording, and
+    notes on the sensors that have none.
+
+    Raises:
+        CalibrationFileError: A file for other sensors, or alphas for another electrode count.
+        UnknownSensorError: A sensor id the recording does not have.
+    """
+    from biotac_calib.calibration import alpha_for_stream, alphas_for_sensors
+
+    ids = list(options.sensors) if options.sensors else list(recording.sensors)
+    streams = {sid: recording.sensor(sid) for sid in ids}
+    if calibration is None:
+        return {}, ["no calibration: the temperature stage passes the data through (run "
+                    "fit-temperature for the alphas)"]
+    alphas_for_sensors(calibration, ids, source=source)  # refuses a file for other sensors
+    alphas = {sid: alpha_for_stream(calibration, sid, s.n_electrodes, source=source)
+              for sid, s in streams.items()}
+    missing = [sid for sid, a in alphas.items() if a is None]
+    notes = ([f"no temperature alpha for {', '.join(missing)} in {source}: their temperature "
+              "stage passes the data through"] if missing else [])
+    return alphas, notes
