@@ -263,6 +263,25 @@ def make_provenance(
     return prov
 
 
+def check_calibration_target(path: Path, *, folder: Path | None = None,
+                             names: tuple[str, str] = ("calibration", "output")) -> None:
+    """Before the slow part of a command: ``folder`` (if given) can be created, ``path`` can
+    be written, and a file already there is a calibration (the output merges into it).
+
+    Args:
+        path: The calibration file to write.
+        folder: The command's output folder.
+        names: How messages name ``path`` and ``folder``.
+    """
+    from biotac_calib.files import check_file_target, check_folder_target
+
+    if folder is not None:
+        check_folder_target(folder, option=names[1])
+    check_file_target(path, option=names[0], example="calibration.yaml")
+    if path.exists():
+        load_calibration(path)
+
+
 def alpha_for(cal: Calibration, sensor_id: str) -> npt.NDArray[np.float64] | None:
     """The temperature coefficients of ``sensor_id`` (float64 vector) or None."""
     section = cal.section(sensor_id, "temperature")

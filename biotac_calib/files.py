@@ -145,6 +145,12 @@ class StagedOutputs:
         """``folder(target)``, or None when there is no target."""
         return None if target is None else self.folder(target, option=option)
 
+    def commit_all(self, paths: Sequence[Path]) -> list[Path]:
+        """``commit``, and the final places of ``paths``."""
+        finals = self.finals(paths)
+        self.commit()
+        return finals
+
     def finals(self, paths: Sequence[Path]) -> list[Path]:
         """``final`` of each path."""
         return [self.final(p) for p in paths]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -39,6 +39,18 @@ def resolve_rig(rig: Path | None, recording: Path) -> tuple[Path, list[str]]:
     raise UsageError(f"no rig file: pass {param('rig')} RIG.yaml (none at {beside})")
 
 
+def rig_for(rig: Path | None, recording: Path) -> tuple[Rig, Path, list[str]]:
+    """``resolve_rig`` and ``load_rig``: the rig, its file and the notes.
+
+    Raises:
+        UsageError: No rig file; RigError: a bad one.
+    """
+    from biotac_calib.groundtruth import load_rig
+
+    path, notes = resolve_rig(rig, recording)
+    return load_rig(path), path, notes
+
+
 @dataclass(frozen=True)
 class ProbeInputs:
     """What a probe job needs besides the recording.
@@ -60,6 +72,15 @@ class ProbeInputs:
     files: list[Path]
     time_window_ns: tuple[int, int]
     notes: list[str] = field(default_factory=list)
+
+    def provenance(self, command_line: list[str], options: Any) -> dict[str, Any]:
+        """The calibration's provenance: the command, every file read, the sensor's time
+        window and the job's resolved options."""
+        from biotac_calib.calibration import make_provenance
+        from biotac_calib.runs import options_dict
+
+        return make_provenance(command_line=command_line, inputs=self.files,
+                               time_window_ns=self.time_window_ns, options=options_dict(options))
 
 
 def probe_inputs(

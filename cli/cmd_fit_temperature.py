@@ -40,30 +40,41 @@ def _json(fit: TemperatureFit) -> dict[str, Any]:
         for sid, f in fit.sensors.items()}}
 
 
+OutputOpt = Annotated[Path, typer.Option(
+        "-o", "--output", help="Calibration file to write or update (other sections are kept).",
+        metavar="FILE", rich_help_panel=OUTPUT)]
+
+PlotOpt = Annotated[Path | None, typer.Option(
+        "--plot", help="Folder for alpha_layout.png (fig. 3.8), compensation_<id>.png (fig. "
+                       "3.7/3.9) and the run's results.npz + options.yaml.", metavar="DIR",
+        rich_help_panel=OUTPUT)]
+
+ExportLabOpt = Annotated[Path | None, typer.Option(
+        "--export-lab", help="Also write the lab runtime's temperature_calibration.yaml "
+                             "(5 x 19, ff mf rf lf th) into this folder.", metavar="DIR",
+        rich_help_panel=OUTPUT)]
+
+SensorOpt = Annotated[list[str] | None, typer.Option(
+        "--sensor", help="Only these sensor ids (default all).", metavar="ID",
+        rich_help_panel=METHOD)]
+
+MinTdcRangeOpt = Annotated[float, typer.Option(
+        "--min-tdc-range", help="Refuse when idle tdc changes less than this (counts).",
+        metavar="FLOAT", rich_help_panel=METHOD)]
+
+
 @app.command("fit-temperature", short_help="Fit the temperature coefficients alpha (eq. 3.6) on "
              "an idle cold start.", epilog=examples(
                  "biotac-calib fit-temperature coldstart.bag -o calibration.yaml --plot plots/",
                  "biotac-calib fit-temperature hand/ --sensor ff --export-lab lab/"))
 def fit_temperature_cmd(
     recordings: RecordingArg = None,
-    output: Annotated[Path, typer.Option(
-        "-o", "--output", help="Calibration file to write or update (other sections are kept).",
-        metavar="FILE", rich_help_panel=OUTPUT)] = Path("calibration.yaml"),
-    plot: Annotated[Path | None, typer.Option(
-        "--plot", help="Folder for alpha_layout.png (fig. 3.8), compensation_<id>.png (fig. "
-                       "3.7/3.9) and the run's results.npz + options.yaml.", metavar="DIR",
-        rich_help_panel=OUTPUT)] = None,
+    output: OutputOpt = Path("calibration.yaml"),
+    plot: PlotOpt = None,
     json_out: JsonOpt = False,
-    export_lab: Annotated[Path | None, typer.Option(
-        "--export-lab", help="Also write the lab runtime's temperature_calibration.yaml "
-                             "(5 x 19, ff mf rf lf th) into this folder.", metavar="DIR",
-        rich_help_panel=OUTPUT)] = None,
-    sensor: Annotated[list[str] | None, typer.Option(
-        "--sensor", help="Only these sensor ids (default all).", metavar="ID",
-        rich_help_panel=METHOD)] = None,
-    min_tdc_range: Annotated[float, typer.Option(
-        "--min-tdc-range", help="Refuse when idle tdc changes less than this (counts).",
-        metavar="FLOAT", rich_help_panel=METHOD)] = 30.0,
+    export_lab: ExportLabOpt = None,
+    sensor: SensorOpt = None,
+    min_tdc_range: MinTdcRangeOpt = 30.0,
     msg_dir: MsgDirOpt = None,
     time_source: TimeSourceOpt = "header",
     tactile_topic: TactileTopicOpt = None,
@@ -96,8 +107,7 @@ def fit_temperature_cmd(
                                          copy_existing=True),
             base=base, provenance=prov, lab=staged.folder_or_none(export_lab, option="--export-lab"),
             plots=staged.folder_or_none(plot, option="--plot"))
-        files = staged.finals(written.files)
-        staged.commit()
+        files = staged.commit_all(written.files)
     print_notes(written.notes)
     if json_out:
         print(json.dumps(_json(fit), indent=2, sort_keys=True))

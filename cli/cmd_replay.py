@@ -27,45 +27,68 @@ from biotac_calib_cli._app import (
 STAGES_HELP = "raw, temperature, filtered, normalized, calibrated"
 
 
+CalibrationOpt = Annotated[Path | None, typer.Option(
+        "--calibration", help="Calibration file with temperature alphas (without: the "
+                              "temperature stage passes the data through).", metavar="FILE",
+        rich_help_panel=INPUT)]
+
+OutputOpt = Annotated[Path, typer.Option(
+        "-o", "--output", help="Output table, .parquet or .csv.", metavar="FILE",
+        rich_help_panel=OUTPUT)]
+
+StageOpt = Annotated[list[str] | None, typer.Option(
+        "--stage", help=f"Stage(s) to write: {STAGES_HELP} (default all).", metavar="STAGE",
+        rich_help_panel=OUTPUT)]
+
+PlotOpt = Annotated[Path | None, typer.Option(
+        "--plot", help="Folder for replay_<sensor>.png (raw vs. filtered and normalized, "
+                       "contacts shaded) and the run's results.npz + options.yaml.",
+        metavar="DIR", rich_help_panel=OUTPUT)]
+
+SensorOpt = Annotated[list[str] | None, typer.Option(
+        "--sensor", help="Only these sensor ids (default all).", metavar="ID",
+        rich_help_panel=INPUT)]
+
+EmaAlphaOpt = Annotated[float, typer.Option("--ema-alpha", help="EMA weight (eq. 3.7).",
+                                             metavar="FLOAT", rich_help_panel=METHOD)]
+
+SkipOpt = Annotated[int, typer.Option("--skip", help="Samples between history pushes.",
+                                      metavar="INT", rich_help_panel=METHOD)]
+
+HistoryOpt = Annotated[int, typer.Option("--history", help="pdc values in the history.",
+                                         metavar="INT", rich_help_panel=METHOD)]
+
+PdcThresholdOpt = Annotated[float, typer.Option(
+        "--pdc-threshold", help="History mean must be below this (counts).", metavar="FLOAT",
+        rich_help_panel=METHOD)]
+
+ElectrodeThresholdOpt = Annotated[float, typer.Option(
+        "--electrode-threshold", help="Tared electrode range must be below this (counts).",
+        metavar="FLOAT", rich_help_panel=METHOD)]
+
+ResetAtOpt = Annotated[list[float] | None, typer.Option(
+        "--reset-at", help="Manual offset reset at this time (s from the recording start); "
+                           "repeatable.", metavar="SECONDS", rich_help_panel=METHOD)]
+
+
 @app.command("replay", short_help="Replay the preprocessing pipeline (temperature, EMA, "
              "normalization, calibration stage) offline.", epilog=examples(
                  "biotac-calib replay session.bag --calibration calibration.yaml -o replay.parquet",
                  "biotac-calib replay session.bag --stage normalized --plot plots/ --json"))
 def replay_cmd(
     recordings: RecordingArg = None,
-    calibration: Annotated[Path | None, typer.Option(
-        "--calibration", help="Calibration file with temperature alphas (without: the "
-                              "temperature stage passes the data through).", metavar="FILE",
-        rich_help_panel=INPUT)] = None,
-    output: Annotated[Path, typer.Option(
-        "-o", "--output", help="Output table, .parquet or .csv.", metavar="FILE",
-        rich_help_panel=OUTPUT)] = Path("reports/replay.parquet"),
-    stage: Annotated[list[str] | None, typer.Option(
-        "--stage", help=f"Stage(s) to write: {STAGES_HELP} (default all).", metavar="STAGE",
-        rich_help_panel=OUTPUT)] = None,
-    plot: Annotated[Path | None, typer.Option(
-        "--plot", help="Folder for replay_<sensor>.png (raw vs. filtered and normalized, "
-                       "contacts shaded) and the run's results.npz + options.yaml.",
-        metavar="DIR", rich_help_panel=OUTPUT)] = None,
+    calibration: CalibrationOpt = None,
+    output: OutputOpt = Path("reports/replay.parquet"),
+    stage: StageOpt = None,
+    plot: PlotOpt = None,
     json_out: JsonOpt = False,
-    sensor: Annotated[list[str] | None, typer.Option(
-        "--sensor", help="Only these sensor ids (default all).", metavar="ID",
-        rich_help_panel=INPUT)] = None,
-    ema_alpha: Annotated[float, typer.Option("--ema-alpha", help="EMA weight (eq. 3.7).",
-                                             metavar="FLOAT", rich_help_panel=METHOD)] = 0.5,
-    skip: Annotated[int, typer.Option("--skip", help="Samples between history pushes.",
-                                      metavar="INT", rich_help_panel=METHOD)] = 25,
-    history: Annotated[int, typer.Option("--history", help="pdc values in the history.",
-                                         metavar="INT", rich_help_panel=METHOD)] = 5,
-    pdc_threshold: Annotated[float, typer.Option(
-        "--pdc-threshold", help="History mean must be below this (counts).", metavar="FLOAT",
-        rich_help_panel=METHOD)] = 5.0,
-    electrode_threshold: Annotated[float, typer.Option(
-        "--electrode-threshold", help="Tared electrode range must be below this (counts).",
-        metavar="FLOAT", rich_help_panel=METHOD)] = 15.0,
-    reset_at: Annotated[list[float] | None, typer.Option(
-        "--reset-at", help="Manual offset reset at this time (s from the recording start); "
-                           "repeatable.", metavar="SECONDS", rich_help_panel=METHOD)] = None,
+    sensor: SensorOpt = None,
+    ema_alpha: EmaAlphaOpt = 0.5,
+    skip: SkipOpt = 25,
+    history: HistoryOpt = 5,
+    pdc_threshold: PdcThresholdOpt = 5.0,
+    electrode_threshold: ElectrodeThresholdOpt = 15.0,
+    reset_at: ResetAtOpt = None,
     msg_dir: MsgDirOpt = None,
     time_source: TimeSourceOpt = "header",
     tactile_topic: TactileTopicOpt = None,
@@ -99,8 +122,7 @@ def replay_cmd(
         written = write_replay_outputs(
             run, table=staged.file(output, option="-o", example="replay.parquet"),
             plots=staged.folder_or_none(plot, option="--plot"))
-        files = staged.finals(written.files)
-        staged.commit()
+        files = staged.commit_all(written.files)
     if json_out:
         print(json.dumps({"sensors": run.summary}, indent=2, sort_keys=True))
         info(f"wrote: {', '.join(map(str, files))}")

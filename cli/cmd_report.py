@@ -27,6 +27,34 @@ from biotac_calib_cli._app import (
     recording_paths,
 )
 
+ColdstartOpt = Annotated[list[Path] | None, typer.Option(
+        "--coldstart", help="Idle warm-up recording(s) for the temperature fit "
+                            "(default: the built-in sample).", metavar="RECORDING",
+        rich_help_panel=INPUT)]
+
+ProbeOpt = Annotated[Path | None, typer.Option(
+        "--probe", help="Probe session with F/T and tags (default: the built-in sample).",
+        metavar="RECORDING", rich_help_panel=INPUT)]
+
+RigOpt = Annotated[Path | None, typer.Option(
+        "--rig", help="Rig file of the probe session (default: <stem>.rig.yaml beside it).",
+        metavar="FILE", rich_help_panel=INPUT)]
+
+SensorOpt = Annotated[str, typer.Option("--sensor", help="The probed sensor.", metavar="ID",
+                                        rich_help_panel=METHOD)]
+
+OutputOpt = Annotated[Path, typer.Option(
+        "-o", "--output", help="Report folder (files of the same names are replaced).",
+        metavar="DIR", rich_help_panel=OUTPUT)]
+
+MinTdcRangeOpt = Annotated[float, typer.Option(
+        "--min-tdc-range", help="Refuse a cold start whose idle tdc changes less (counts).",
+        metavar="FLOAT", rich_help_panel=METHOD)]
+
+MinForceOpt = Annotated[float, typer.Option(
+        "--min-force", help="Least force of a scored contact sample (N).", metavar="FLOAT",
+        rich_help_panel=METHOD)]
+
 
 @app.command("report", short_help="The whole calibration in one run: fits, calibration file, "
              "plots and report.html.", epilog=examples(
@@ -34,27 +62,13 @@ from biotac_calib_cli._app import (
                  "biotac-calib report --coldstart cold.bag --probe probe.bag --rig probe.rig.yaml "
                  "-o reports/hand1"))
 def report_cmd(
-    coldstart: Annotated[list[Path] | None, typer.Option(
-        "--coldstart", help="Idle warm-up recording(s) for the temperature fit "
-                            "(default: the built-in sample).", metavar="RECORDING",
-        rich_help_panel=INPUT)] = None,
-    probe: Annotated[Path | None, typer.Option(
-        "--probe", help="Probe session with F/T and tags (default: the built-in sample).",
-        metavar="RECORDING", rich_help_panel=INPUT)] = None,
-    rig: Annotated[Path | None, typer.Option(
-        "--rig", help="Rig file of the probe session (default: <stem>.rig.yaml beside it).",
-        metavar="FILE", rich_help_panel=INPUT)] = None,
-    sensor: Annotated[str, typer.Option("--sensor", help="The probed sensor.", metavar="ID",
-                                        rich_help_panel=METHOD)] = "ff",
-    output: Annotated[Path, typer.Option(
-        "-o", "--output", help="Report folder (files of the same names are replaced).",
-        metavar="DIR", rich_help_panel=OUTPUT)] = Path("reports/report"),
-    min_tdc_range: Annotated[float, typer.Option(
-        "--min-tdc-range", help="Refuse a cold start whose idle tdc changes less (counts).",
-        metavar="FLOAT", rich_help_panel=METHOD)] = 30.0,
-    min_force: Annotated[float, typer.Option(
-        "--min-force", help="Least force of a scored contact sample (N).", metavar="FLOAT",
-        rich_help_panel=METHOD)] = 0.3,
+    coldstart: ColdstartOpt = None,
+    probe: ProbeOpt = None,
+    rig: RigOpt = None,
+    sensor: SensorOpt = "ff",
+    output: OutputOpt = Path("reports/report"),
+    min_tdc_range: MinTdcRangeOpt = 30.0,
+    min_force: MinForceOpt = 0.3,
     msg_dir: MsgDirOpt = None,
     time_source: TimeSourceOpt = "header",
     tactile_topic: TactileTopicOpt = None,

@@ -220,6 +220,12 @@ class SweepRun:
                          f"median {m.best_median_mm:.2f} mm, p95 {m.best_p95_mm:.2f} mm{held}")
         return lines
 
+    def calibration_line(self, path: Path) -> str:
+        """Where the calibration went and what it holds now."""
+        win = self.result.winner
+        return (f"calibration: {path} (contact: {win}, n = "
+                f"{self.result.methods[win].best_n:g})")
+
     def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
         arrays, meta = _result_to_arrays(self.result)
         arrays = prefixed(arrays, "result")

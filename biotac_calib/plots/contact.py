@@ -23,7 +23,8 @@ from biotac_calib.geometry import ELECTRODE_SURFACE_MM, SKIN_RADIUS_MM
 from biotac_calib.plots import save_png
 
 if TYPE_CHECKING:
-    from biotac_calib.fit.exponent import SweepResult, SweepRun
+    from biotac_calib.fit.exponent import SweepResult
+    from biotac_calib.fit.sweep import SweepRun
 
 COLORS = {"original": "tab:red", "improved": "tab:blue"}
 LABELS = {"original": "original (eq. 3.8)", "improved": "improved (eq. 3.11)"}

@@ -1,0 +1,38 @@
+"""Every command's library job in one place, for notebooks and the command line.
+
+Each command is ``options -> job -> result -> writer``::
+
+    from biotac_calib import jobs
+    from biotac_calib.ingest import read_recording
+
+    rec = read_recording(["probe.bag"])
+    run = jobs.sweep_job(rec, rig, jobs.SweepOptions(sensor="ff", n_step=0.05))
+    jobs.write_sweep_outputs(run, Path("out"))      # sweep.csv, presses.csv, results.npz ...
+    again = jobs.SweepRun.load(Path("out"))         # redraws without the recording
+"""
+
+from __future__ import annotations
+
+from biotac_calib.calibration import check_calibration_target
+from biotac_calib.files import StagedOutputs, check_targets
+from biotac_calib.fit.sweep import SweepOptions, SweepRun, sweep_job
+from biotac_calib.fit.temperature import TemperatureFit, TemperatureOptions, fit_temperature_job
+from biotac_calib.ingest.tags import CameraTagOptions
+from biotac_calib.inputs import ProbeInputs, probe_inputs, resolve_rig, rig_for
+from biotac_calib.outputs import (
+    Written,
+    write_replay_outputs,
+    write_sweep_outputs,
+    write_temperature_outputs,
+)
+from biotac_calib.pipeline.job import ReplayOptions, ReplayRun, checked_alphas, replay_job
+from biotac_calib.report import ReportOptions, ReportRun, report_job, write_report_outputs
+
+__all__ = [
+    "CameraTagOptions", "ProbeInputs", "ReplayOptions", "ReplayRun", "ReportOptions", "ReportRun",
+    "StagedOutputs", "SweepOptions", "SweepRun", "TemperatureFit", "TemperatureOptions", "Written",
+    "check_calibration_target", "check_targets", "checked_alphas", "fit_temperature_job",
+    "probe_inputs", "replay_job", "report_job", "resolve_rig", "rig_for", "sweep_job",
+    "write_replay_outputs", "write_report_outputs", "write_sweep_outputs",
+    "write_temperature_outputs",
+]
