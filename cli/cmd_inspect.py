@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 
 from biotac_calib_cli._app import (
+    JsonOpt,
     MsgDirOpt,
     RecordingArg,
     TactileTopicOpt,
@@ -16,15 +17,18 @@ from biotac_calib_cli._app import (
     TimeSourceOpt,
     WrenchTopicOpt,
     app,
+    examples,
     info,
     read,
 )
 
 
-@app.command("inspect")
+@app.command("inspect", short_help="Show container, topics, BioTac sensors, wrench and tag "
+             "streams and gaps of a recording.", epilog=examples(
+                 "biotac-calib inspect session.bag", "biotac-calib inspect rosbag2_folder/ --json"))
 def inspect_cmd(
     recordings: RecordingArg = None,
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    json_out: JsonOpt = False,
     msg_dir: MsgDirOpt = None,
     time_source: TimeSourceOpt = "header",
     tactile_topic: TactileTopicOpt = None,
@@ -69,12 +73,18 @@ def inspect_cmd(
         print("gaps: none")
 
 
-@app.command("export")
+@app.command("export", short_help="Write one tidy table (time, sensor, channels) as CSV or "
+             "Parquet.", epilog=examples(
+                 "biotac-calib export session.bag -o session.parquet",
+                 "biotac-calib export part_0.bag part_1.bag -o session.csv --units"))
 def export_cmd(
     recordings: Annotated[list[Path], typer.Argument(
-        help="Recording to export (several: split ROS1 bags, merged in time order).")],
-    output: Annotated[Path, typer.Option("-o", "--output", help="FILE.csv or FILE.parquet.")],
-    units: Annotated[bool, typer.Option("--units", help="Add physical-unit columns.")] = False,
+        help="Recording to export (several: split ROS1 bags, merged in time order).",
+        metavar="RECORDING...")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="FILE.csv or FILE.parquet.",
+                                         metavar="FILE", rich_help_panel="Output")],
+    units: Annotated[bool, typer.Option("--units", help="Add physical-unit columns.", metavar="",
+                                        rich_help_panel="Output")] = False,
     msg_dir: MsgDirOpt = None,
     time_source: TimeSourceOpt = "header",
     tactile_topic: TactileTopicOpt = None,

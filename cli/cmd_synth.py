@@ -8,24 +8,32 @@ from typing import Annotated
 
 import typer
 
-from biotac_calib_cli._app import app, info
+from biotac_calib_cli._app import METHOD, OUTPUT, JsonOpt, app, examples, info
 
 
-@app.command("synth")
+@app.command("synth", short_help="Write a synthetic recording with known truth (cold start, "
+             "probe session or grasps).", epilog=examples(
+                 "biotac-calib synth probe -o probe.bag --presses 50 --seed 1",
+                 "biotac-calib synth coldstart -o cold.mcap --minutes 10 --unplugged lf"))
 def synth_cmd(
-    scenario: Annotated[str, typer.Argument(help="coldstart, probe or grasp.")],
-    output: Annotated[Path, typer.Option("-o", "--output",
-                                         help="Recording to write (.bag or .mcap).")],
+    scenario: Annotated[str, typer.Argument(help="coldstart, probe or grasp.", metavar="SCENARIO")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Recording to write (.bag or .mcap).",
+                                         metavar="FILE", rich_help_panel=OUTPUT)],
     fmt: Annotated[str | None, typer.Option(
-        "--format", help="bag (ROS1) or mcap (ROS 2); default from the -o suffix.")] = None,
-    seed: Annotated[int, typer.Option("--seed", help="Hand and session seed.")] = 0,
+        "--format", help="bag (ROS1) or mcap (ROS 2); default from the -o suffix.",
+        metavar="bag|mcap", rich_help_panel=OUTPUT)] = None,
+    seed: Annotated[int, typer.Option("--seed", help="Hand and session seed.", metavar="INT",
+                                      rich_help_panel=METHOD)] = 0,
     minutes: Annotated[float | None, typer.Option(
-        "--minutes", help="coldstart length in minutes (default 45).")] = None,
+        "--minutes", help="coldstart length in minutes (default 45).", metavar="FLOAT",
+        rich_help_panel=METHOD)] = None,
     presses: Annotated[int | None, typer.Option(
-        "--presses", help="probe presses (default 200) or grasp grasps (default 12).")] = None,
+        "--presses", help="probe presses (default 200) or grasp grasps (default 12).",
+        metavar="INT", rich_help_panel=METHOD)] = None,
     unplugged: Annotated[list[str] | None, typer.Option(
-        "--unplugged", help="Finger that reads as unplugged (repeatable).")] = None,
-    json_out: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+        "--unplugged", help="Finger that reads as unplugged (repeatable).", metavar="ID",
+        rich_help_panel=METHOD)] = None,
+    json_out: JsonOpt = False,
 ) -> None:
     """Write a synthetic recording, <stem>.rig.yaml and <stem>.truth.yaml (known truth)."""
     from biotac_calib.errors import UsageError

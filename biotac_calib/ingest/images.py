@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.errors import RecordingError, TopicError
+from biotac_calib.errors import RecordingError, TopicError, param
 from biotac_calib.ingest.containers import Source
 
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
@@ -97,7 +97,7 @@ def _describe(src: Source, camera_info_topic: str, image_topic: str | None) -> C
     if ci is None or ci.msgtype != CAMERA_INFO or ci.count == 0:
         have = ", ".join(n for n, t in topics.items() if t.msgtype == CAMERA_INFO) or "none"
         raise TopicError(f"no sensor_msgs/CameraInfo on {camera_info_topic} (camera info "
-                         f"topics: {have}); pick one with --camera-info")
+                         f"topics: {have}); pick one with {param('camera_info_topic')}")
     images = [t for t in topics.values() if t.msgtype in IMAGE_TYPES and t.count]
     if image_topic is not None:
         chosen = [t for t in images if t.name == image_topic]
@@ -108,7 +108,7 @@ def _describe(src: Source, camera_info_topic: str, image_topic: str | None) -> C
     if not chosen:
         have = ", ".join(t.name for t in images) or "none"
         raise TopicError(f"no camera image topic {image_topic or ''} (image topics: {have}); "
-                         "pick one with --image-topic")
+                         f"pick one with {param('image_topic')}")
     src.require_definition(ci.name, ci.msgtype)
     cb = src.raw(ci.name)
     cam = src.deserialize(cb.data[cb.starts[0] : cb.starts[0] + cb.lengths[0]].tobytes(), ci.msgtype)

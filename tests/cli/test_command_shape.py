@@ -1,0 +1,119 @@
+"""The shape every command follows (docs/DEVELOPING.md): thin commands over library jobs,
+library messages that name parameters (never flags), rooms of bounded size."""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+from builders import run_cli
+from conftest import REPO
+
+LIBRARY = REPO / "biotac_calib"
+FLAG = re.compile(r"(^|[\s(\"'])--[a-z]")
+
+
+def _strings(node: ast.AST) -> list[str]:
+    """The literal text of a call's arguments (f-string parts included)."""
+    out: list[str] = []
+    for sub in ast.walk(node):
+        if isinstance(sub, ast.Constant) and isinstance(sub.value, str):
+            out.append(sub.value)
+    return out
+
+
+def _message_calls(tree: ast.AST) -> list[ast.Call]:
+    """Calls whose text reaches the user: raised errors, warnings lists, notes."""
+    calls: list[ast.Call] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Raise) and isinstance(node.exc, ast.Call):
+            calls.append(node.exc)
+        elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+              and node.func.attr == "append"):
+            calls.append(node)
+    return calls
+
+
+def test_no_library_message_names_a_cli_flag() -> None:
+    offenders = []
+    for path in sorted(LIBRARY.rglob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for call in _message_calls(tree):
+            for text in _strings(call):
+                if FLAG.search(text):
+                    offenders.append(f"{path.relative_to(REPO)}:{call.lineno}: {text.strip()}")
+    assert not offenders, "\n".join(offenders)
+
+
+def test_the_flag_check_catches_a_flag() -> None:
+    # the check above must be able to fail: a message naming --min-force is found
+    tree = ast.parse('def f():\n    raise ValueError(f"lower --min-force to {x}")\n')
+    assert any(FLAG.search(t) for c in _message_calls(tree) for t in _strings(c))
+
+
+def _command_functions() -> list[tuple[Path, ast.FunctionDef]]:
+    out = []
+    for path in sorted((REPO / "cli").glob("cmd_*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef) and any(
+                    isinstance(d, ast.Call) and getattr(d.func, "attr", "") == "command"
+                    for d in node.decorator_list):
+                out.append((path, node))
+    return out
+
+
+def test_command_functions_are_at_most_60_lines() -> None:
+    sizes = {f"{p.name}:{f.name}": (f.end_lineno or f.lineno) - f.lineno + 1
+             for p, f in _command_functions()}
+    assert len(sizes) == 7, sizes  # inspect export synth replay fit-temperature sweep report
+    assert all(n <= 60 for n in sizes.values()), sizes
+
+
+def test_library_modules_are_at_most_600_lines() -> None:
+    sizes = {str(p.relative_to(REPO)): len(p.read_text(encoding="utf-8").splitlines())
+             for p in LIBRARY.rglob("*.py")}
+    assert {k: v for k, v in sizes.items() if v > 600} == {}
+
+
+def test_cli_imports_no_private_typer_or_click_api() -> None:
+    for path in sorted((REPO / "cli").glob("*.py")):
+        text = path.read_text(encoding="utf-8")
+        assert "typer._" not in text and "import click" not in text, path
+
+
+def test_help_lists_commands_in_workflow_order_with_whole_summaries(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run_cli(["--help"], capsys)
+    assert code == 0
+    order = ["inspect", "export", "synth", "replay", "fit-temperature", "sweep-exponent", "report"]
+    at = [re.search(rf"^\W*{re.escape(c)}\s", out, flags=re.M) for c in order]
+    assert all(at), out
+    positions = [m.start() for m in at if m]
+    assert positions == sorted(positions), out
+    assert "(eq.\n" not in out and not re.search(r"\(eq\.\s*│", out)
+
+
+@pytest.mark.parametrize("command", ["inspect", "export", "synth", "replay", "fit-temperature",
+                                     "sweep-exponent", "report"])
+def test_every_command_help_has_panels_metavars_and_examples(
+        command: str, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run_cli([command, "--help"], capsys)
+    assert code == 0
+    assert "Examples:" in out and f"$ biotac-calib {command}" in out
+    # Options show readable metavars (PATH, FLOAT, ID); typer 0.29 prints the type of a list
+    # argument itself, which its public API cannot change (docs/decisions.md).
+    rows = [line for line in out.splitlines() if re.match(r"\W*(--|-o)", line.lstrip("│ "))
+            and "--help" not in line]
+    assert rows, out
+    assert not [r for r in rows if re.search(r"<(str|path|float|int|bool|list\[)", r)], rows
+    assert re.search(r"RECORDING|SCENARIO", out), out
+
+
+def test_a_library_option_error_prints_as_its_flag(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    code, _, err = run_cli(["sweep-exponent", "--n-max", "1e9", "-o", str(tmp_path / "o")], capsys)
+    assert code == 2
+    assert err.startswith("error: --n-step 0.1 gives 1e+10 exponents") and "`" not in err
+    assert not (tmp_path / "o").exists()
