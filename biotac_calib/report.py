@@ -16,21 +16,19 @@ import html
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
 from biotac_calib import __version__
-from biotac_calib.fit.sweep import SweepOptions, SweepRun
-from biotac_calib.fit.temperature import TemperatureFit, TemperatureOptions
+from biotac_calib.fit.sweep import SweepRun
+from biotac_calib.fit.temperature import TemperatureFit
+from biotac_calib.options import ReportOptions
 from biotac_calib.outputs import Written
 from biotac_calib.runs import (
-    check_positive,
-    load_run,
-    options_dict,
+    SavedRun,
     options_from_dict,
     prefixed,
-    save_run,
     sub_arrays,
 )
 
@@ -40,57 +38,28 @@ if TYPE_CHECKING:
 
 
 @dataclass(frozen=True)
-class ReportOptions:
-    """Options of ``report_job`` (``biotac-calib report``).
-
-    Attributes:
-        sensor: The probed sensor.
-        min_tdc_range: Least idle tdc range of the temperature fit (counts).
-        min_force_n: Least force of a scored contact sample (N).
-    """
-
-    sensor: str = "ff"
-    min_tdc_range: float = 30.0
-    min_force_n: float = 0.3
-
-    def __post_init__(self) -> None:
-        check_positive(min_tdc_range=self.min_tdc_range, min_force_n=self.min_force_n)
-
-    def temperature(self) -> TemperatureOptions:
-        """The temperature fit's options (every sensor of the cold start)."""
-        return TemperatureOptions(min_tdc_range=self.min_tdc_range)
-
-    def sweep(self) -> SweepOptions:
-        """The exponent sweep's options."""
-        return SweepOptions(sensor=self.sensor, min_force_n=self.min_force_n)
-
-    def resolved(self) -> dict[str, Any]:
-        """Every option of the run, the steps' included."""
-        return {**options_dict(self), "temperature": options_dict(self.temperature()),
-                "sweep": options_dict(self.sweep())}
-
-
-@dataclass(frozen=True)
-class ReportRun:
+class ReportRun(SavedRun):
     """What ``report_job`` computed: the temperature fit and the exponent sweep."""
+
+    KIND: ClassVar[str] = "report"
 
     temperature: TemperatureFit
     sweep: SweepRun
     options: ReportOptions = field(default_factory=ReportOptions)
 
-    def save(self, folder: str | Path) -> list[Path]:
-        """``results.npz`` + ``options.yaml`` into ``folder`` (both steps' arrays)."""
+    def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Both steps' arrays, under ``temperature/`` and ``sweep/``."""
         t_arrays, t_meta = self.temperature.to_arrays()
         s_arrays, s_meta = self.sweep.to_arrays()
         arrays = {**prefixed(t_arrays, "temperature"), **prefixed(s_arrays, "sweep")}
-        return save_run(folder, kind="report", arrays=arrays,
-                        meta={"temperature": t_meta, "sweep": s_meta},
-                        options=self.options.resolved())
+        return arrays, {"temperature": t_meta, "sweep": s_meta}
+
+    def options_data(self) -> dict[str, Any]:
+        return self.options.resolved()
 
     @classmethod
-    def load(cls, folder: str | Path) -> ReportRun:
-        """A run saved with ``save``."""
-        arrays, meta, options = load_run(folder, kind="report")
+    def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
+                    options: Mapping[str, Any]) -> ReportRun:
         own = {k: v for k, v in options.items() if k not in ("temperature", "sweep")}
         return cls(
             temperature=TemperatureFit.from_arrays(sub_arrays(arrays, "temperature"),

@@ -13,19 +13,23 @@ written with ``options_dict`` and read back with ``options_from_dict``.
 
 from __future__ import annotations
 
-import dataclasses
 import io
 import json
-import math
 import zipfile
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.errors import OptionError, RecordingError
+from biotac_calib.errors import RecordingError
+from biotac_calib.options import (  # noqa: F401  (re-exported: the run helpers' old home)
+    check_int_at_least,
+    check_positive,
+    options_dict,
+    options_from_dict,
+)
 
 RESULTS_FILE = "results.npz"
 OPTIONS_FILE = "options.yaml"
@@ -36,58 +40,6 @@ FIGURE_POINTS = 20_000
 """Samples a time-series figure draws per line at most (longer series are thinned by a
 constant stride); results keep their traces at this size."""
 
-OptionsT = TypeVar("OptionsT")
-
-
-# ---------------------------------------------------------------------------------------------
-# options
-
-
-def check_positive(**values: float) -> None:
-    """``OptionError`` for a value that is NaN, infinite or <= 0 (named by its parameter)."""
-    for name, x in values.items():
-        if not isinstance(x, (int, float)) or not math.isfinite(x) or x <= 0:
-            raise OptionError(name, f"must be a finite number > 0, not {x:g}")
-
-
-def check_int_at_least(name: str, value: int, low: int) -> None:
-    """``OptionError`` unless ``value`` is an integer >= ``low``."""
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise OptionError(name, f"must be an integer >= {low}, not {value}")
-
-
-def options_dict(options: Any) -> dict[str, Any]:
-    """A frozen options dataclass as plain data (tuples as lists, nested options as mappings)."""
-    out: dict[str, Any] = {}
-    for f in dataclasses.fields(options):
-        out[f.name] = _plain_option(getattr(options, f.name))
-    return out
-
-
-def _plain_option(value: Any) -> Any:
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return options_dict(value)
-    if isinstance(value, (tuple, list)):
-        return [_plain_option(v) for v in value]
-    if isinstance(value, Path):
-        return str(value)
-    return value
-
-
-def options_from_dict(cls: type[OptionsT], data: Mapping[str, Any]) -> OptionsT:
-    """Build ``cls`` from ``options_dict`` output; unknown keys are refused, lists become tuples.
-
-    Raises:
-        OptionError: An unknown key, or a value the options class refuses.
-    """
-    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(data) - set(fields))
-    if unknown:
-        raise OptionError(unknown[0], f"is not an option of {cls.__name__}")
-    kwargs: dict[str, Any] = {}
-    for name, value in data.items():
-        kwargs[name] = tuple(value) if isinstance(value, list) else value
-    return cls(**kwargs)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -191,3 +143,39 @@ def thin(n: int, max_points: int) -> slice:
     """A stride that keeps at most ``max_points`` of ``n`` samples, the first one included
     (the thinning the time-series figures draw with)."""
     return slice(None, None, max(1, -(-n // max_points)))
+
+
+RunT = TypeVar("RunT", bound="SavedRun")
+
+
+class SavedRun:
+    """Mixin of the result classes: ``save`` / ``load`` through ``to_arrays`` / ``from_arrays``.
+
+    A subclass sets ``KIND`` (the name in its files) and implements ``to_arrays() -> (arrays,
+    meta)`` and ``from_arrays(arrays, meta, options)``; ``options_data`` is what goes into
+    ``options.yaml`` (``options_dict(self.options)`` unless overridden).
+    """
+
+    KIND: ClassVar[str]
+
+    def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        raise NotImplementedError
+
+    @classmethod
+    def from_arrays(cls: type[RunT], arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
+                    options: Mapping[str, Any]) -> RunT:
+        raise NotImplementedError
+
+    def options_data(self) -> dict[str, Any]:
+        return options_dict(getattr(self, "options"))  # noqa: B009  (every result has options)
+
+    def save(self, folder: str | Path) -> list[Path]:
+        """``results.npz`` + ``options.yaml`` into ``folder``."""
+        arrays, meta = self.to_arrays()
+        return save_run(folder, kind=self.KIND, arrays=arrays, meta=meta,
+                        options=self.options_data())
+
+    @classmethod
+    def load(cls: type[RunT], folder: str | Path) -> RunT:
+        """A run saved with ``save``."""
+        return cls.from_arrays(*load_run(folder, kind=cls.KIND))

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from biotac_calib.options import TemperatureOptions
 from biotac_calib_cli._app import (
     METHOD,
     OUTPUT,
@@ -74,7 +75,7 @@ def fit_temperature_cmd(
     json_out: JsonOpt = False,
     export_lab: ExportLabOpt = None,
     sensor: SensorOpt = None,
-    min_tdc_range: MinTdcRangeOpt = 30.0,
+    min_tdc_range: MinTdcRangeOpt = TemperatureOptions.min_tdc_range,
     msg_dir: MsgDirOpt = None,
     time_source: TimeSourceOpt = "header",
     tactile_topic: TactileTopicOpt = None,
@@ -87,7 +88,7 @@ def fit_temperature_cmd(
     """
     from biotac_calib.calibration import Calibration, load_calibration, make_provenance
     from biotac_calib.files import StagedOutputs, check_targets
-    from biotac_calib.fit.temperature import TemperatureOptions, fit_temperature_job
+    from biotac_calib.fit.temperature import fit_temperature_job
     from biotac_calib.outputs import write_temperature_outputs
     from biotac_calib.runs import options_dict
 

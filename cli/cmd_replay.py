@@ -8,6 +8,7 @@ from typing import Annotated
 
 import typer
 
+from biotac_calib.options import STAGES, ReplayOptions
 from biotac_calib_cli._app import (
     INPUT,
     METHOD,
@@ -24,7 +25,7 @@ from biotac_calib_cli._app import (
     read,
 )
 
-STAGES_HELP = "raw, temperature, filtered, normalized, calibrated"
+STAGES_HELP = ", ".join(STAGES)
 
 
 CalibrationOpt = Annotated[Path | None, typer.Option(
@@ -83,11 +84,11 @@ def replay_cmd(
     plot: PlotOpt = None,
     json_out: JsonOpt = False,
     sensor: SensorOpt = None,
-    ema_alpha: EmaAlphaOpt = 0.5,
-    skip: SkipOpt = 25,
-    history: HistoryOpt = 5,
-    pdc_threshold: PdcThresholdOpt = 5.0,
-    electrode_threshold: ElectrodeThresholdOpt = 15.0,
+    ema_alpha: EmaAlphaOpt = ReplayOptions.ema_alpha,
+    skip: SkipOpt = ReplayOptions.skip,
+    history: HistoryOpt = ReplayOptions.history,
+    pdc_threshold: PdcThresholdOpt = ReplayOptions.pdc_threshold,
+    electrode_threshold: ElectrodeThresholdOpt = ReplayOptions.electrode_threshold,
     reset_at: ResetAtOpt = None,
     msg_dir: MsgDirOpt = None,
     time_source: TimeSourceOpt = "header",
@@ -102,7 +103,7 @@ def replay_cmd(
     from biotac_calib.errors import UsageError
     from biotac_calib.files import StagedOutputs, check_targets
     from biotac_calib.outputs import write_replay_outputs
-    from biotac_calib.pipeline.job import ReplayOptions, checked_alphas, replay_job
+    from biotac_calib.pipeline.job import checked_alphas, replay_job
 
     if output.suffix.lower() not in (".parquet", ".csv"):
         raise UsageError(f"-o {output}: the output must end in .parquet or .csv")

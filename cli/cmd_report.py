@@ -7,6 +7,7 @@ from typing import Annotated
 
 import typer
 
+from biotac_calib.options import ReportOptions
 from biotac_calib_cli._app import (
     INPUT,
     METHOD,
@@ -65,10 +66,10 @@ def report_cmd(
     coldstart: ColdstartOpt = None,
     probe: ProbeOpt = None,
     rig: RigOpt = None,
-    sensor: SensorOpt = "ff",
+    sensor: SensorOpt = ReportOptions.sensor,
     output: OutputOpt = Path("reports/report"),
-    min_tdc_range: MinTdcRangeOpt = 30.0,
-    min_force: MinForceOpt = 0.3,
+    min_tdc_range: MinTdcRangeOpt = ReportOptions.min_tdc_range,
+    min_force: MinForceOpt = ReportOptions.min_force_n,
     msg_dir: MsgDirOpt = None,
     time_source: TimeSourceOpt = "header",
     tactile_topic: TactileTopicOpt = None,
@@ -82,7 +83,7 @@ def report_cmd(
     from biotac_calib.files import StagedOutputs, check_targets
     from biotac_calib.groundtruth import load_rig
     from biotac_calib.inputs import resolve_rig
-    from biotac_calib.report import ReportOptions, report_job, write_report_outputs
+    from biotac_calib.report import report_job, write_report_outputs
 
     opts = options(ReportOptions, sensor=sensor, min_tdc_range=min_tdc_range,
                    min_force_n=min_force)

@@ -8,6 +8,7 @@ from typing import Annotated
 
 import typer
 
+from biotac_calib.options import CameraTagOptions, SweepOptions
 from biotac_calib_cli._app import (
     INPUT,
     METHOD,
@@ -103,21 +104,21 @@ def sweep_exponent_cmd(
     rig: RigOpt = None,
     calibration: CalibrationOpt = None,
     calibration_out: CalibrationOutOpt = None,
-    sensor: SensorOpt = "ff",
-    n_min: NMinOpt = 0.1,
-    n_max: NMaxOpt = 5.0,
-    n_step: NStepOpt = 0.1,
-    min_force: MinForceOpt = 0.3,
-    max_offset: MaxOffsetOpt = 5.0,
-    folds: FoldsOpt = 5,
-    seed: SeedOpt = 0,
+    sensor: SensorOpt = SweepOptions.sensor,
+    n_min: NMinOpt = SweepOptions.n_min,
+    n_max: NMaxOpt = SweepOptions.n_max,
+    n_step: NStepOpt = SweepOptions.n_step,
+    min_force: MinForceOpt = SweepOptions.min_force_n,
+    max_offset: MaxOffsetOpt = SweepOptions.max_offset_mm,
+    folds: FoldsOpt = SweepOptions.folds,
+    seed: SeedOpt = SweepOptions.seed,
     output: OutputOpt = Path("reports/sweep-exponent"),
     json_out: JsonOpt = False,
     no_plots: NoPlotsOpt = False,
     camera_info: CameraInfoOpt = None,
     image_topic: ImageTopicOpt = None,
     tag_size: TagSizeOpt = None,
-    tag_family: TagFamilyOpt = "16h5",
+    tag_family: TagFamilyOpt = CameraTagOptions.family,
     msg_dir: MsgDirOpt = None,
     time_source: TimeSourceOpt = "header",
     tactile_topic: TactileTopicOpt = None,

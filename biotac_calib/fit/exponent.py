@@ -21,21 +21,13 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.contact import METHODS, iter_weighted_sums, log_ratios, undefined_mask
-from biotac_calib.errors import FitError, OptionError, param
+from biotac_calib.errors import FitError, param
 from biotac_calib.geometry import SKIN_RADIUS_MM
+from biotac_calib.options import MAX_EXPONENTS, check_exponent_count, exponent_count  # noqa: F401
 
 FloatArray = npt.NDArray[np.float64]
 F32Array = npt.NDArray[np.float32]
 IntArray = npt.NDArray[np.int64]
-
-
-MAX_EXPONENTS = 5000
-"""Most exponents a sweep scores (each costs a pass over the samples)."""
-
-
-def exponent_count(n_min: float, n_max: float, n_step: float) -> int:
-    """How many exponents ``exponent_grid`` gives (without building it)."""
-    return int(np.floor((n_max - n_min) / n_step + 1e-9)) + 1
 
 
 def exponent_grid(n_min: float = 0.1, n_max: float = 5.0, n_step: float = 0.1) -> FloatArray:
@@ -50,11 +42,8 @@ def exponent_grid(n_min: float = 0.1, n_max: float = 5.0, n_step: float = 0.1) -
             f"exponent grid needs 0 < n_min <= n_max and n_step > 0 "
             f"(got {n_min}, {n_max}, {n_step})"
         )
+    check_exponent_count(n_min, n_max, n_step)
     count = exponent_count(n_min, n_max, n_step)
-    if count > MAX_EXPONENTS:
-        raise OptionError("n_step", f"{n_step:g} gives {count:.3g} exponents from {n_min:g} to "
-                                    f"{n_max:g}; at most {MAX_EXPONENTS} are scored, take a "
-                                    "larger step or a narrower range")
     return np.round(n_min + n_step * np.arange(count), 9)
 
 

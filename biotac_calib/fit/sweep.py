@@ -12,7 +12,7 @@ import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -22,18 +22,14 @@ from biotac_calib.fit.exponent import (
     MethodSweep,
     SweepResult,
     errors_at,
-    exponent_grid,
     sweep_exponent,
 )
+from biotac_calib.options import SweepOptions
 from biotac_calib.pipeline.job import ReplayTrace
 from biotac_calib.runs import (
-    check_int_at_least,
-    check_positive,
-    load_run,
-    options_dict,
+    SavedRun,
     options_from_dict,
     prefixed,
-    save_run,
     sub_arrays,
 )
 
@@ -44,43 +40,6 @@ if TYPE_CHECKING:
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
-
-
-@dataclass(frozen=True)
-class SweepOptions:
-    """Options of ``sweep_job`` (``biotac-calib sweep-exponent``).
-
-    Attributes:
-        sensor: The probed BioTac.
-        n_min, n_max, n_step: The exponent grid (inclusive; at most ``MAX_EXPONENTS`` values).
-        min_force_n: Least force of a scored sample and press threshold (N).
-        max_offset_mm: Samples whose probe tip is farther off the skin are dropped (mm).
-        folds: Press folds of the held-out score.
-        seed: Seed of the press folds.
-    """
-
-    sensor: str = "ff"
-    n_min: float = 0.1
-    n_max: float = 5.0
-    n_step: float = 0.1
-    min_force_n: float = 0.3
-    max_offset_mm: float = 5.0
-    folds: int = 5
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        check_positive(n_min=self.n_min, n_max=self.n_max, n_step=self.n_step,
-                       min_force_n=self.min_force_n, max_offset_mm=self.max_offset_mm)
-        check_int_at_least("folds", self.folds, 2)
-        if self.n_max < self.n_min:
-            from biotac_calib.errors import OptionError
-
-            raise OptionError("n_max", f"{self.n_max:g} is below n_min {self.n_min:g}")
-        self.grid()  # refuses a grid too large to score
-
-    def grid(self) -> FloatArray:
-        """The exponents scored."""
-        return exponent_grid(self.n_min, self.n_max, self.n_step)
 
 
 _METHOD_ARRAYS = ("mean_mm", "median_mm", "p95_mm")
@@ -124,7 +83,7 @@ def _result_from_arrays(arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any
 
 
 @dataclass(frozen=True)
-class SweepRun:
+class SweepRun(SavedRun):
     """A sweep over one recording: what its figures and tables draw, and the options.
 
     Attributes:
@@ -141,6 +100,8 @@ class SweepRun:
         truth: The ground truth (in memory only; None after ``load``).
         replay_result: The full replay the sweep was scored on (in memory only).
     """
+
+    KIND: ClassVar[str] = "sweep"
 
     result: SweepResult
     electrodes_norm: FloatArray
@@ -250,16 +211,6 @@ class SweepRun:
                                                   sub_arrays(arrays, "replay")),
                    options=options_from_dict(SweepOptions, options))
 
-    def save(self, folder: str | Path) -> list[Path]:
-        """``results.npz`` + ``options.yaml`` into ``folder``."""
-        arrays, meta = self.to_arrays()
-        return save_run(folder, kind="sweep", arrays=arrays, meta=meta,
-                        options=options_dict(self.options))
-
-    @classmethod
-    def load(cls, folder: str | Path) -> SweepRun:
-        """A run saved with ``save``."""
-        return cls.from_arrays(*load_run(folder, kind="sweep"))
 
 
 MIN_CONTACT_SHARE = 0.5

@@ -27,25 +27,21 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.errors import FitError, OptionError, UnknownSensorError, param
+from biotac_calib.errors import FitError, UnknownSensorError, param
 from biotac_calib.ingest.recording import Recording, SensorStream
+from biotac_calib.options import TemperatureOptions
 from biotac_calib.pipeline.config import DEFAULT_CONFIG, PipelineConfig
 from biotac_calib.pipeline.replay import contact_intervals, replay
 from biotac_calib.runs import (
     FIGURE_POINTS,
-    check_int_at_least,
-    check_positive,
-    load_run,
-    options_dict,
+    SavedRun,
     options_from_dict,
     prefixed,
-    save_run,
     sub_arrays,
     thin,
 )
@@ -87,30 +83,6 @@ class SensorTemperatureFit:
 
 
 @dataclass(frozen=True)
-class TemperatureOptions:
-    """Options of ``fit_temperature_job`` (``biotac-calib fit-temperature``).
-
-    Attributes:
-        sensors: Only these sensor ids (None: every sensor of the recording).
-        min_tdc_range: Smallest idle tdc range (counts) a fit accepts.
-        guard_samples: Samples dropped around contacts (None: HISTORY * SKIP).
-    """
-
-    sensors: tuple[str, ...] | None = None
-    min_tdc_range: float = 30.0
-    guard_samples: int | None = None
-
-    def __post_init__(self) -> None:
-        check_positive(min_tdc_range=self.min_tdc_range)
-        if self.guard_samples is not None:
-            check_int_at_least("guard_samples", self.guard_samples, 0)
-        if self.sensors is not None:
-            object.__setattr__(self, "sensors", tuple(str(s) for s in self.sensors))
-            if not self.sensors:
-                raise OptionError("sensors", "must name at least one sensor id, or be None")
-
-
-@dataclass(frozen=True)
 class CompensationTrace:
     """What fig. 3.7 / 3.9 draws for one sensor: its first input stream, thinned to
     ``FIGURE_POINTS`` samples by a constant stride.
@@ -140,7 +112,7 @@ _FIT_ARRAYS = ("alpha", "residual_counts", "r2", "drift_before_counts", "drift_a
 
 
 @dataclass(frozen=True)
-class TemperatureFit:
+class TemperatureFit(SavedRun):
     """Fits of all sensors: the result of ``fit_temperature`` and ``fit_temperature_job``.
 
     Attributes:
@@ -150,6 +122,8 @@ class TemperatureFit:
             fills it; empty from ``fit_temperature``).
         options: The options of the job that made it.
     """
+
+    KIND: ClassVar[str] = "temperature"
 
     sensors: dict[str, SensorTemperatureFit]
     time_window_ns: tuple[int, int]
@@ -205,16 +179,6 @@ class TemperatureFit:
                 f"{f.tdc_range_counts:.0f}")
         return lines
 
-    def save(self, folder: str | Path) -> list[Path]:
-        """``results.npz`` + ``options.yaml`` into ``folder``."""
-        arrays, meta = self.to_arrays()
-        return save_run(folder, kind="temperature", arrays=arrays, meta=meta,
-                        options=options_dict(self.options))
-
-    @classmethod
-    def load(cls, folder: str | Path) -> TemperatureFit:
-        """A fit saved with ``save``."""
-        return cls.from_arrays(*load_run(folder, kind="temperature"))
 
 
 def idle_mask(

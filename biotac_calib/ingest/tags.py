@@ -7,18 +7,17 @@ OpenCV (``cv2``) is imported only when a detection runs.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.errors import OptionError, UsageError
+from biotac_calib.errors import UsageError
 from biotac_calib.ingest.images import read_camera
 from biotac_calib.ingest.recording import TagPoses
+from biotac_calib.options import CameraTagOptions  # noqa: F401  (also re-exported)
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -166,27 +165,3 @@ def tag_poses_from_camera(
                             translation_m=np.array([r[1] for r in rs]).reshape(-1, 3),
                             quaternion_xyzw=np.array([r[2] for r in rs]).reshape(-1, 4))
     return out
-
-
-@dataclass(frozen=True)
-class CameraTagOptions:
-    """Where a recording's camera images are and how to detect its tags in them.
-
-    Attributes:
-        camera_info_topic: The ``sensor_msgs/CameraInfo`` topic.
-        image_topic: The image topic (None: beside the camera info).
-        tag_size_m: Tag side (black square) in metres.
-        family: AprilTag family, ``16h5`` or ``36h11``.
-    """
-
-    camera_info_topic: str
-    image_topic: str | None = None
-    tag_size_m: float | None = None
-    family: str = "16h5"
-
-    def __post_init__(self) -> None:
-        if self.tag_size_m is None:
-            raise OptionError("tag_size_m", "is needed to detect tags in camera images, e.g. "
-                                            "0.015 (metres)")
-        if not math.isfinite(self.tag_size_m) or self.tag_size_m <= 0:
-            raise OptionError("tag_size_m", f"must be a finite number > 0, not {self.tag_size_m:g}")

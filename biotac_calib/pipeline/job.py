@@ -9,27 +9,22 @@ the exported table), so the figures redraw from the run folder alone.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.errors import OptionError, UsageError, param
+from biotac_calib.errors import OptionError, UsageError
 from biotac_calib.ingest.recording import Recording
-from biotac_calib.pipeline.config import PipelineConfig
+from biotac_calib.options import STAGES, ReplayOptions  # noqa: F401  (also re-exported)
 from biotac_calib.pipeline.replay import ReplayResult, contact_intervals, replay_all
 from biotac_calib.runs import (
     FIGURE_POINTS,
-    check_positive,
-    load_run,
-    options_dict,
+    SavedRun,
     options_from_dict,
     prefixed,
-    save_run,
     sub_arrays,
     thin,
 )
@@ -39,55 +34,6 @@ if TYPE_CHECKING:
 
 FloatArray = npt.NDArray[np.float64]
 
-STAGES = ("raw", "temperature", "filtered", "normalized", "calibrated")
-"""Stages ``replay`` can export, in pipeline order."""
-
-
-@dataclass(frozen=True)
-class ReplayOptions:
-    """Options of ``replay_job`` (``biotac-calib replay``); the pipeline settings of 3.2.
-
-    Attributes:
-        sensors: Only these sensor ids (None: every plugged-in sensor).
-        stages: Stages of the exported table.
-        ema_alpha, skip, history, pdc_threshold, electrode_threshold: ``PipelineConfig``.
-        reset_at_s: Manual offset resets, seconds from the recording start.
-    """
-
-    sensors: tuple[str, ...] | None = None
-    stages: tuple[str, ...] = STAGES
-    ema_alpha: float = 0.5
-    skip: int = 25
-    history: int = 5
-    pdc_threshold: float = 5.0
-    electrode_threshold: float = 15.0
-    reset_at_s: tuple[float, ...] = ()
-
-    def __post_init__(self) -> None:
-        check_positive(ema_alpha=self.ema_alpha, pdc_threshold=self.pdc_threshold,
-                       electrode_threshold=self.electrode_threshold)
-        stages = tuple(dict.fromkeys(self.stages))
-        bad = [s for s in stages if s not in STAGES]
-        if bad or not stages:
-            raise UsageError(f"unknown {param('stages')} {', '.join(bad) or '(none)'}; choose "
-                             f"from {', '.join(STAGES)}")
-        object.__setattr__(self, "stages", stages)
-        bad_times = [s for s in self.reset_at_s if not math.isfinite(s)]
-        if bad_times:
-            raise OptionError("reset_at_s", f"{bad_times[0]:g}: give a time in seconds from "
-                                            "the recording start")
-        object.__setattr__(self, "reset_at_s", tuple(float(s) for s in self.reset_at_s))
-        if self.sensors is not None:
-            object.__setattr__(self, "sensors", tuple(str(s) for s in self.sensors))
-        self.config(0)  # the pipeline's own checks (EMA alpha in (0, 1], integer skip/history)
-
-    def config(self, t0_ns: int) -> PipelineConfig:
-        """The pipeline settings, manual resets on the clock of a recording starting at
-        ``t0_ns``."""
-        return PipelineConfig(
-            ema_alpha=self.ema_alpha, skip=self.skip, history=self.history,
-            pdc_threshold=self.pdc_threshold, electrode_threshold=self.electrode_threshold,
-            manual_resets_ns=tuple(t0_ns + round(s * 1e9) for s in self.reset_at_s))
 
 
 @dataclass(frozen=True)
@@ -170,7 +116,7 @@ def replay_summary(result: ReplayResult, *, t0_ns: int) -> dict[str, Any]:
 
 
 @dataclass(frozen=True)
-class ReplayRun:
+class ReplayRun(SavedRun):
     """The result of ``replay_job``.
 
     Attributes:
@@ -180,6 +126,8 @@ class ReplayRun:
         options: The job's options.
         results: The full replays (in memory only; empty after ``load``).
     """
+
+    KIND: ClassVar[str] = "replay"
 
     t0_ns: int
     traces: dict[str, ReplayTrace]
@@ -201,16 +149,6 @@ class ReplayRun:
         return cls(t0_ns=int(meta["t0_ns"]), traces=traces, summary=dict(meta["summary"]),
                    options=options_from_dict(ReplayOptions, options))
 
-    def save(self, folder: str | Path) -> list[Path]:
-        """``results.npz`` + ``options.yaml`` into ``folder``."""
-        arrays, meta = self.to_arrays()
-        return save_run(folder, kind="replay", arrays=arrays, meta=meta,
-                        options=options_dict(self.options))
-
-    @classmethod
-    def load(cls, folder: str | Path) -> ReplayRun:
-        """A run saved with ``save``."""
-        return cls.from_arrays(*load_run(folder, kind="replay"))
 
 
 def recording_duration_s(recording: Recording) -> float:

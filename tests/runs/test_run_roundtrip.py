@@ -21,7 +21,8 @@ from biotac_calib.sim.scenarios import coldstart, probe
 @pytest.fixture(scope="module")
 def sessions(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     root = tmp_path_factory.mktemp("sessions")
-    cold = coldstart(root / "cold.bag", fmt="bag", minutes=3.0, seed=3)
+    # two sensors, two minutes: the figures are what is compared, and each costs seconds to draw
+    cold = coldstart(root / "cold.bag", fmt="bag", minutes=2.0, seed=3, unplugged=("mf", "rf", "lf"))
     pr = probe(root / "probe.bag", fmt="bag", presses=24, seed=3)
     return {"cold": cold.recording, "probe": pr.recording, "rig": pr.rig}
 
@@ -82,16 +83,16 @@ def test_sweep_run_round_trip_redraws_the_same_figures(probe_rec: Recording, ses
 
 
 def test_replay_run_round_trip_redraws_the_same_figures(cold: Recording, tmp_path: Path) -> None:
-    opts = jobs.ReplayOptions(sensors=("ff", "th"), stages=("raw", "normalized"), reset_at_s=(5.0,))
+    opts = jobs.ReplayOptions(sensors=("th",), stages=("raw", "normalized"), reset_at_s=(5.0,))
     run = jobs.replay_job(cold, opts)
     jobs.write_replay_outputs(run, plots=tmp_path / "a")
     again = jobs.ReplayRun.load(tmp_path / "a")
     assert again.options == opts and again.summary == run.summary and not again.results
     jobs.write_replay_outputs(again, plots=tmp_path / "b")
-    assert sorted(_pngs(tmp_path / "a")) == ["replay_ff.png", "replay_th.png"]
+    assert sorted(_pngs(tmp_path / "a")) == ["replay_th.png"]
     assert _pngs(tmp_path / "a") == _pngs(tmp_path / "b")
     # the trace keeps the full-resolution resets: the manual one at 5 s is among them
-    assert np.any(np.abs(again.traces["ff"].reset_t_s - 5.0) < 0.011)
+    assert np.any(np.abs(again.traces["th"].reset_t_s - 5.0) < 0.011)
 
 
 def test_report_run_round_trip_rewrites_the_same_report(cold: Recording, probe_rec: Recording,
@@ -130,7 +131,7 @@ def test_a_run_of_another_kind_or_a_missing_folder_is_refused(cold: Recording, t
 
 
 def test_save_is_byte_identical_for_the_same_result(cold: Recording, tmp_path: Path) -> None:
-    run = jobs.replay_job(cold, jobs.ReplayOptions(sensors=("mf",)))
+    run = jobs.replay_job(cold, jobs.ReplayOptions(sensors=("ff",)))
     run.save(tmp_path / "a")
     run.save(tmp_path / "b")
     for name in ("results.npz", "options.yaml"):

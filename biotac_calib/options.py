@@ -1,0 +1,259 @@
+"""The options of every job: frozen dataclasses that own their defaults and check themselves.
+
+This module imports nothing heavy (no numpy), so the command line takes its flags' defaults
+from here (``n_min: float = SweepOptions.n_min``) and ``--help`` stays instant. Each class
+validates itself in ``__post_init__`` and raises ``OptionError`` naming the field (finite,
+positive, bounded); a job's resolved options are saved with its results (``options.yaml``)
+and in the calibration's provenance.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypeVar
+
+from biotac_calib.errors import OptionError, UsageError, param
+
+if TYPE_CHECKING:
+    import numpy as np
+    import numpy.typing as npt
+
+    from biotac_calib.pipeline.config import PipelineConfig
+
+OptionsT = TypeVar("OptionsT")
+
+MAX_EXPONENTS = 5000
+"""Most exponents a sweep scores (each costs a pass over the samples)."""
+
+STAGES = ("raw", "temperature", "filtered", "normalized", "calibrated")
+"""Stages ``replay`` can export, in pipeline order."""
+
+
+def check_positive(**values: float) -> None:
+    """``OptionError`` for a value that is NaN, infinite or <= 0 (named by its parameter)."""
+    for name, x in values.items():
+        if not isinstance(x, (int, float)) or not math.isfinite(x) or x <= 0:
+            raise OptionError(name, f"must be a finite number > 0, not {x:g}")
+
+
+def check_int_at_least(name: str, value: int, low: int) -> None:
+    """``OptionError`` unless ``value`` is an integer >= ``low``."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise OptionError(name, f"must be an integer >= {low}, not {value}")
+
+
+def options_dict(options: Any) -> dict[str, Any]:
+    """A frozen options dataclass as plain data (tuples as lists, nested options as mappings)."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(options):
+        out[f.name] = _plain_option(getattr(options, f.name))
+    return out
+
+
+def _plain_option(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return options_dict(value)
+    if isinstance(value, (tuple, list)):
+        return [_plain_option(v) for v in value]
+    if isinstance(value, Path):
+        return str(value)
+    return value
+
+
+def options_from_dict(cls: type[OptionsT], data: Mapping[str, Any]) -> OptionsT:
+    """Build ``cls`` from ``options_dict`` output; unknown keys are refused, lists become tuples.
+
+    Raises:
+        OptionError: An unknown key, or a value the options class refuses.
+    """
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise OptionError(unknown[0], f"is not an option of {cls.__name__}")
+    kwargs: dict[str, Any] = {}
+    for name, value in data.items():
+        kwargs[name] = tuple(value) if isinstance(value, list) else value
+    return cls(**kwargs)
+
+
+def exponent_count(n_min: float, n_max: float, n_step: float) -> int:
+    """How many exponents ``exponent_grid`` gives (without building it)."""
+    return math.floor((n_max - n_min) / n_step + 1e-9) + 1
+
+
+def check_exponent_count(n_min: float, n_max: float, n_step: float) -> None:
+    """``OptionError`` for a grid of more than ``MAX_EXPONENTS`` values."""
+    count = exponent_count(n_min, n_max, n_step)
+    if count > MAX_EXPONENTS:
+        raise OptionError("n_step", f"{n_step:g} gives {count:.3g} exponents from {n_min:g} to "
+                                    f"{n_max:g}; at most {MAX_EXPONENTS} are scored, take a "
+                                    "larger step or a narrower range")
+
+
+@dataclass(frozen=True)
+class TemperatureOptions:
+    """Options of ``fit_temperature_job`` (``biotac-calib fit-temperature``).
+
+    Attributes:
+        sensors: Only these sensor ids (None: every sensor of the recording).
+        min_tdc_range: Smallest idle tdc range (counts) a fit accepts.
+        guard_samples: Samples dropped around contacts (None: HISTORY * SKIP).
+    """
+
+    sensors: tuple[str, ...] | None = None
+    min_tdc_range: float = 30.0
+    guard_samples: int | None = None
+
+    def __post_init__(self) -> None:
+        check_positive(min_tdc_range=self.min_tdc_range)
+        if self.guard_samples is not None:
+            check_int_at_least("guard_samples", self.guard_samples, 0)
+        if self.sensors is not None:
+            object.__setattr__(self, "sensors", tuple(str(s) for s in self.sensors))
+            if not self.sensors:
+                raise OptionError("sensors", "must name at least one sensor id, or be None")
+
+
+@dataclass(frozen=True)
+class SweepOptions:
+    """Options of ``sweep_job`` (``biotac-calib sweep-exponent``).
+
+    Attributes:
+        sensor: The probed BioTac.
+        n_min, n_max, n_step: The exponent grid (inclusive; at most ``MAX_EXPONENTS`` values).
+        min_force_n: Least force of a scored sample and press threshold (N).
+        max_offset_mm: Samples whose probe tip is farther off the skin are dropped (mm).
+        folds: Press folds of the held-out score.
+        seed: Seed of the press folds.
+    """
+
+    sensor: str = "ff"
+    n_min: float = 0.1
+    n_max: float = 5.0
+    n_step: float = 0.1
+    min_force_n: float = 0.3
+    max_offset_mm: float = 5.0
+    folds: int = 5
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        check_positive(n_min=self.n_min, n_max=self.n_max, n_step=self.n_step,
+                       min_force_n=self.min_force_n, max_offset_mm=self.max_offset_mm)
+        check_int_at_least("folds", self.folds, 2)
+        if self.n_max < self.n_min:
+            raise OptionError("n_max", f"{self.n_max:g} is below n_min {self.n_min:g}")
+        check_exponent_count(self.n_min, self.n_max, self.n_step)
+
+    def grid(self) -> npt.NDArray[np.float64]:
+        """The exponents scored."""
+        from biotac_calib.fit.exponent import exponent_grid
+
+        return exponent_grid(self.n_min, self.n_max, self.n_step)
+
+
+@dataclass(frozen=True)
+class ReplayOptions:
+    """Options of ``replay_job`` (``biotac-calib replay``); the pipeline settings of 3.2.
+
+    Attributes:
+        sensors: Only these sensor ids (None: every plugged-in sensor).
+        stages: Stages of the exported table.
+        ema_alpha, skip, history, pdc_threshold, electrode_threshold: ``PipelineConfig``.
+        reset_at_s: Manual offset resets, seconds from the recording start.
+    """
+
+    sensors: tuple[str, ...] | None = None
+    stages: tuple[str, ...] = STAGES
+    ema_alpha: float = 0.5
+    skip: int = 25
+    history: int = 5
+    pdc_threshold: float = 5.0
+    electrode_threshold: float = 15.0
+    reset_at_s: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        check_positive(ema_alpha=self.ema_alpha, pdc_threshold=self.pdc_threshold,
+                       electrode_threshold=self.electrode_threshold)
+        stages = tuple(dict.fromkeys(self.stages))
+        bad = [s for s in stages if s not in STAGES]
+        if bad or not stages:
+            raise UsageError(f"unknown {param('stages')} {', '.join(bad) or '(none)'}; choose "
+                             f"from {', '.join(STAGES)}")
+        object.__setattr__(self, "stages", stages)
+        bad_times = [s for s in self.reset_at_s if not math.isfinite(s)]
+        if bad_times:
+            raise OptionError("reset_at_s", f"{bad_times[0]:g}: give a time in seconds from "
+                                            "the recording start")
+        object.__setattr__(self, "reset_at_s", tuple(float(s) for s in self.reset_at_s))
+        if self.sensors is not None:
+            object.__setattr__(self, "sensors", tuple(str(s) for s in self.sensors))
+        self.config(0)  # the pipeline's own checks (EMA alpha in (0, 1], integer skip/history)
+
+    def config(self, t0_ns: int) -> PipelineConfig:
+        """The pipeline settings, manual resets on the clock of a recording starting at
+        ``t0_ns``."""
+        from biotac_calib.pipeline.config import PipelineConfig
+
+        return PipelineConfig(
+            ema_alpha=self.ema_alpha, skip=self.skip, history=self.history,
+            pdc_threshold=self.pdc_threshold, electrode_threshold=self.electrode_threshold,
+            manual_resets_ns=tuple(t0_ns + round(s * 1e9) for s in self.reset_at_s))
+
+
+@dataclass(frozen=True)
+class ReportOptions:
+    """Options of ``report_job`` (``biotac-calib report``).
+
+    Attributes:
+        sensor: The probed sensor.
+        min_tdc_range: Least idle tdc range of the temperature fit (counts).
+        min_force_n: Least force of a scored contact sample (N).
+    """
+
+    sensor: str = "ff"
+    min_tdc_range: float = 30.0
+    min_force_n: float = 0.3
+
+    def __post_init__(self) -> None:
+        check_positive(min_tdc_range=self.min_tdc_range, min_force_n=self.min_force_n)
+
+    def temperature(self) -> TemperatureOptions:
+        """The temperature fit's options (every sensor of the cold start)."""
+        return TemperatureOptions(min_tdc_range=self.min_tdc_range)
+
+    def sweep(self) -> SweepOptions:
+        """The exponent sweep's options."""
+        return SweepOptions(sensor=self.sensor, min_force_n=self.min_force_n)
+
+    def resolved(self) -> dict[str, Any]:
+        """Every option of the run, the steps' included."""
+        return {**options_dict(self), "temperature": options_dict(self.temperature()),
+                "sweep": options_dict(self.sweep())}
+
+
+@dataclass(frozen=True)
+class CameraTagOptions:
+    """Where a recording's camera images are and how to detect its tags in them.
+
+    Attributes:
+        camera_info_topic: The ``sensor_msgs/CameraInfo`` topic.
+        image_topic: The image topic (None: beside the camera info).
+        tag_size_m: Tag side (black square) in metres.
+        family: AprilTag family, ``16h5`` or ``36h11``.
+    """
+
+    camera_info_topic: str
+    image_topic: str | None = None
+    tag_size_m: float | None = None
+    family: str = "16h5"
+
+    def __post_init__(self) -> None:
+        if self.tag_size_m is None:
+            raise OptionError("tag_size_m", "is needed to detect tags in camera images, e.g. "
+                                            "0.015 (metres)")
+        if not math.isfinite(self.tag_size_m) or self.tag_size_m <= 0:
+            raise OptionError("tag_size_m", f"must be a finite number > 0, not {self.tag_size_m:g}")
