@@ -77,7 +77,19 @@ def _plain(value: Any) -> Any:
     return to_plain(value, float_digits=SIGNIFICANT_DIGITS)
 
 
+SECTION_CHECKS: dict[str, str] = {}
+"""Validators of the sections other rooms write: section name -> ``"module:function"``, each
+``function(value, *, where: str) -> None`` raising ``CalibrationFileError`` naming ``where`` and
+the bad key. Imported only when a file has that section."""
+
+
 def _check_section(name: str, value: Any, *, where: str) -> None:
+    if name in SECTION_CHECKS:
+        import importlib
+
+        module, func = SECTION_CHECKS[name].split(":")
+        getattr(importlib.import_module(module), func)(value, where=where)
+        return
     if name == "temperature":
         if not isinstance(value, Mapping) or "alpha" not in value:
             raise CalibrationFileError(f"{where} must be a mapping with an 'alpha' list")

@@ -17,7 +17,6 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.errors import FitError, TopicError, param
 from biotac_calib.fit.exponent import (
     MethodSweep,
     SweepResult,
@@ -213,46 +212,6 @@ class SweepRun(SavedRun):
 
 
 
-MIN_CONTACT_SHARE = 0.5
-"""Least share of the valid ground-truth samples in which the probed sensor must be in its
-normalization contact state (the probe touched it)."""
-
-
-def _contact_share(stream_t_ns: npt.ArrayLike, contact: npt.ArrayLike, t_ns: npt.ArrayLike) -> float:
-    """Share of the times ``t_ns`` at which a stream was in its contact state."""
-    t = np.asarray(stream_t_ns)
-    when = np.asarray(t_ns)
-    if t.size == 0 or when.size == 0:
-        return 0.0
-    inside = (when >= t[0]) & (when <= t[-1])
-    idx = np.clip(np.searchsorted(t, when[inside]), 0, t.size - 1)
-    return float(np.asarray(contact)[idx].sum()) / when.size
-
-
-def _check_pressed(recording: Recording, truth: Truth, sensor_id: str,
-                   contact: npt.NDArray[np.bool_]) -> None:
-    """FitError when ``sensor_id`` shows (almost) no contact in the presses: scoring it would
-    write a calibration from a sensor the probe never touched. Names the sensors that do."""
-    from biotac_calib.pipeline import replay
-
-    valid = np.asarray(truth.valid, dtype=bool)
-    share = float(contact[valid].mean()) if valid.any() else 0.0
-    if share >= MIN_CONTACT_SHARE:
-        return
-    t_valid = np.asarray(truth.t_ns)[valid]
-    pressed = [sid for sid, s in recording.sensors.items()
-               if sid != sensor_id and _contact_share(s.t_ns, replay(s).contact, t_valid)
-               >= MIN_CONTACT_SHARE]
-    way_out = (f"the probe pressed {', '.join(pressed)}: pass {param('sensor_id')} {pressed[0]}" if pressed
-               else "no sensor of the recording shows contact then; check the rig file and "
-                    f"{param('tactile_topics')}")
-    raise FitError(
-        f"sensor {sensor_id} shows no contact in the presses (normalization state idle in "
-        f"{100.0 * (1.0 - share):.0f}% of the {int(valid.sum())} valid ground-truth samples); "
-        f"{way_out}"
-    )
-
-
 def sweep_recording(
     recording: Recording,
     rig: Rig,
@@ -284,38 +243,17 @@ def sweep_recording(
         RigError, TopicError, RecordingError: From the ground truth.
         FitError: No sample to score.
     """
-    from biotac_calib.groundtruth import RigStreams, ground_truth
-    from biotac_calib.pipeline import replay
+    from biotac_calib.fit.samples import probe_samples
 
-    stream = recording.sensor(sensor_id)
-    if tags is None:
-        source: Recording | RigStreams = recording
-    elif recording.wrench is None or len(recording.wrench) == 0:
-        raise TopicError("no F/T wrench stream (geometry_msgs/WrenchStamped) in the recording; "
-                         f"pick its topic with {param('wrench_topic')}")
-    else:
-        source = RigStreams(stream.t_ns, tags, recording.wrench, f"{stream.topic} ({sensor_id})")
-    truth = ground_truth(source, rig, sensor_id=sensor_id, min_force_n=min_force_n,
-                         max_offset_mm=max_offset_mm)
-    if truth.counts["valid"] == 0:
-        c = truth.counts
-        raise FitError(
-            f"no valid ground-truth sample for {sensor_id}: {c['samples']} samples, "
-            f"{c['aligned']} aligned, {c['in_press']} in presses, {c['below_force']} below "
-            f"{min_force_n:g} N, {c['off_surface']} with the tip > {max_offset_mm:g} mm off the "
-            f"skin; check the rig file and {param('min_force_n')}"
-        )
-    res = replay(stream, alpha=None if alpha is None else np.asarray(alpha, dtype=np.float64))
-    _check_pressed(recording, truth, sensor_id, np.asarray(res.contact, dtype=bool))
-    sel = truth.valid
-    e = np.asarray(res.normalized_electrodes, dtype=np.float64)[sel]
-    c_mm = np.asarray(truth.contact_mm)[sel]
-    press = np.asarray(truth.press_id)[sel]
+    samples = probe_samples(recording, rig, sensor_id=sensor_id, alpha=alpha, tags=tags,
+                            min_force_n=min_force_n, max_offset_mm=max_offset_mm)
+    e, c_mm, press = samples.electrodes, samples.contact_mm, samples.press_id
     result = sweep_exponent(e, c_mm, press, exponents=exponents,
                             radius_mm=rig.biotac_radius_m * 1000.0, folds=folds, seed=seed)
     m = result.scored_mask
-    return SweepRun.of(truth=truth, result=result, electrodes_norm=e[m], contact_mm=c_mm[m],
-                       press_id=press[m], replay=res)
+    assert samples.truth is not None and samples.replay is not None
+    return SweepRun.of(truth=samples.truth, result=result, electrodes_norm=e[m],
+                       contact_mm=c_mm[m], press_id=press[m], replay=samples.replay)
 
 
 def contact_section(result: SweepResult) -> dict[str, Any]:
