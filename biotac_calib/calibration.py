@@ -158,7 +158,38 @@ def load_calibration(path: str | Path) -> Calibration:
         line = getattr(getattr(exc, "problem_mark", None), "line", None)
         at = f" (line {line + 1})" if line is not None else ""
         raise CalibrationFileError(f"calibration file {p} is not valid YAML{at}") from None
-    return _validate(data, p)
+    try:
+        return _validate(data, p)
+    except CalibrationFileError as exc:
+        raise CalibrationFileError(_with_line(str(exc), p, text)) from None
+
+
+def _with_line(message: str, path: Path, text: str) -> str:
+    """``message`` with the line of the key it names (``<path>: sensors.ff.pdc.samples ...``)
+    in the file, when the message names one and the file has it."""
+    import re
+
+    import yaml
+
+    m = re.match(rf"{re.escape(str(path))}: ((?:[\w-]+\.)*[\w-]+)", message)
+    if m is None or "(line " in message:
+        return message
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError:
+        return message
+    line = None
+    for key in m.group(1).split("."):
+        if not isinstance(node, yaml.MappingNode):
+            break
+        hit = next(((k, v) for k, v in node.value if str(k.value) == key), None)
+        if hit is None:
+            break
+        line, node = hit[0].start_mark.line + 1, hit[1]
+    if line is None:
+        return message
+    head, sep, tail = message.partition(m.group(1))
+    return f"{head}{sep} (line {line}){tail}"
 
 
 def _dump(data: Any) -> str:

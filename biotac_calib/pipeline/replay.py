@@ -49,6 +49,10 @@ class ReplayResult:
         offset_index: Per sample, the sample whose values are the offset in force, int64.
         calibrated_electrodes: After the calibration stage (identity for now), n x k.
         calibrated_pdc: After the calibration stage, n.
+        normalized_pac0, normalized_pac1: The buffered pac samples tared like the electrodes
+            (3.2.3 shifts every value but tdc and tac to 0), n.
+        normalized_pac_values: Every pac sample minus the mean pac of its offset sample's
+            message, in the stream's ``pac_values`` layout (rows by ``pac_offsets``).
         temperature_compensated: Whether stage 1 ran (an alpha was given).
         config: The settings used.
     """
@@ -70,6 +74,9 @@ class ReplayResult:
     offset_index: IntArray
     calibrated_electrodes: FloatArray
     calibrated_pdc: FloatArray
+    normalized_pac0: FloatArray
+    normalized_pac1: FloatArray
+    normalized_pac_values: FloatArray
     temperature_compensated: bool
     config: PipelineConfig
 
@@ -80,6 +87,27 @@ class ReplayResult:
 def _readonly(*arrays: np.ndarray) -> None:
     for a in arrays:
         a.setflags(write=False)
+
+
+def tare_pac(stream: SensorStream, offset_index: IntArray
+             ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """pac0, pac1 and every pac sample tared with the offset sample in force (3.2.3).
+
+    A message's pac samples are shifted by the mean pac of the offset sample's message (a
+    message carries one burst of the AC pressure, so its mean is its rest level).
+    """
+    idx = np.asarray(offset_index, dtype=np.int64)
+    pac0 = stream.pac0.astype(np.float64)
+    pac1 = stream.pac1.astype(np.float64)
+    if idx.size == 0:
+        return pac0, pac1, stream.pac_values.astype(np.float64)
+    counts = np.diff(stream.pac_offsets)
+    values = stream.pac_values.astype(np.float64)
+    sums = np.zeros(counts.size)
+    np.add.at(sums, np.repeat(np.arange(counts.size), counts), values)
+    means = np.divide(sums, counts, out=np.zeros(counts.size), where=counts > 0)
+    row = np.repeat(np.arange(counts.size), counts)
+    return pac0 - pac0[idx], pac1 - pac1[idx], values - means[idx][row]
 
 
 def replay(
@@ -114,9 +142,11 @@ def replay(
     filt_pdc, filt_tdc = stage2[k], stage2[k + 1]
     norm = normalize(filt_t.T, filt_pdc, t_ns=stream.t_ns, config=config)
     cal_e, cal_p = calibrate(norm.electrodes, norm.pdc, steps=calibration_steps)
+    pac0, pac1, pac_values = tare_pac(stream, norm.offset_index)
     temp, filt = temp_t.T, filt_t.T
     _readonly(stage1, stage2, norm.electrodes, norm.pdc, norm.contact,
-              norm.reset_indices, norm.manual_reset_indices, norm.offset_index, cal_e, cal_p)
+              norm.reset_indices, norm.manual_reset_indices, norm.offset_index, cal_e, cal_p,
+              pac0, pac1, pac_values)
     return ReplayResult(
         sensor_id=stream.id,
         t_ns=stream.t_ns,
@@ -135,6 +165,9 @@ def replay(
         offset_index=norm.offset_index,
         calibrated_electrodes=cal_e,
         calibrated_pdc=cal_p,
+        normalized_pac0=pac0,
+        normalized_pac1=pac1,
+        normalized_pac_values=pac_values,
         temperature_compensated=a is not None,
         config=config,
     )
