@@ -81,6 +81,7 @@ SECTION_CHECKS: dict[str, str] = {}
 """Validators of the sections other rooms write: section name -> ``"module:function"``, each
 ``function(value, *, where: str) -> None`` raising ``CalibrationFileError`` naming ``where`` and
 the bad key. Imported only when a file has that section."""
+SECTION_CHECKS["contact"] = "biotac_calib.fit.sweep:check_contact_section"
 
 
 def _check_section(name: str, value: Any, *, where: str) -> None:
@@ -323,6 +324,28 @@ def check_calibration_target(path: Path, *, folder: Path | None = None,
     check_file_target(path, option=names[0], example="calibration.yaml")
     if path.exists():
         load_calibration(path)
+
+
+WRITERS = {"temperature": "fit-temperature", "contact": "sweep-exponent",
+           "electrodes": "fit-electrodes", "pdc": "fit-pdc", "learned": "fit-learned"}
+"""The command that writes each section."""
+
+
+def require_section(cal: Calibration, sensor_id: str, name: str, *,
+                    source: str = "the calibration file") -> Any:
+    """``sensors.<sensor_id>.<name>``, or a one-line error naming the command that writes it.
+
+    Raises:
+        CalibrationFileError: The section is missing.
+    """
+    section = cal.section(sensor_id, name)
+    if section is None:
+        writer = WRITERS.get(name, "the command that fits it")
+        raise CalibrationFileError(
+            f"{source} has no {name} section for sensor {sensor_id}; write it with biotac-calib "
+            f"{writer} (sensors with one: "
+            f"{', '.join(s for s in cal.sensors if cal.section(s, name) is not None) or 'none'})")
+    return section
 
 
 def alpha_for(cal: Calibration, sensor_id: str) -> npt.NDArray[np.float64] | None:
