@@ -477,3 +477,43 @@ def synthetic_presses(n: int = 100_000, *, seed: int = 0, presses: int = 500
     e = -depth * np.exp(-(d / 3.0) ** 2) + rng.uniform(0, 20, presses)[press][:, None] * (d > 6)
     e += rng.normal(0, 2.0, e.shape)
     return e, contact, press
+
+
+# --- hand-made cold starts (temperature fit, replay, provenance)
+
+
+def cold_start(n: int = 30_000, *, seed: int = 0, presses: bool = True, tdc_span: float = 400.0,
+               sensor_id: str = "ff", offset: float = 0.0) -> tuple[SensorStream, np.ndarray]:
+    """A warm-up built by hand: e = base + alpha * tdc + noise, presses every 40 s (25..28 s).
+
+    tdc rises as 1180 + ``tdc_span`` * (1 - exp(-t / 200 s)); electrode noise 0.6 counts, tdc
+    noise 0.5 counts; returns (stream at 100 Hz, generating alpha).
+    """
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / 100.0
+    tdc_true = 1180.0 + tdc_span * (1.0 - np.exp(-t / 200.0))
+    alpha = rng.uniform(0.05, 0.6, 19)
+    base = rng.uniform(2300, 2900, 19) + offset
+    e = base + np.multiply.outer(tdc_true, alpha) + rng.normal(0, 0.6, (n, 19))
+    pdc = 1500.0 + 0.01 * tdc_true + rng.normal(0, 0.45, n)
+    if presses:
+        on = (t % 40.0 > 25.0) & (t % 40.0 < 28.0)
+        e[on] -= rng.uniform(50, 250, 19)
+        pdc[on] += 120.0
+    tdc = tdc_true + rng.normal(0, 0.5, n)
+    return stream_from_arrays(e, pdc, tdc, sensor_id=sensor_id), alpha
+
+
+def write_cold_start(path: Path, n: int = 6000, *, seed: int = 0, fmt: str = "bag"
+                     ) -> tuple[SensorStream, np.ndarray]:
+    """``cold_start`` without presses as a five-finger recording (``write_hand``)."""
+    s, alpha = cold_start(n, seed=seed, presses=False)
+    write_hand(path, s.electrodes, s.pdc, s.tdc, fmt=fmt)
+    return s, alpha
+
+
+def sha256_of(path: Path) -> str:
+    """The sha256 of a file's bytes (what the provenance records for a file input)."""
+    import hashlib
+
+    return hashlib.sha256(path.read_bytes()).hexdigest()

@@ -1,8 +1,10 @@
-"""Shared test settings: where ../shared lives and a skip marker for the real recordings."""
+"""Shared test settings: where ../shared lives, a skip marker for the real recordings, and a
+sample cache of the session's own (tests never write to the real home folder)."""
 
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
 import matplotlib
@@ -27,3 +29,17 @@ PENN_FILES = {
 needs_penn = pytest.mark.skipif(
     not PENN.is_dir(), reason=f"real recordings not found at {PENN} (../shared is absent)"
 )
+
+
+@pytest.fixture(scope="session", autouse=True)
+def sample_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """``$BIOTAC_CALIB_CACHE`` for the whole session: a temporary folder, not ~/.cache.
+
+    Session-scoped because ``biotac_calib.sim.builtin`` generates the built-in samples into it
+    deterministically on first use: every test that runs a command without a recording shares
+    one generation. A test that needs its own cache sets the variable itself (monkeypatch).
+    """
+    folder = tmp_path_factory.mktemp("biotac-calib-cache")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("BIOTAC_CALIB_CACHE", str(folder))
+        yield folder
