@@ -11,7 +11,9 @@ import yaml
 from builders import (
     assert_error_last,
     assert_one_line_error,
+    cold_start,
     run_cli,
+    sha256_of,
     snapshot,
     stream_from_arrays,
     write_hand,
@@ -21,27 +23,8 @@ from conftest import PENN, needs_penn
 from biotac_calib.calibration import Calibration, alpha_for, load_calibration, save_calibration
 from biotac_calib.errors import FitError, UnknownSensorError
 from biotac_calib.fit.temperature import fit_temperature, idle_mask
-from biotac_calib.ingest.recording import FINGERS, SensorStream
-
-T0 = 1_600_000_000_000_000_000
-
-
-def cold_start(n: int = 30_000, *, seed: int = 0, presses: bool = True, tdc_span: float = 400.0,
-               sensor_id: str = "ff", offset: float = 0.0) -> tuple[SensorStream, np.ndarray]:
-    """A warm-up built by hand: e = base + alpha * tdc + noise, presses every 40 s."""
-    rng = np.random.default_rng(seed)
-    t = np.arange(n) / 100.0
-    tdc_true = 1180.0 + tdc_span * (1.0 - np.exp(-t / 200.0))
-    alpha = rng.uniform(0.05, 0.6, 19)
-    base = rng.uniform(2300, 2900, 19) + offset
-    e = base + np.multiply.outer(tdc_true, alpha) + rng.normal(0, 0.6, (n, 19))
-    pdc = 1500.0 + 0.01 * tdc_true + rng.normal(0, 0.45, n)
-    if presses:
-        on = (t % 40.0 > 25.0) & (t % 40.0 < 28.0)
-        e[on] -= rng.uniform(50, 250, 19)
-        pdc[on] += 120.0
-    tdc = tdc_true + rng.normal(0, 0.5, n)
-    return stream_from_arrays(e, pdc, tdc, sensor_id=sensor_id), alpha
+from biotac_calib.ingest.recording import FINGERS
+from biotac_calib.sim import builtin
 
 
 def test_alpha_recovered_from_a_hand_made_cold_start_with_presses() -> None:
@@ -63,6 +46,68 @@ def test_alpha_recovered_from_a_hand_made_cold_start_with_presses() -> None:
     assert 305 < f.tdc_range_counts < 320
     assert np.all(f.drift_before_counts > 0.9 * alpha * 311) and np.all(f.drift_after_counts < 1)
     assert fit.time_window_ns == (int(s.t_ns[0]), int(s.t_ns[-1]))
+
+
+def test_alpha_of_three_samples_solved_on_paper() -> None:
+    # Three idle samples (no checkpoint of the state machine yet: all idle), tdc 1000, 1010, 1050.
+    # mean tdc 1020, centred x = (-20, -10, 30), sum x^2 = 400 + 100 + 900 = 1400.
+    # E1 = 2000, 2010, 2020: mean 2010, centred y = (-10, 0, 10);
+    #   sum x*y = 200 + 0 + 300 = 500, alpha = 500 / 1400 = 5/14;
+    #   residuals y - 5/14 x = (-10 + 100/14, 50/14, 10 - 150/14) = (-40, 50, -10) / 14,
+    #   sum of squares (1600 + 2500 + 100) / 196 = 150/7, RMS = sqrt(150/7 / 3) = sqrt(50/7);
+    #   sum y^2 = 200, R^2 = 1 - (150/7) / 200 = 1 - 3/28 = 25/28.
+    # E3 = 3000, 2990, 2950: centred y = (20, 10, -30) = -x, so alpha = -1, residual 0, R^2 = 1.
+    # E2 (and the rest) constant: alpha 0, residual 0, R^2 undefined (NaN).
+    tdc = np.array([1000, 1010, 1050])
+    e = np.full((3, 19), 3000)
+    e[:, 0] = [2000, 2010, 2020]
+    e[:, 2] = [3000, 2990, 2950]
+    f = fit_temperature([stream_from_arrays(e, np.full(3, 900), tdc)]).sensors["ff"]
+    assert f.n_idle == 3 and f.tdc_range_counts == 50.0
+    np.testing.assert_allclose(f.alpha[:3], [5 / 14, 0.0, -1.0], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(f.residual_counts[:3], [np.sqrt(50 / 7), 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(f.r2[[0, 2]], [25 / 28, 1.0], rtol=1e-12)
+    assert np.isnan(f.r2[1]) and np.isnan(f.r2[3:]).all()
+
+
+def test_a_warm_up_not_linear_in_tdc_shows_its_misfit() -> None:
+    # eq. 3.6 assumes e linear in tdc; here E1..E10 also bend with ((tdc - 1380) / 100)^2
+    # (2 .. 20 counts per unit). The fit cannot follow the bend: it must say so in the residual,
+    # R^2 and the drift left, while E11..E19 (linear) stay at the noise.
+    rng = np.random.default_rng(4)
+    n = 30_000
+    t = np.arange(n) / 100.0
+    x = 1180.0 + 400.0 * (1.0 - np.exp(-t / 200.0))
+    alpha = rng.uniform(0.05, 0.6, 19)
+    bend = np.zeros(19)
+    bend[:10] = np.linspace(2.0, 20.0, 10)
+    q = ((x - 1380.0) / 100.0) ** 2
+    e = (rng.uniform(2300, 2900, 19) + np.multiply.outer(x, alpha) + np.multiply.outer(q, bend)
+         + rng.normal(0, 0.6, (n, 19)))
+    s = stream_from_arrays(e, 1500.0 + rng.normal(0, 0.45, n), x + rng.normal(0, 0.5, n))
+    f = fit_temperature([s]).sensors["ff"]
+    assert f.n_idle == n  # no contact: every sample is fitted
+    # what least squares on [1, tdc] leaves of q, worked out on the noise-free tdc
+    X = np.column_stack([np.ones(n), x])
+    coef, *_ = np.linalg.lstsq(X, q, rcond=None)
+    misfit = q - X @ coef
+    # the slope absorbs the linear part of the bend (coef[1] per unit of bend), no more
+    np.testing.assert_allclose(f.alpha, alpha + bend * coef[1], atol=1e-3)
+    # residual: the bend's misfit (0.705 counts RMS per unit) on top of the noise of the
+    # first test (electrode 0.6, rounding, tdc noise times alpha); measured within 2.5 %
+    noise2 = 0.6**2 + 1 / 12 + (0.5 * alpha) ** 2
+    expected = np.sqrt((bend * np.sqrt(np.mean(misfit**2))) ** 2 + noise2)
+    np.testing.assert_allclose(f.residual_counts, expected, rtol=0.04)
+    assert np.all(f.residual_counts[:10] > 2.0 * f.residual_counts[10:].max())
+    # drift left: the peak-to-peak of the misfit's 1 s means (2.87 counts per unit); measured
+    # within 2.5 %; the linear electrodes keep under 1 count
+    means = misfit.reshape(-1, 100).mean(axis=1)
+    np.testing.assert_allclose(f.drift_after_counts[:10], bend[:10] * np.ptp(means), rtol=0.04)
+    assert np.all(f.drift_after_counts[10:] < 1.0)
+    # R^2 is what the residual says of the electrode's variance
+    var = s.electrodes.astype(float).var(axis=0)
+    np.testing.assert_allclose(f.r2, 1.0 - f.residual_counts**2 / var, rtol=1e-9)
+    assert f.r2[:10].min() < 0.2 and f.r2[10:].min() > 0.99
 
 
 def test_streams_of_one_sensor_are_fitted_together_with_their_own_intercepts() -> None:
@@ -143,9 +188,15 @@ def test_fit_temperature_on_synth_coldstart_matches_the_truth(
         assert len(data["sensors"][sid]["residual_counts"]) == 19
         assert max(data["sensors"][sid]["residual_counts"]) < 1.5
     prov = cal.provenance
-    assert prov["inputs"][0]["name"] == rec.name and prov["inputs"][0]["size"] == rec.stat().st_size
-    assert prov["command_line"][0] == "biotac-calib"
-    assert prov["time_window_ns"][1] > prov["time_window_ns"][0]
+    # the whole command line as given to main(), every resolved option (defaults included)
+    # and every file read, with its size and sha256
+    assert prov["command_line"] == ["biotac-calib", "fit-temperature", str(rec), "-o", str(out),
+                                    "--json", "--export-lab", str(lab)]
+    assert prov["options"] == {"sensors": None, "min_tdc_range": 30.0, "guard_samples": None}
+    assert prov["inputs"] == [{"name": rec.name, "size": rec.stat().st_size,
+                               "sha256": sha256_of(rec)}]
+    stamps = [truth["recording_start_t_ns"], truth["recording_start_t_ns"] + 179_990_000_000]
+    assert prov["time_window_ns"] == stamps  # 3 minutes at 100 Hz: first and last sample
 
 
 def test_fit_temperature_keeps_other_sections_and_plots(
@@ -163,6 +214,11 @@ def test_fit_temperature_keeps_other_sections_and_plots(
     assert code == 0, err
     assert stdout.startswith("ff: alpha ") and "\nth: alpha " in stdout
     cal = load_calibration(out)
+    assert cal.provenance["command_line"] == [
+        "biotac-calib", "fit-temperature", str(rec), "-o", str(out), "--sensor", "ff", "--sensor",
+        "th", "--plot", str(tmp_path / "plots")]
+    assert cal.provenance["options"] == {"sensors": ["ff", "th"], "min_tdc_range": 30.0,
+                                         "guard_samples": None}
     assert cal.sensors["ff"]["contact"] == contact
     ff_alpha = alpha_for(cal, "ff")
     assert ff_alpha is not None
@@ -362,15 +418,19 @@ def test_replay_cli_on_a_real_recording(tmp_path: Path, capsys: pytest.CaptureFi
 
 def test_fit_temperature_default_is_the_builtin_cold_start(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+    sample_cache: Path,
 ) -> None:
-    builtin = pytest.importorskip("biotac_calib.sim.builtin")
     monkeypatch.chdir(tmp_path)
     code, stdout, err = run_cli(["fit-temperature", "--json", "--sensor", "ff"], capsys)
     assert code == 0, err
-    assert "built-in sample" in err
     rec, _, truth_path = builtin.sample_paths("coldstart")
+    assert rec.parent.parent == sample_cache  # the session's cache, never ~/.cache
+    assert f"no recording given: using the built-in sample {rec}" in err
     truth = yaml.safe_load(truth_path.read_text())
     alpha = json.loads(stdout)["sensors"]["ff"]["alpha"]
     np.testing.assert_allclose(alpha, truth["sensors"]["ff"]["alpha"], atol=0.01)
-    cal = load_calibration(tmp_path / "calibration.yaml")
-    assert cal.provenance["inputs"][0]["name"] == rec.name
+    cal = load_calibration(tmp_path / "calibration.yaml")  # the default -o, in the cwd
+    assert cal.provenance["inputs"] == [{"name": rec.name, "size": rec.stat().st_size,
+                                         "sha256": sha256_of(rec)}]
+    assert cal.provenance["command_line"] == ["biotac-calib", "fit-temperature", "--json",
+                                              "--sensor", "ff"]
