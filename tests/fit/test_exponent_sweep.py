@@ -4,13 +4,21 @@ sessions, and ``sweep-exponent`` on the command line (outputs, bad rigs)."""
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 import yaml
-from builders import assert_error_last, assert_one_line_error, run_cli, snapshot, synthetic_presses
+from builders import (
+    assert_error_last,
+    assert_one_line_error,
+    run_cli,
+    sha256_of,
+    snapshot,
+    synthetic_presses,
+)
 
 from biotac_calib.calibration import Calibration, make_provenance, save_calibration
 from biotac_calib.contact import contact_improved
@@ -20,6 +28,7 @@ from biotac_calib.fit.sweep import contact_section, sweep_recording
 from biotac_calib.geometry import ELECTRODE_POSITIONS_MM, project_to_surface
 from biotac_calib.groundtruth import ground_truth, load_rig
 from biotac_calib.ingest import read_recording
+from biotac_calib.sim import builtin
 from biotac_calib.sim.scenarios import probe
 
 PRESSES = 40
@@ -33,9 +42,24 @@ def test_exponent_grid() -> None:
         exponent_grid(0.0, 5.0, 0.1)
 
 
+def _improved_by_hand(e: np.ndarray, n: float, radius_mm: float = 7.0) -> np.ndarray:
+    """Eq. 3.11 written out in plain float64, with the projection of eq. 3.9/3.10 (sphere for
+    x >= 0, cylinder about x for x < 0): not the library's float32 weights or projection."""
+    w = np.where(e < 0, -e, 0.0) ** n
+    c = (w @ ELECTRODE_POSITIONS_MM) / w.sum(axis=1, keepdims=True)
+    on_sphere = c[:, 0] >= 0
+    r = np.where(on_sphere, np.linalg.norm(c, axis=1), np.hypot(c[:, 1], c[:, 2]))
+    out = c * (radius_mm / r)[:, None]
+    out[:, 0] = np.where(on_sphere, out[:, 0], c[:, 0])  # the cylinder keeps x
+    return out
+
+
 def test_sweep_recovers_the_generating_exponent() -> None:
     e, _, press = synthetic_presses(6000, seed=2, presses=60)
-    truth = contact_improved(e, 1.5)  # the truth *is* eq. 3.11 at n = 1.5
+    # the truth is eq. 3.11 at n = 1.5 computed by hand, so a fault in the library's estimate
+    # (weights, projection) is not shared by the truth it is scored against
+    truth = _improved_by_hand(e, 1.5)
+    np.testing.assert_allclose(contact_improved(e, 1.5), truth, atol=1e-4)
     res = sweep_exponent(e, truth, press, exponents=exponent_grid(0.5, 3.0, 0.1))
     imp = res.methods["improved"]
     assert imp.best_n == pytest.approx(1.5)
@@ -165,20 +189,34 @@ def test_ground_truth_matches_the_generators_press_list(sessions: dict[int, Any]
         assert truth.counts["valid"] > 0.8 * truth.counts["in_press"]
 
 
-def test_improved_beats_original_and_is_stable_across_seeds(runs: dict[int, Any]) -> None:
-    res = {seed: run.result for seed, (_, run) in runs.items()}
-    for r in res.values():
-        imp, org = r.methods["improved"], r.methods["original"]
-        assert imp.best_mean_mm < org.best_mean_mm
-        assert imp.heldout_mean_mm < org.heldout_mean_mm
-        assert imp.heldout_mean_mm >= imp.best_mean_mm - 0.05  # held out is not flattering
+SEED_FIGURES = {  # seed -> method -> (best n, best mean error mm, held-out mean error mm)
+    1: {"improved": (0.7, 2.1278, 2.1552), "original": (3.8, 2.5685, 2.6547)},
+    2: {"improved": (0.6, 2.3401, 2.3527), "original": (4.1, 3.1042, 3.1271)},
+}
+"""Measured on the 40-press sessions with the generating alpha (docs/contact.md: "40 presses:
+improved 0.7 / 0.6 at 2.13 / 2.34 mm, original 3.8 / 4.1 at 2.57 / 3.10 mm")."""
+
+ERROR_TOL_MM = 0.02
+"""Seed to seed the best mean error moves by 0.21 mm (improved) and 0.54 mm (original): a
+tenth of the smaller spread still tells the seeds apart, and is 40x what the temperature stage
+changes (0.0005 mm with and without alpha)."""
+
+
+def test_each_seed_gives_its_own_figures(runs: dict[int, Any]) -> None:
+    for seed, (_, run) in runs.items():
+        r = run.result
         assert r.winner == "improved"
-    a, b = res[1].methods, res[2].methods
-    assert abs(a["improved"].best_n - b["improved"].best_n) <= 0.5
-    assert abs(a["original"].best_n - b["original"].best_n) <= 1.0
-    for m in ("original", "improved"):
-        # different hands and press locations: the error level varies by ~10-20 % between seeds
-        assert a[m].best_mean_mm == pytest.approx(b[m].best_mean_mm, rel=0.25)
+        for name, (n, mean, held) in SEED_FIGURES[seed].items():
+            m = r.methods[name]
+            assert m.best_mean_mm == pytest.approx(mean, abs=ERROR_TOL_MM), (seed, name)
+            assert m.heldout_mean_mm == pytest.approx(held, abs=ERROR_TOL_MM), (seed, name)
+            # improved: the error curve rises >= 3e-4 mm to the next n, far above the 1e-5 mm
+            # of the float32 weights, so n is exact; original: flat to 2e-5 mm about its
+            # minimum (3.8 / 3.9 of seed 1, 4.1 / 4.2 of seed 2), so one grid step either way
+            assert m.best_n == pytest.approx(n, abs=1e-9 if name == "improved" else 0.1 + 1e-9)
+        imp, org = r.methods["improved"], r.methods["original"]
+        assert imp.best_mean_mm < org.best_mean_mm and imp.heldout_mean_mm < org.heldout_mean_mm
+        assert imp.heldout_mean_mm >= imp.best_mean_mm  # held out is never flattering here
 
 
 def test_alignment_drops_nothing_it_should_keep(runs: dict[int, Any]) -> None:
@@ -201,7 +239,8 @@ def test_alignment_drops_nothing_it_should_keep(runs: dict[int, Any]) -> None:
 
 
 def test_cli_sweep_writes_csv_calibration_plots_and_json(
-        sessions: dict[int, Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+        sessions: dict[int, Any], runs: dict[int, Any], tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
     s = sessions[1]
     out = tmp_path / "out"
     code, stdout, err = run_cli(["sweep-exponent", str(s.recording), "--rig", str(s.rig),
@@ -209,13 +248,32 @@ def test_cli_sweep_writes_csv_calibration_plots_and_json(
                                  "-o", str(out), "--json"], capsys)
     assert code == 0, err
     data = json.loads(stdout)
-    assert data["samples"] > 1000
+    # scored: the valid ground truth less the samples without a negative electrode; the valid
+    # samples are the generator's press samples above 0.3 N: measured 6422 of the 7581 tactile
+    # samples inside the generated presses (85 %; the rest is the rise and fall below 0.3 N)
+    rec, run = runs[1]
+    t = rec.sensors["ff"].t_ns
+    inside = sum(int(((t >= g["start_t_ns"]) & (t <= g["end_t_ns"])).sum())
+                 for g in s.truth_data["presses"])
+    assert data["samples"] + data["dropped"]["undefined"] == run.truth.counts["valid"]
+    assert 0.8 * inside <= run.truth.counts["valid"] <= 0.9 * inside
+    assert data["samples"] == run.result.samples  # undefined samples do not depend on alpha
+    assert data["dropped"]["undefined"] == run.result.dropped_undefined
     for m in ("original", "improved"):
         assert set(data[m]) >= {"best_n", "best_mean_error_mm"}
-        assert data[m]["best_n"] in (0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
+    # the coarse grid 0.5 .. 3.0 scores each of its exponents as the fine grid of ``runs`` did
+    # (there with alpha, which moves the errors by 0.0005 mm): its best n is the fine curve's
+    # least point among 0.5, 1.0, ..., 3.0
+    fine = run.result
+    coarse = np.flatnonzero(np.isin(np.round(fine.exponents, 6), [0.5, 1.0, 1.5, 2.0, 2.5, 3.0]))
+    for m in ("original", "improved"):
+        curve = fine.methods[m].mean_mm[coarse]
+        assert data[m]["best_n"] == pytest.approx(fine.exponents[coarse[np.argmin(curve)]])
+        assert data[m]["best_mean_error_mm"] == pytest.approx(curve.min(), abs=0.002)
     assert data["improved"]["best_mean_error_mm"] < data["original"]["best_mean_error_mm"]
     rows = (out / "sweep.csv").read_text().splitlines()
     assert len(rows) == 1 + 2 * 6
+    assert all(r.endswith(f",{data['samples']}") for r in rows[1:])
     presses = (out / "presses.csv").read_text().splitlines()
     assert len(presses) == 1 + PRESSES and presses[1].startswith("0,")
     first = s.truth_data["presses"][0]
@@ -332,8 +390,21 @@ def test_cli_with_a_temperature_calibration(sessions: dict[int, Any], tmp_path: 
     ff = cal["sensors"]["ff"]
     np.testing.assert_allclose(ff["temperature"]["alpha"], alpha, rtol=1e-8)  # kept
     assert ff["contact"]["exponent"] == data["improved"]["best_n"]
-    assert 0.5 <= data["improved"]["best_n"] <= 1.5  # the thesis: 1.1
+    # seed 2 with its generating alpha: the figures of SEED_FIGURES (docs/contact.md)
+    n, mean, _ = SEED_FIGURES[2]["improved"]
+    assert data["improved"]["best_n"] == pytest.approx(n)
+    assert data["improved"]["best_mean_error_mm"] == pytest.approx(mean, abs=ERROR_TOL_MM)
     assert not (tmp_path / "out" / "calibration.yaml").exists()
+    # provenance: the command line given to main(), every resolved option (defaults included),
+    # and every file read: the recording, the rig found beside it, the calibration given
+    prov = cal["provenance"]
+    assert prov["command_line"] == [
+        "biotac-calib", "sweep-exponent", str(s.recording), "--calibration", str(cal_in),
+        "--calibration-out", str(cal_out), "--no-plots", "-o", str(tmp_path / "out"), "--json"]
+    assert prov["options"] == {"sensor": "ff", "n_min": 0.1, "n_max": 5.0, "n_step": 0.1,
+                               "min_force_n": 0.3, "max_offset_mm": 5.0, "folds": 5, "seed": 0}
+    assert prov["inputs"] == [{"name": f.name, "size": f.stat().st_size, "sha256": sha256_of(f)}
+                              for f in (s.recording, s.rig, cal_in)]
     assert not list((tmp_path / "out").glob("*.png"))
 
 
@@ -359,22 +430,64 @@ def test_cli_detects_tags_in_camera_images(tmp_path: Path,
     data = json.loads(stdout)
     assert data["presses"] == 1 and data["folds"] == 0  # one press: no held-out score
     assert data["improved"]["heldout_mean_error_mm"] is None
-    # only E17 is pressed: the improved estimate is E17 on the skin, (-2.8, 0, -7), ~2.2 mm
-    # from the true (-5, 0, -7)
-    assert data["improved"]["best_mean_error_mm"] == pytest.approx(2.2, abs=1.5)
+    # only E17 is pressed (E4 bulges +20 counts): the improved estimate (negative electrodes
+    # only) is E17 on the skin, (-2.8, 0, -7), for every scored sample; the original at n = 1
+    # is E17 and E4 weighted 200 : 20, projected
+    rows = (tmp_path / "out" / "presses.csv").read_text().splitlines()
+    truth = np.array([float(v) for v in rows[1].split(",")[-3:]])
+    e17 = project_to_surface(ELECTRODE_POSITIONS_MM[16])
+    assert np.allclose(e17, [-2.8, 0.0, -7.0])
+    both = project_to_surface((200 * ELECTRODE_POSITIONS_MM[16] + 20 * ELECTRODE_POSITIONS_MM[3])
+                              / 220)
+    # presses.csv has 3 decimals: 0.001 mm
+    assert data["improved"]["best_mean_error_mm"] == pytest.approx(
+        np.linalg.norm(e17 - truth), abs=0.001)
+    assert data["original"]["best_n"] == 1.0 and data["original"]["best_mean_error_mm"] == (
+        pytest.approx(np.linalg.norm(both - truth), abs=0.001))
+    # the tip sits at BioTac (-5, 0, -9) mm, on the skin (-5, 0, -7): the camera's tag poses put
+    # it within 0.5 mm of there (measured 0.40 mm), so the improved error is 2.2 mm within that
+    assert np.linalg.norm(truth - [-5.0, 0.0, -7.0]) < 0.5
+    assert data["improved"]["best_mean_error_mm"] == pytest.approx(2.2, abs=0.5)
 
 
 def test_cli_runs_on_the_builtin_sample(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                        capsys: pytest.CaptureFixture[str]) -> None:
-    monkeypatch.setenv("BIOTAC_CALIB_CACHE", str(tmp_path / "cache"))
+                                        capsys: pytest.CaptureFixture[str],
+                                        sample_cache: Path) -> None:
     monkeypatch.chdir(tmp_path)
     code, stdout, err = run_cli(["sweep-exponent", "--n-min", "0.5", "--n-max", "2.5",
                                  "--n-step", "1.0", "--no-plots"], capsys)
     assert code == 0, err
-    assert "using the built-in sample" in err and "probe.rig.yaml" in err
+    rec, rig, _ = builtin.sample_paths("probe")
+    assert rec.parent.parent == sample_cache  # the session's cache, never ~/.cache
+    assert f"no recording given: using the built-in sample {rec}" in err
+    assert f"using the rig file beside the recording: {rig}" in err
     out = tmp_path / "reports" / "sweep-exponent"
     assert (out / "sweep.csv").exists() and (out / "calibration.yaml").exists()
     assert "improved  best n = " in stdout
+    prov = yaml.safe_load((out / "calibration.yaml").read_text())["provenance"]
+    assert [i["name"] for i in prov["inputs"]] == ["probe.bag", "probe.rig.yaml"]
+
+
+def test_cli_rerun_with_source_date_epoch_is_byte_identical(
+        sessions: dict[int, Any], tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    # README: SOURCE_DATE_EPOCH fixes the provenance time, so the same inputs give the same
+    # calibration bytes; the second run writes a fresh file where the first one was
+    s = sessions[1]
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")
+    out = tmp_path / "out"
+    args = ["sweep-exponent", str(s.recording), "--rig", str(s.rig), *FAST, "--no-plots",
+            "-o", str(out)]
+    first = {}
+    for _ in range(2):
+        if out.exists():
+            first = snapshot(out)
+            shutil.rmtree(out)
+        code, _, err = run_cli(args, capsys)
+        assert code == 0, err
+    assert snapshot(out) == first and "calibration.yaml" in first
+    prov = yaml.safe_load((out / "calibration.yaml").read_text())["provenance"]
+    assert prov["utc"] == "2023-11-14T22:13:20Z"
 
 
 FAST = ["--n-min", "1", "--n-max", "2", "--n-step", "1"]
