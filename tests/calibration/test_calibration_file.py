@@ -1,13 +1,16 @@
-"""The calibration file: format biotac-calib/1, merging, provenance, the lab export."""
+"""The calibration file: format biotac-calib/1, merging, provenance, the lab export, and
+byte-identical reruns under ``SOURCE_DATE_EPOCH``."""
 
 from __future__ import annotations
 
 import hashlib
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from builders import run_cli, snapshot, write_cold_start
 
 from biotac_calib import __version__
 from biotac_calib.calibration import (
@@ -170,3 +173,27 @@ def test_lab_export_rows_in_finger_order_with_zeros_for_missing(tmp_path: Path) 
         export_lab_temperature(Calibration().with_section("bt1", "temperature",
                                                           {"alpha": ALPHA}), tmp_path / "x")
     assert not (tmp_path / "x").exists()
+
+
+def test_fit_temperature_rerun_with_source_date_epoch_is_byte_identical(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
+    # README: SOURCE_DATE_EPOCH fixes the provenance time, so the same command on the same
+    # inputs writes the same bytes (the second run writes a fresh file where the first was)
+    rec = tmp_path / "cold.bag"
+    write_cold_start(rec, 3000)
+    out = tmp_path / "out" / "calibration.yaml"
+    args = ["fit-temperature", str(rec), "-o", str(out), "--export-lab", str(tmp_path / "out")]
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")
+    code, _, err = run_cli(args, capsys)
+    assert code == 0, err
+    first = snapshot(tmp_path / "out")
+    shutil.rmtree(tmp_path / "out")
+    code, _, err = run_cli(args, capsys)
+    assert code == 0, err
+    assert snapshot(tmp_path / "out") == first
+    assert sorted(first) == ["calibration.yaml", "temperature_calibration.yaml"]
+    prov = load_calibration(out).provenance
+    assert prov["utc"] == "2023-11-14T22:13:20Z"
+    # without it the time is now's (a second-resolution UTC stamp)
+    monkeypatch.delenv("SOURCE_DATE_EPOCH")
+    assert make_provenance(command_line=[], inputs=[])["utc"] != "2023-11-14T22:13:20Z"

@@ -1,5 +1,6 @@
 """Command-line behaviour shared by the commands: failed runs leave no output behind, option
-checks (NaN, ranges, unknown sensors, folders given for files), here for ``replay``."""
+checks (NaN, ranges, unknown sensors, folders given for files), manual resets and the built-in
+sample, here for ``replay``."""
 
 from __future__ import annotations
 
@@ -7,10 +8,13 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from builders import assert_error_last, assert_one_line_error, run_cli, snapshot, write_hand
 
 from biotac_calib.errors import FitError
+from biotac_calib.ingest import read_recording
+from biotac_calib.sim import builtin
 
 
 @pytest.fixture()
@@ -89,10 +93,58 @@ def test_replay_usage_errors_exit_2_without_output(
     assert snapshot(tmp_path) == before
 
 
-def test_replay_reset_at_the_ends_of_the_recording(
-        hand: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    code, stdout, err = run_cli(["replay", str(hand), "-o", str(tmp_path / "r.csv"), "--json",
-                                 "--sensor", "ff", "--reset-at", "0", "--reset-at", "9.99"],
-                                capsys)
+def test_replay_reset_at_the_ends_and_between_samples(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # 990 idle samples at 100 Hz (0 .. 9.89 s): the automatic resets fall every 125 samples
+    # (HISTORY * SKIP) from 124 on, so none is at 0, 501 or 989 and the manual ones show
+    n = 990
+    rec = tmp_path / "idle.bag"
+    write_hand(rec, np.full((n, 19), 3000), np.full(n, 900), np.full(n, 1500))
+    auto = [124, 249, 374, 499, 624, 749, 874]
+
+    def resets(*extra: str) -> tuple[list[int], int]:
+        out = tmp_path / "r.csv"
+        code, stdout, err = run_cli(["replay", str(rec), "-o", str(out), "--json", "--sensor",
+                                     "ff", "--stage", "raw", *extra], capsys)
+        assert code == 0, err
+        table = pd.read_csv(out)
+        assert (table.sensor == "ff").all() and len(table) == n
+        return (np.flatnonzero(table.offset_reset.to_numpy()).tolist(),
+                json.loads(stdout)["sensors"]["ff"]["offset_resets"])
+
+    assert resets() == (auto, len(auto))
+    # a manual reset lands on the first sample at or after its time: 0 -> sample 0, 5.002 s ->
+    # sample 501 (5.01 s; the nearest would be 500), 9.89 s (the last sample) -> 989
+    got, count = resets("--reset-at", "0", "--reset-at", "5.002", "--reset-at", "9.89")
+    assert got == sorted([*auto, 0, 501, 989]) and count == len(auto) + 3
+
+
+def test_replay_bare_runs_on_the_builtin_cold_start(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch,
+        sample_cache: Path) -> None:
+    # no recording: the built-in cold start (shared by the session, see conftest), into the
+    # default -o reports/replay.parquet; one sensor and two stages keep the table small
+    monkeypatch.chdir(tmp_path)
+    code, stdout, err = run_cli(["replay", "--sensor", "ff", "--stage", "raw", "--stage",
+                                 "normalized"], capsys)
     assert code == 0, err
-    assert json.loads(stdout)["sensors"]["ff"]["offset_resets"] > 0
+    rec = builtin.sample_paths("coldstart")[0]
+    assert rec.parent.parent == sample_cache
+    assert err.splitlines() == [
+        f"no recording given: using the built-in sample {rec}",
+        "no calibration: the temperature stage passes the data through (run fit-temperature "
+        "for the alphas)"]
+    out = Path("reports") / "replay.parquet"
+    table = pd.read_parquet(tmp_path / out)
+    minutes = builtin.SAMPLE_SPECS["coldstart"]["minutes"]
+    n = round(minutes * 60 * 100)
+    assert len(table) == n and (table.sensor == "ff").all()
+    assert "raw_e19" in table and "normalized_pdc" in table and "filtered_pdc" not in table
+    sample = read_recording([rec]).sensors["ff"]
+    np.testing.assert_array_equal(table.raw_e1.to_numpy(), sample.electrodes[:, 0])
+    resets = int(table.offset_reset.sum())
+    # an idle warm-up: no contact, an offset reset every 1.25 s (HISTORY * SKIP samples)
+    assert resets == n // 125
+    assert stdout.splitlines()[0].startswith(f"ff: 0 contact(s), {resets} offset reset(s), idle "
+                                             "pdc median ")
+    assert stdout.splitlines()[-1] == f"wrote: {out}"

@@ -338,9 +338,17 @@ def test_bench_pipeline_reports_and_checks_the_ema(monkeypatch: pytest.MonkeyPat
     from bench_pipeline import bench_pipeline  # bench/ is a folder of scripts, not a package
 
     out = bench_pipeline(minutes=0.5, repeats=1)
-    assert out["samples"] == 3000
+    assert out["samples"] == 3000 and out["recording_s"] == 30.0  # 30 s at 100 Hz
     assert out["ema_equal"] == 1.0 and out["ema_max_abs_diff"] <= 1e-9
-    assert out["realtime_factor"] > 0 and out["contacts"] >= 1
+    # the figures are what it measured: recorded time over the timings it reports
+    assert out["realtime_factor"] == pytest.approx(out["recording_s"] / out["threaded_s"])
+    assert out["serial_realtime_factor"] == pytest.approx(out["recording_s"] / out["serial_s"])
+    assert 0 < out["threaded_s"] < 60 and 0 < out["serial_s"] < 60
+    # and what it replayed: the first finger's stream of the same seed, replayed here
+    s, alpha = synthetic_stream("ff", minutes=0.5, seed=0)
+    r = replay(s, alpha=alpha)
+    assert out["offset_resets"] == r.offset_reset_indices.size > 0
+    assert out["contacts"] == len(contact_intervals(r)) == 1  # the press at 20 .. 24 s
 
 
 def test_synthetic_bench_stream_gives_its_presses_as_contacts() -> None:
