@@ -82,6 +82,7 @@ SECTION_CHECKS: dict[str, str] = {}
 ``function(value, *, where: str) -> None`` raising ``CalibrationFileError`` naming ``where`` and
 the bad key. Imported only when a file has that section."""
 SECTION_CHECKS["contact"] = "biotac_calib.fit.sweep:check_contact_section"
+SECTION_CHECKS["pdc"] = "biotac_calib.fit.pdc:check_pdc_section"
 
 
 def _check_section(name: str, value: Any, *, where: str) -> None:

@@ -257,3 +257,55 @@ class CameraTagOptions:
                                             "0.015 (metres)")
         if not math.isfinite(self.tag_size_m) or self.tag_size_m <= 0:
             raise OptionError("tag_size_m", f"must be a finite number > 0, not {self.tag_size_m:g}")
+
+
+@dataclass(frozen=True)
+class PdcOptions:
+    """Options of ``fit_pdc_job`` (``biotac-calib fit-pdc``), the pdc transfer functions of 3.5.2.
+
+    Attributes:
+        sensor: The probed BioTac.
+        min_force_n: Least force of a fitted sample and press threshold (N). 0.1 N (the lab
+            runtime's contact threshold) rather than the sweep's 0.3 N: the transfer runs from
+            0 N, so the low forces anchor its intercept, and the F/T noise (mN) is far below it.
+        max_offset_mm: Samples whose probe tip is farther off the skin are dropped (mm).
+        min_samples: Least linear-range samples of an electrode location for its own transfer;
+            fewer and it takes its region's (thesis fig. 3.25).
+        knee_min_n, knee_max_n, knee_step_n: The grid the knee (end of the linear range) is
+            chosen on (N, inclusive).
+        linear_fraction: The transfers are fitted on forces up to this share of the knee,
+            below the bend of the saturation.
+    """
+
+    sensor: str = "ff"
+    min_force_n: float = 0.1
+    max_offset_mm: float = 5.0
+    min_samples: int = 50
+    knee_min_n: float = 1.0
+    knee_max_n: float = 4.0
+    knee_step_n: float = 0.05
+    linear_fraction: float = 0.9
+
+    def __post_init__(self) -> None:
+        check_positive(min_force_n=self.min_force_n, max_offset_mm=self.max_offset_mm,
+                       knee_min_n=self.knee_min_n, knee_max_n=self.knee_max_n,
+                       knee_step_n=self.knee_step_n, linear_fraction=self.linear_fraction)
+        check_int_at_least("min_samples", self.min_samples, 3)
+        if self.knee_max_n <= self.knee_min_n:
+            raise OptionError("knee_max_n", f"{self.knee_max_n:g} must be above knee_min_n "
+                                            f"{self.knee_min_n:g}")
+        if self.knee_min_n <= self.min_force_n:
+            raise OptionError("knee_min_n", f"{self.knee_min_n:g} must be above min_force_n "
+                                            f"{self.min_force_n:g} (the knee ends the linear range)")
+        count = exponent_count(self.knee_min_n, self.knee_max_n, self.knee_step_n)
+        if count > MAX_EXPONENTS:
+            raise OptionError("knee_step_n", f"{self.knee_step_n:g} gives {count:.3g} knees from "
+                                             f"{self.knee_min_n:g} to {self.knee_max_n:g} N; at "
+                                             f"most {MAX_EXPONENTS}, take a larger step")
+        if self.linear_fraction > 1.0:
+            raise OptionError("linear_fraction", f"must be in (0, 1], not {self.linear_fraction:g}")
+
+    def knee_grid(self) -> list[float]:
+        """The knees tried (N), ``knee_min_n`` to ``knee_max_n`` by ``knee_step_n``."""
+        count = exponent_count(self.knee_min_n, self.knee_max_n, self.knee_step_n)
+        return [round(self.knee_min_n + i * self.knee_step_n, 9) for i in range(count)]

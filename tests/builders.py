@@ -517,3 +517,48 @@ def sha256_of(path: Path) -> str:
     import hashlib
 
     return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def pdc_probe(root: Path, *, presses: int = 150, seed: int = 11) -> tuple[Path, Path, Path]:
+    """A synthetic probe session (recording, rig, truth) for the pdc/force tests, generated once
+    under ``root`` (pass the session's base temp) and reused by every module."""
+    from biotac_calib.sim.scenarios import probe
+
+    path = root / f"pdc-probe-{presses}-{seed}" / "probe.bag"
+    rig, truth = path.with_name("probe.rig.yaml"), path.with_name("probe.truth.yaml")
+    if not (path.is_file() and rig.is_file() and truth.is_file()):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        made = probe(path, fmt="bag", presses=presses, seed=seed)
+        assert (made.recording, made.rig, made.truth) == (path, rig, truth)
+    return path, rig, truth
+
+
+def pdc_samples(*, presses: int = 95, seed: int = 0, knee_n: float = 2.2,
+                gains: npt.ArrayLike | None = None, max_force_n: float = 5.0) -> Any:
+    """``ProbeSamples`` without a recording: presses at the 19 electrode locations in turn (the
+    contact 0.5 mm off), force ramping up to a peak and back, pdc = gain * min(F, knee_n) +
+    noise (0.5 counts). Default gains 60 + 5 i counts/N for electrode i (0-based)."""
+    from biotac_calib.fit.samples import ProbeSamples
+
+    rng = np.random.default_rng(seed)
+    g = np.asarray(gains if gains is not None else 60.0 + 5.0 * np.arange(19), dtype=np.float64)
+    rows: list[tuple[np.ndarray, ...]] = []
+    for p in range(presses):
+        e = p % 19
+        peak = rng.uniform(0.3, max_force_n)
+        force = peak * np.sin(np.linspace(0.02, np.pi - 0.02, 120))
+        force = force[force >= 0.1]
+        point = project_to_surface(ELECTRODE_SURFACE_MM[e] + rng.normal(0, 0.3, 3))
+        pdc = g[e] * np.minimum(force, knee_n) + rng.normal(0, 0.5, force.size)
+        rows.append((force, pdc, np.repeat(point[None, :], force.size, axis=0),
+                     np.full(force.size, p, dtype=np.int64)))
+    force, pdc, contact, press = (np.concatenate(c) for c in zip(*rows, strict=True))
+    m = force.size
+    electrodes = np.zeros((m, 19))
+    near = np.argmin(np.linalg.norm(contact[:, None, :] - ELECTRODE_SURFACE_MM[None], axis=2),
+                     axis=1)
+    electrodes[np.arange(m), near] = -100.0 * force
+    counts = {"samples": m, "valid": m, "off_surface": 0, "below_force": 0}
+    return ProbeSamples(sensor_id="ff", t_ns=T0 + np.arange(m, dtype=np.int64) * 10_000_000,
+                        electrodes=electrodes, pdc=pdc, contact_mm=contact, normal_force_n=force,
+                        press_id=press, radius_mm=7.0, counts=counts)

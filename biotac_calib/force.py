@@ -1,0 +1,157 @@
+"""Normal force from pdc (thesis eq. 3.14), at a true or an estimated contact point.
+
+The transfer functions of a ``pdc`` calibration section (``fit.pdc.pdc_section``) hold at the
+electrode locations; between them eq. 3.14 blends the transfers of the 3 electrodes nearest
+the contact by inverse distance (on the skin: the electrodes projected on the surface, where
+contact points lie). Each transfer is clipped to [0, linear_max_newton]: below 0 N is no
+force, and above the knee pdc is saturated, so the transfer can tell no more than the knee.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from biotac_calib.errors import CalibrationFileError
+from biotac_calib.fit.pdc import transfer_arrays
+from biotac_calib.geometry import SKIN_RADIUS_MM, nearest_electrodes
+
+FloatArray = npt.NDArray[np.float64]
+
+EXACT_HIT_MM = 1e-6
+"""A contact closer than this to an electrode location is on it (eq. 3.14, d_1 = 0); 1 nm,
+above the float32 rounding of an estimated contact that lies on one electrode."""
+SIGNIFICANT_DIGITS = 9
+
+
+def transfer_forces(pdc: npt.ArrayLike, section: Mapping[str, Any]) -> FloatArray:
+    """Every location's transfer trans_i(pdc), clipped to [0, linear_max_newton]: m x 19 (N)."""
+    npc, intercept, top = transfer_arrays(section)
+    p = np.asarray(pdc, dtype=np.float64).reshape(-1, 1)
+    return np.asarray(np.clip(p * npc + intercept, 0.0, top))
+
+
+def normal_force_idw(pdc: npt.ArrayLike, contact_mm: npt.ArrayLike, section: Mapping[str, Any],
+                     *, k: int = 3) -> FloatArray:
+    """Eq. 3.14: F_N = sum_i trans_i(pdc) / d_i / sum_i 1 / d_i over the k nearest electrodes,
+    or trans_1(pdc) alone when the contact is on electrode 1's location (d_1 = 0).
+
+    Args:
+        pdc: Normalized pdc, m (counts).
+        contact_mm: Contact points on the skin, m x 3 (mm, BioTac frame); NaN rows (no
+            estimate) give NaN forces.
+        section: The ``pdc`` calibration section.
+        k: Electrodes blended (3 in the thesis).
+
+    Returns:
+        Normal force, m (N), each transfer clipped to [0, linear_max_newton].
+
+    Raises:
+        CalibrationFileError: A malformed section.
+        ValueError: Mismatched shapes or k outside 1..19.
+    """
+    p = np.asarray(pdc, dtype=np.float64).reshape(-1)
+    c = np.asarray(contact_mm, dtype=np.float64).reshape(-1, 3)
+    if c.shape[0] != p.shape[0]:
+        raise ValueError(f"{p.shape[0]} pdc values but {c.shape[0]} contact points")
+    if not 1 <= k <= 19:
+        raise ValueError(f"k must be in 1..19, not {k}")
+    trans = transfer_forces(p, section)
+    ok = np.all(np.isfinite(c), axis=1)
+    out = np.full(p.shape[0], np.nan)
+    if not ok.any():
+        return out
+    idx, dist = nearest_electrodes(c[ok], k)
+    t = np.take_along_axis(trans[ok], idx, axis=1)
+    hit = dist[:, 0] <= EXACT_HIT_MM
+    with np.errstate(divide="ignore"):
+        w = np.where(hit[:, None], 0.0, 1.0 / np.where(dist > 0, dist, 1.0))
+    w[hit, 0] = 1.0
+    out[ok] = np.sum(w * t, axis=1) / np.sum(w, axis=1)
+    return out
+
+
+def estimated_contact(electrodes_norm: npt.ArrayLike, contact_section: Mapping[str, Any]
+                      ) -> FloatArray:
+    """The contact point of a ``contact`` calibration section's method and exponent.
+
+    Args:
+        electrodes_norm: m x 19 normalized electrodes (or their calibrated values, see
+            ``fit.electrodes.calibrated_values``, for an electrode-calibrated estimate).
+        contact_section: ``sensors.<id>.contact`` (``method``, ``exponent``, ``radius_mm``).
+
+    Returns:
+        m x 3 points on the skin (mm); NaN rows where the method has no estimate.
+
+    Raises:
+        CalibrationFileError: The section lacks its method or exponent.
+    """
+    from biotac_calib.contact import METHODS, contact_points
+
+    for key in ("method", "exponent"):
+        if key not in contact_section:
+            raise CalibrationFileError(f"the contact section has no {key}; write it with "
+                                       "biotac-calib sweep-exponent")
+    method = str(contact_section["method"])
+    if method not in METHODS:
+        raise CalibrationFileError(f"contact.method must be one of {', '.join(METHODS)}, not "
+                                   f"{method!r}")
+    radius = float(contact_section.get("radius_mm", SKIN_RADIUS_MM))
+    return contact_points(electrodes_norm, float(contact_section["exponent"]),
+                          method="improved" if method == "improved" else "original",
+                          radius_mm=radius)
+
+
+def force_error_summary(estimate_n: npt.ArrayLike, true_n: npt.ArrayLike) -> dict[str, Any]:
+    """Mean, median, RMSE and 95th percentile of |estimate - true| (N) over the samples with an
+    estimate, and how many those are (``samples``) and lack one (``undefined``)."""
+    est = np.asarray(estimate_n, dtype=np.float64).reshape(-1)
+    ref = np.asarray(true_n, dtype=np.float64).reshape(-1)
+    ok = np.isfinite(est) & np.isfinite(ref)
+    err = est[ok] - ref[ok]
+    if err.size == 0:
+        nan = float("nan")
+        stats = {"mean_abs_error_n": nan, "median_abs_error_n": nan, "rmse_n": nan,
+                 "p95_abs_error_n": nan}
+    else:
+        a = np.abs(err)
+        stats = {"mean_abs_error_n": float(a.mean()), "median_abs_error_n": float(np.median(a)),
+                 "rmse_n": float(np.sqrt(np.mean(err**2))),
+                 "p95_abs_error_n": float(np.percentile(a, 95))}
+    return {**stats, "samples": int(ok.sum()), "undefined": int((~ok).sum())}
+
+
+def export_lab_force(section: Mapping[str, Any], folder: str | Path) -> Path:
+    """Write the lab runtime's ``force_calibration.yaml`` (key ``pdc_calibration``).
+
+    19 values, newtons per pdc count at electrode locations 1..19, which the runtime blends by
+    inverse distance over the 3 nearest electrodes (F = pdc * k). The format has no intercepts
+    and no knee: the header comment gives both so a reader knows what was left out.
+
+    Returns:
+        The file written.
+
+    Raises:
+        CalibrationFileError: A malformed section.
+    """
+    from biotac_calib.files import atomic_write_text
+    from biotac_calib.yamlio import dump_yaml
+
+    npc, intercept, top = transfer_arrays(section)
+    header = ("# pdc_calibration: newtons per pdc count at electrode locations 1..19 (F = pdc * "
+              "k,\n# blended by inverse distance over the 3 nearest electrodes); from "
+              "biotac-calib fit-pdc\n"
+              f"# linear up to {top:.3g} N (pdc saturates above); intercepts not in this format "
+              f"(largest |intercept| {float(np.max(np.abs(intercept))):.3g} N)\n")
+    if not all(math.isfinite(x) for x in npc):
+        raise CalibrationFileError("the pdc section holds non-finite newtons_per_count")
+    body = dump_yaml({"pdc_calibration": [float(x) for x in npc]},
+                     float_digits=SIGNIFICANT_DIGITS, width=100)
+    path = Path(folder) / "force_calibration.yaml"
+    atomic_write_text(path, header + body)
+    return path
