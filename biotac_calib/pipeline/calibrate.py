@@ -1,8 +1,8 @@
 """Stage 4 of the pipeline: calibration of the normalized values (thesis fig. 3.6, 3.4.4).
 
-For now the stage is the identity. It is a list of steps applied in order; later issues fill
-``steps_from_sections`` with the electrode scaling of section 3.4.4 (polynomial per electrode,
-partial-force scaling, e_norm = e / e_min) read from the calibration file.
+A list of steps applied in order (none: the identity). ``steps_from_sections`` builds them from
+a sensor's calibration-file sections: the ``electrodes`` section (3.4.4: polynomial transfer per
+electrode, partial-force transfer, or e / |e_min|) becomes ``pipeline.electrodes.electrode_step``.
 """
 
 from __future__ import annotations
@@ -22,18 +22,25 @@ CalibrationStep = Callable[[FloatArray, FloatArray], tuple[FloatArray, FloatArra
 def steps_from_sections(sections: Mapping[str, Any] | None) -> list[CalibrationStep]:
     """The calibration steps a sensor's calibration-file sections ask for.
 
-    Hook for later issues: map e.g. an ``electrodes`` section (scaling of 3.4.4) to a step.
-    Sections this stage does not use (``temperature`` is stage 1, ``contact`` is applied after
-    the pipeline) are ignored. Today no section produces a step.
+    An ``electrodes`` section (3.4.4) becomes the step that replaces the normalized electrodes
+    by their calibrated values (``pipeline.electrodes.calibrated_values``). Sections this stage
+    does not use (``temperature`` is stage 1, ``contact`` is applied after the pipeline) are
+    ignored.
 
     Args:
         sections: ``Calibration.sensors[sensor_id]`` or None.
 
     Returns:
         Steps in application order (empty: identity).
+
+    Raises:
+        CalibrationFileError: A malformed ``electrodes`` section.
     """
-    del sections
-    return []
+    if not sections or sections.get("electrodes") is None:
+        return []
+    from biotac_calib.pipeline.electrodes import electrode_step
+
+    return [electrode_step(sections["electrodes"])]
 
 
 def calibrate(
