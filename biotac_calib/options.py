@@ -309,3 +309,41 @@ class PdcOptions:
         """The knees tried (N), ``knee_min_n`` to ``knee_max_n`` by ``knee_step_n``."""
         count = exponent_count(self.knee_min_n, self.knee_max_n, self.knee_step_n)
         return [round(self.knee_min_n + i * self.knee_step_n, 9) for i in range(count)]
+
+
+ELECTRODE_METHODS = ("absolute", "partial", "minimum")
+"""Electrode calibration methods of 3.4.4 (``biotac_calib.pipeline.electrodes.METHODS``)."""
+
+
+@dataclass(frozen=True)
+class ElectrodeOptions:
+    """Options of ``fit_electrodes_job`` (``biotac-calib fit-electrodes``, thesis 3.4.4).
+
+    Attributes:
+        method: ``absolute`` (force), ``partial`` (eq. 3.12) or ``minimum`` (eq. 3.13).
+        sensor: The probed BioTac.
+        degree: Degree of the transfer polynomials.
+        min_samples: Fewest samples an electrode needs to be calibrated (others are flagged).
+        min_force_n: Least force of a fitted sample and press threshold (N; the lab's 0.1 N,
+            so the transfer functions reach down toward zero force).
+        max_offset_mm: Samples whose probe tip is farther off the skin are dropped (mm).
+    """
+
+    method: str = "absolute"
+    sensor: str = "ff"
+    degree: int = 3
+    min_samples: int = 50
+    min_force_n: float = 0.1
+    max_offset_mm: float = 5.0
+
+    def __post_init__(self) -> None:
+        if self.method not in ELECTRODE_METHODS:
+            raise OptionError("method", f"must be one of {', '.join(ELECTRODE_METHODS)}, not "
+                                        f"{self.method!r}")
+        if not isinstance(self.sensor, str) or not self.sensor:
+            raise OptionError("sensor", "must be a sensor id such as ff")
+        check_int_at_least("degree", self.degree, 1)
+        if self.degree > 9:
+            raise OptionError("degree", f"must be at most 9, not {self.degree}")
+        check_int_at_least("min_samples", self.min_samples, max(10, self.degree + 1))
+        check_positive(min_force_n=self.min_force_n, max_offset_mm=self.max_offset_mm)

@@ -519,6 +519,20 @@ def sha256_of(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+def electrodes_probe(root: Path, *, presses: int = 80, seed: int = 5) -> tuple[Path, Path, Path]:
+    """A synthetic probe session (recording, rig, truth) for the electrode-calibration tests,
+    generated once under ``root`` (pass the session's base temp) and reused by every module."""
+    from biotac_calib.sim.scenarios import probe
+
+    path = root / f"electrodes-probe-{presses}-{seed}" / "probe.bag"
+    rig, truth = path.with_name("probe.rig.yaml"), path.with_name("probe.truth.yaml")
+    if not (path.is_file() and rig.is_file() and truth.is_file()):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        made = probe(path, fmt="bag", presses=presses, seed=seed)
+        assert (made.recording, made.rig, made.truth) == (path, rig, truth)
+    return path, rig, truth
+
+
 def pdc_probe(root: Path, *, presses: int = 150, seed: int = 11) -> tuple[Path, Path, Path]:
     """A synthetic probe session (recording, rig, truth) for the pdc/force tests, generated once
     under ``root`` (pass the session's base temp) and reused by every module."""
