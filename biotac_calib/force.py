@@ -61,19 +61,29 @@ def normal_force_idw(pdc: npt.ArrayLike, contact_mm: npt.ArrayLike, section: Map
         raise ValueError(f"{p.shape[0]} pdc values but {c.shape[0]} contact points")
     if not 1 <= k <= 19:
         raise ValueError(f"k must be in 1..19, not {k}")
-    trans = transfer_forces(p, section)
     ok = np.all(np.isfinite(c), axis=1)
-    out = np.full(p.shape[0], np.nan)
-    if not ok.any():
-        return out
-    idx, dist = nearest_electrodes(c[ok], k)
-    t = np.take_along_axis(trans[ok], idx, axis=1)
-    hit = dist[:, 0] <= EXACT_HIT_MM
-    with np.errstate(divide="ignore"):
-        w = np.where(hit[:, None], 0.0, 1.0 / np.where(dist > 0, dist, 1.0))
-    w[hit, 0] = 1.0
-    out[ok] = np.sum(w * t, axis=1) / np.sum(w, axis=1)
-    return out
+    idx = np.zeros((p.shape[0], k), dtype=np.int64)
+    dist = np.full((p.shape[0], k), np.nan)
+    if ok.any():
+        idx[ok], dist[ok] = nearest_electrodes(c[ok], k)
+    return idw_of_nearest(p, idx, dist, section)
+
+
+def idw_of_nearest(pdc: npt.ArrayLike, idx: npt.ArrayLike, dist_mm: npt.ArrayLike,
+                   section: Mapping[str, Any]) -> FloatArray:
+    """Eq. 3.14 from the nearest electrodes already found (``geometry.nearest_electrodes``:
+    0-based indices m x k, nearest first, and their distances m x k in mm; NaN distances give
+    NaN forces). ``normal_force_idw`` without the search, for callers that have it."""
+    npc, intercept, top = transfer_arrays(section)
+    p = np.asarray(pdc, dtype=np.float64).reshape(-1, 1)
+    i = np.asarray(idx, dtype=np.int64)
+    d = np.asarray(dist_mm, dtype=np.float64)
+    t = np.clip(p * npc[i] + intercept[i], 0.0, top)
+    hit = d[:, :1] <= EXACT_HIT_MM
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = np.where(hit, 0.0, 1.0 / d)
+        w[:, 0] = np.where(hit[:, 0], 1.0, w[:, 0])
+        return np.asarray(np.sum(w * t, axis=1) / np.sum(w, axis=1))
 
 
 def estimated_contact(electrodes_norm: npt.ArrayLike, contact_section: Mapping[str, Any]

@@ -126,18 +126,41 @@ def nearest_electrode(contact_mm: npt.ArrayLike) -> IntArray:
     return nearest_electrodes(np.asarray(contact_mm, dtype=np.float64), 1)[0][:, 0]
 
 
-def _hinge_normal(f: FloatArray, y: FloatArray, g: IntArray, n_groups: int, knee: float
+def _hinge_normal(f: FloatArray, y: FloatArray, g: IntArray, n_groups: int, knees: FloatArray
                   ) -> tuple[FloatArray, FloatArray]:
-    """Per group the normal equations of pdc = a + b min(F, K) + c max(F - K, 0):
-    (G x 3 x 3 matrix, G x 3 right-hand side)."""
-    cols = (np.ones_like(f), np.minimum(f, knee), np.maximum(f - knee, 0.0))
-    m = np.empty((n_groups, 3, 3))
-    v = np.empty((n_groups, 3))
-    for a in range(3):
-        v[:, a] = np.bincount(g, weights=cols[a] * y, minlength=n_groups)
-        for b in range(a, 3):
-            m[:, a, b] = m[:, b, a] = np.bincount(g, weights=cols[a] * cols[b],
-                                                  minlength=n_groups)
+    """Per knee and group the normal equations of pdc = a + b min(F, K) + c max(F - K, 0):
+    (k x G x 3 x 3 matrices, k x G x 3 right-hand sides).
+
+    From prefix sums of 1, F, F^2, y, F y over each group's samples sorted by force: below
+    a knee min(F, K) = F and max(F - K, 0) = 0, above them K and F - K, so every sum splits at
+    the knee's place in the sorted forces (one sort instead of a pass per knee).
+    """
+    m = np.zeros((knees.size, n_groups, 3, 3))
+    v = np.zeros((knees.size, n_groups, 3))
+    order = np.lexsort((f, g))
+    fs, ys, gs = f[order], y[order], g[order]
+    bounds = np.searchsorted(gs, np.arange(n_groups + 1))
+    k = knees
+    for grp in range(n_groups):
+        lo, hi = int(bounds[grp]), int(bounds[grp + 1])
+        if hi == lo:
+            continue
+        ff, yy = fs[lo:hi], ys[lo:hi]
+        cum = np.zeros((5, ff.size + 1))
+        cum[:, 1:] = np.cumsum(np.stack([np.ones_like(ff), ff, ff * ff, yy, ff * yy]), axis=1)
+        below = cum[:, np.searchsorted(ff, k, side="right")]
+        n_b, f_b, f2_b, y_b, fy_b = below
+        n_a, f_a, f2_a, y_a, fy_a = cum[:, -1:] - below
+        x2 = f_a - k * n_a
+        m[:, grp, 0, 0] = n_b + n_a
+        m[:, grp, 0, 1] = m[:, grp, 1, 0] = f_b + k * n_a
+        m[:, grp, 0, 2] = m[:, grp, 2, 0] = x2
+        m[:, grp, 1, 1] = f2_b + k * k * n_a
+        m[:, grp, 1, 2] = m[:, grp, 2, 1] = k * x2
+        m[:, grp, 2, 2] = f2_a - 2.0 * k * f_a + k * k * n_a
+        v[:, grp, 0] = y_b + y_a
+        v[:, grp, 1] = fy_b + k * y_a
+        v[:, grp, 2] = fy_a - k * y_a
     return m, v
 
 
@@ -162,14 +185,10 @@ def hinge_fit(force_n: npt.ArrayLike, pdc: npt.ArrayLike, groups: npt.ArrayLike,
     g = np.asarray(groups, dtype=np.int64)
     n_groups = int(g.max()) + 1 if g.size else 0
     knees = np.asarray(knees_n, dtype=np.float64).reshape(-1)
-    yy = float(np.dot(y, y))
-    sse = np.empty(knees.size)
-    coef = np.empty((knees.size, n_groups, 3))
-    for j, knee in enumerate(knees):
-        m, v = _hinge_normal(f, y, g, n_groups, float(knee))
-        coef[j] = np.einsum("gij,gj->gi", np.linalg.pinv(m, hermitian=True), v)
-        sse[j] = yy - float(np.einsum("gi,gi->", coef[j], v))
-    return sse, coef
+    m, v = _hinge_normal(f, y, g, n_groups, knees)
+    coef = np.einsum("kgij,kgj->kgi", np.linalg.pinv(m, hermitian=True), v)
+    sse = float(np.dot(y, y)) - np.einsum("kgi,kgi->k", coef, v)
+    return np.asarray(sse, dtype=np.float64), np.asarray(coef, dtype=np.float64)
 
 
 SATURATED_SLOPE_RATIO = 0.5
@@ -220,6 +239,7 @@ def fit_pdc(
     min_samples: int = 50,
     knee_grid_n: Sequence[float] | npt.ArrayLike | None = None,
     linear_fraction: float = 0.9,
+    electrode: npt.ArrayLike | None = None,
 ) -> PdcFit:
     """Knee and the 19 transfer functions from pdc to normal force (thesis 3.5.2).
 
@@ -229,6 +249,8 @@ def fit_pdc(
         min_samples: Least own linear-range samples of a location for its own line.
         knee_grid_n: Knees to try (N; default 1.0 .. 4.0 by 0.05).
         linear_fraction: Lines are fitted on forces up to this share of the knee.
+        electrode: The 0-based electrode nearest each sample's true contact, if known
+            (default: ``nearest_electrode`` of the samples' contacts).
 
     Raises:
         FitError: Fewer than ``min_samples`` samples in the fitted range altogether.
@@ -237,7 +259,8 @@ def fit_pdc(
             else np.asarray(knee_grid_n, dtype=np.float64))
     f = np.asarray(samples.normal_force_n, dtype=np.float64)
     p = np.asarray(samples.pdc, dtype=np.float64)
-    near = nearest_electrode(samples.contact_mm)
+    near = (nearest_electrode(samples.contact_mm) if electrode is None
+            else np.asarray(electrode, dtype=np.int64))
     per_electrode = np.bincount(near, minlength=N_ELECTRODES)
     dense = bool(np.all(per_electrode >= min_samples))
     groups = near if dense else REGION_OF[near]

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.fit.pdc import PdcFit, fit_pdc, nearest_electrode, pdc_section
+from biotac_calib.fit.pdc import PdcFit, fit_pdc, pdc_section
 from biotac_calib.options import PdcOptions
 from biotac_calib.runs import SavedRun, options_from_dict, prefixed, sub_arrays
 
@@ -177,11 +177,13 @@ def pdc_run(samples: ProbeSamples, options: PdcOptions | None = None, *,
             (default ``PdcOptions()``).
         contact: A ``contact`` calibration section: eq. 3.14 also at its estimated contact.
     """
-    from biotac_calib.force import estimated_contact, normal_force_idw
+    from biotac_calib.force import estimated_contact, idw_of_nearest, normal_force_idw
+    from biotac_calib.geometry import nearest_electrodes
 
     options = options or PdcOptions()
+    idx, dist = nearest_electrodes(samples.contact_mm, 3)  # once: the fit's and eq. 3.14's
     fit = fit_pdc(samples, min_samples=options.min_samples, knee_grid_n=options.knee_grid(),
-                  linear_fraction=options.linear_fraction)
+                  linear_fraction=options.linear_fraction, electrode=idx[:, 0])
     section = pdc_section(fit)
     est = None
     if contact is not None:
@@ -191,8 +193,8 @@ def pdc_run(samples: ProbeSamples, options: PdcOptions | None = None, *,
         np.unique(samples.press_id).size)
     return PdcRun(fit=fit, t_ns=np.asarray(samples.t_ns), force_n=samples.normal_force_n,
                   pdc=samples.pdc, contact_mm=samples.contact_mm, press_id=samples.press_id,
-                  electrode=nearest_electrode(samples.contact_mm),
-                  idw_true_n=normal_force_idw(samples.pdc, samples.contact_mm, section),
+                  electrode=idx[:, 0],
+                  idw_true_n=idw_of_nearest(samples.pdc, idx, dist, section),
                   idw_estimated_n=est,
                   contact=None if contact is None else {
                       k: contact[k] for k in ("method", "exponent", "radius_mm") if k in contact},
