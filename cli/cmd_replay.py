@@ -116,7 +116,7 @@ def replay_cmd(
     rec = read(recordings, msg_dir=msg_dir, time_source=time_source,
                tactile_topic=tactile_topic, default="coldstart")
     alphas, notes = checked_alphas(rec, opts, cal, source=str(calibration))
-    run = replay_job(rec, opts, alphas=alphas)
+    run = replay_job(rec, opts, alphas=alphas, calibration=cal)
     for note in notes:
         info(note)
     with StagedOutputs() as staged:

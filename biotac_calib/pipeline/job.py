@@ -166,6 +166,7 @@ def replay_job(
     options: ReplayOptions = ReplayOptions(),
     *,
     alphas: Mapping[str, FloatArray | None] | None = None,
+    calibration: Calibration | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> ReplayRun:
     """Replay the pipeline of fig. 3.6 over the chosen sensors of a recording.
@@ -174,6 +175,8 @@ def replay_job(
         recording: The recording.
         options: Sensors, stages and pipeline settings.
         alphas: Temperature coefficients by sensor id (missing or None: no compensation).
+        calibration: The calibration whose stored sections the calibration stage applies
+            (an ``electrodes`` section: the calibrated electrode values of 3.4.4).
         progress: Called with the name of each step as it starts.
 
     Raises:
@@ -195,7 +198,12 @@ def replay_job(
                                             "in that span")
     if progress is not None:
         progress("replay")
-    results = replay_all(streams, alphas=alphas or {}, config=options.config(t0))
+    from biotac_calib.pipeline.calibrate import steps_from_sections
+
+    steps = ({sid: steps_from_sections(calibration.sensors.get(sid)) for sid in streams}
+             if calibration is not None else None)
+    results = replay_all(streams, alphas=alphas or {}, config=options.config(t0),
+                         calibration_steps=steps)
     return ReplayRun(
         t0_ns=t0,
         traces={sid: ReplayTrace.of(r, t0_ns=t0) for sid, r in results.items()},

@@ -12,6 +12,9 @@ from builders import run_cli
 from conftest import REPO
 
 LIBRARY = REPO / "biotac_calib"
+WORKFLOW = ("inspect", "export", "synth", "replay", "fit-temperature", "sweep-exponent",
+            "fit-electrodes", "fit-pdc", "evaluate", "report")
+"""Every command, in the order ``--help`` lists them (the workflow's)."""
 FLAG = re.compile(r"(^|[\s(\"'])--[a-z]")
 
 
@@ -67,7 +70,7 @@ def _command_functions() -> list[tuple[Path, ast.FunctionDef]]:
 def test_command_functions_are_at_most_60_lines() -> None:
     sizes = {f"{p.name}:{f.name}": (f.end_lineno or f.lineno) - f.lineno + 1
              for p, f in _command_functions()}
-    assert len(sizes) == 7, sizes  # inspect export synth replay fit-temperature sweep report
+    assert len(sizes) == len(WORKFLOW), sizes
     assert all(n <= 60 for n in sizes.values()), sizes
 
 
@@ -87,7 +90,7 @@ def test_help_lists_commands_in_workflow_order_with_whole_summaries(
         capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = run_cli(["--help"], capsys)
     assert code == 0
-    order = ["inspect", "export", "synth", "replay", "fit-temperature", "sweep-exponent", "report"]
+    order = list(WORKFLOW)
     at = [re.search(rf"^\W*{re.escape(c)}\s", out, flags=re.M) for c in order]
     assert all(at), out
     positions = [m.start() for m in at if m]
@@ -95,8 +98,7 @@ def test_help_lists_commands_in_workflow_order_with_whole_summaries(
     assert "(eq.\n" not in out and not re.search(r"\(eq\.\s*│", out)
 
 
-@pytest.mark.parametrize("command", ["inspect", "export", "synth", "replay", "fit-temperature",
-                                     "sweep-exponent", "report"])
+@pytest.mark.parametrize("command", WORKFLOW)
 def test_every_command_help_has_panels_metavars_and_examples(
         command: str, capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = run_cli([command, "--help"], capsys)

@@ -1,0 +1,334 @@
+"""``biotac-calib evaluate``: contact (mm) and force (N) errors of a calibration against the rig.
+
+Every figure is held out. When the calibration was fitted on the recording being scored (its
+provenance names the recording's sha256), the contact exponent, the pdc transfer functions and
+the learned estimators are fitted again per press fold (``folds`` folds) and each press is
+scored by models fitted without it. On another recording the stored sections are scored as
+they are. The learned estimators are always scored (fitted per fold when the calibration has
+none), so every evaluation shows what the analytic model leaves on the table.
+
+Force figures come twice: over the linear range (the samples' smallest force up to the fitted
+knee, ``linear_max_newton``) and over all forces.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+import numpy.typing as npt
+
+from biotac_calib.evaluate_stats import contact_stats, force_stats
+from biotac_calib.options import EvaluateOptions
+from biotac_calib.runs import SavedRun, options_from_dict, prefixed, sub_arrays
+
+if TYPE_CHECKING:
+    from biotac_calib.calibration import Calibration
+    from biotac_calib.fit.samples import ProbeSamples
+    from biotac_calib.groundtruth import Rig
+    from biotac_calib.ingest.recording import Recording
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+CONTACT_METHODS = ("original", "improved", "learned")
+FORCE_METHODS = ("idw_true_contact", "idw_estimated_contact", "learned")
+
+
+@dataclass(frozen=True)
+class EvaluateRun(SavedRun):
+    """What ``evaluate_job`` scored: per sample truths and held-out estimates, and the metrics.
+
+    Attributes:
+        sensor: The probed sensor.
+        held_out: True when the models were refitted per fold (calibration made on this
+            recording), False when the stored sections were scored.
+        t_s: Sample times (s from the first scored sample), m.
+        press_id: Press of each sample, m.
+        force_n: True normal force, m.
+        force_estimates_n: Per force method (``FORCE_METHODS``), m estimates.
+        contact_mask: Samples scored for contact (force >= ``contact_min_force_n``), m.
+        contact_mm: True contacts, m x 3.
+        contact_errors_mm: Per contact method (``CONTACT_METHODS``), m errors (NaN outside the
+            mask or without an estimate).
+        linear_max_newton: Top of the linear range (the pdc knee).
+        metrics: The ``--json`` figures.
+        electrode_methods: Fig. 3.23's table when asked for, else empty.
+        electrode_errors_mm: Per electrode method, the contact errors of its samples.
+        electrode_contact_mm: The true contacts of those samples.
+        options: The job's options.
+    """
+
+    KIND: ClassVar[str] = "evaluate"
+
+    sensor: str
+    held_out: bool
+    t_s: FloatArray
+    press_id: IntArray
+    force_n: FloatArray
+    force_estimates_n: dict[str, FloatArray]
+    contact_mask: npt.NDArray[np.bool_]
+    contact_mm: FloatArray
+    contact_errors_mm: dict[str, FloatArray]
+    linear_max_newton: float
+    metrics: dict[str, Any]
+    electrode_methods: dict[str, Any] = field(default_factory=dict)
+    electrode_errors_mm: dict[str, FloatArray] = field(default_factory=dict)
+    electrode_contact_mm: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
+    options: EvaluateOptions = field(default_factory=EvaluateOptions)
+
+    def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        arrays: dict[str, Any] = {"t_s": self.t_s, "press_id": self.press_id,
+                                  "force_n": self.force_n, "contact_mask": self.contact_mask,
+                                  "contact_mm": self.contact_mm,
+                                  "electrode_contact_mm": self.electrode_contact_mm}
+        arrays.update(prefixed(self.force_estimates_n, "force"))
+        arrays.update(prefixed(self.contact_errors_mm, "contact"))
+        arrays.update(prefixed(self.electrode_errors_mm, "electrodes"))
+        meta = {"sensor": self.sensor, "held_out": self.held_out,
+                "linear_max_newton": self.linear_max_newton, "metrics": self.metrics,
+                "electrode_methods": self.electrode_methods,
+                "force_order": list(self.force_estimates_n),
+                "contact_order": list(self.contact_errors_mm),
+                "electrode_order": list(self.electrode_errors_mm),
+                "electrode_method_order": list(self.electrode_methods)}
+        return arrays, meta
+
+    @classmethod
+    def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
+                    options: Mapping[str, Any]) -> EvaluateRun:
+        force, contact = sub_arrays(arrays, "force"), sub_arrays(arrays, "contact")
+        electrodes = sub_arrays(arrays, "electrodes")
+        return cls(
+            sensor=str(meta["sensor"]), held_out=bool(meta["held_out"]), t_s=arrays["t_s"],
+            press_id=arrays["press_id"], force_n=arrays["force_n"],
+            force_estimates_n={k: force[k] for k in meta["force_order"]},
+            contact_mask=arrays["contact_mask"], contact_mm=arrays["contact_mm"],
+            contact_errors_mm={k: contact[k] for k in meta["contact_order"]},
+            linear_max_newton=float(meta["linear_max_newton"]), metrics=dict(meta["metrics"]),
+            electrode_methods={k: meta["electrode_methods"][k]
+                               for k in meta["electrode_method_order"]},
+            electrode_errors_mm={k: electrodes[k] for k in meta["electrode_order"]},
+            electrode_contact_mm=arrays["electrode_contact_mm"],
+            options=options_from_dict(EvaluateOptions, options))
+
+    def summary_lines(self) -> list[str]:
+        """The text ``evaluate`` prints."""
+        m = self.metrics
+        how = "held out per press fold" if self.held_out else "stored calibration"
+        lines = [f"sensor {self.sensor}: {m['samples']} samples in {m['presses']} presses ({how})"]
+        for name, s in m["contact"].items():
+            lines.append(f"  contact {name:<9} mean {_fmt(s['mean_error_mm'])} mm, median "
+                         f"{_fmt(s['median_error_mm'])} mm, p95 {_fmt(s['p95_error_mm'])} mm")
+        lines.append(f"  force (linear range up to {m['force']['linear_max_newton']:.2f} N):")
+        for name in FORCE_METHODS:
+            s = m["force"][name]
+            lines.append(f"    {name:<22} mean |e| {_fmt(s['mean_abs_error_n'])} N, median "
+                         f"{_fmt(s['median_abs_error_n'])} N, RMSE {_fmt(s['rmse_n'])} N, p95 "
+                         f"{_fmt(s['p95_abs_error_n'])} N")
+        for name, s in m.get("electrode_methods", {}).items():
+            lines.append(f"  electrodes {name:<9} best n {_fmt(s.get('best_n'))}: mean "
+                         f"{_fmt(s.get('mean_error_mm'))} mm, held-out "
+                         f"{_fmt(s.get('heldout_mean_error_mm'))} mm")
+        return lines
+
+
+def _fmt(x: Any) -> str:
+    return "n/a" if x is None else f"{float(x):.3f}"
+
+
+def _contact_n(cal: Calibration | None, sensor: str, method: str) -> float | None:
+    sec = cal.section(sensor, "contact") if cal is not None else None
+    if not sec:
+        return None
+    per = (sec.get("methods") or {}).get(method) or {}
+    n = per.get("exponent", sec.get("exponent") if sec.get("method") == method else None)
+    return None if n is None else float(n)
+
+
+def _analytic_contact(samples: ProbeSamples, fold: IntArray, held_out: bool,
+                      cal: Calibration | None) -> dict[str, FloatArray]:
+    """Per sample errors of eq. 3.8 and 3.11: at an n chosen on the other folds (held out), or
+    at the calibration's n."""
+    from biotac_calib.fit.exponent import errors_at, sweep_exponent
+
+    m = len(samples)
+    out = {name: np.full(m, np.nan) for name in ("original", "improved")}
+    for name in out:
+        n_stored = None if held_out else _contact_n(cal, samples.sensor_id, name)
+        if n_stored is not None:
+            out[name] = errors_at(samples.electrodes, samples.contact_mm, n_stored,
+                                  methods=(name,), radius_mm=samples.radius_mm)[name]
+            continue
+        for f in np.unique(fold[fold >= 0]):
+            train, test = fold != f, fold == f
+            res = sweep_exponent(samples.electrodes[train], samples.contact_mm[train],
+                                 samples.press_id[train], radius_mm=samples.radius_mm, folds=2)
+            n = res.methods[name].best_n
+            out[name][test] = errors_at(samples.electrodes[test], samples.contact_mm[test], n,
+                                        methods=(name,), radius_mm=samples.radius_mm)[name]
+    return out
+
+
+def _pdc_sections(samples: ProbeSamples, fold: IntArray, held_out: bool,
+                  cal: Calibration | None) -> tuple[list[tuple[npt.NDArray[np.bool_],
+                                                               Mapping[str, Any]]], float]:
+    """(test mask, pdc section) per fold, or one stored section for all; and the knee."""
+    from biotac_calib.fit.pdc import fit_pdc, pdc_section
+
+    stored = None if held_out or cal is None else cal.section(samples.sensor_id, "pdc")
+    whole = stored if stored is not None else pdc_section(fit_pdc(samples))
+    if stored is not None:
+        return [(np.ones(len(samples), bool), stored)], float(stored["linear_max_newton"])
+    parts: list[tuple[npt.NDArray[np.bool_], Mapping[str, Any]]] = [
+        (np.asarray(fold == f), pdc_section(fit_pdc(samples.subset(fold != f))))
+        for f in np.unique(fold[fold >= 0])]
+    return parts, float(whole["linear_max_newton"])
+
+
+def evaluate_job(
+    recording: Recording,
+    rig: Rig,
+    calibration: Calibration | None,
+    options: EvaluateOptions = EvaluateOptions(),
+    *,
+    fitted_here: bool = True,
+    progress: Callable[[str], None] | None = None,
+) -> EvaluateRun:
+    """Score a calibration's contact and force estimates on a probe recording.
+
+    Args:
+        recording: The probe session.
+        rig: Its rig.
+        calibration: The calibration (None: every model fitted per fold, as on its own data).
+        options: Sensor, folds, thresholds.
+        fitted_here: Whether the calibration was fitted on this recording
+            (``evaluate_stats.fitted_on``); then every model is refitted per press fold.
+        progress: Called with the name of each step as it starts.
+
+    Raises:
+        FitError, RigError, RecordingError: From the ground truth and the fits.
+    """
+    from biotac_calib.calibration import alpha_for_stream
+    from biotac_calib.evaluate_stats import probed_sensor
+    from biotac_calib.fit.exponent import press_folds
+    from biotac_calib.fit.samples import probe_samples
+    from biotac_calib.force import estimated_contact, normal_force_idw
+
+    step = progress or (lambda _name: None)
+    sensor = options.sensor or probed_sensor(recording)
+    stream = recording.sensor(sensor)
+    alpha = (alpha_for_stream(calibration, sensor, stream.n_electrodes)
+             if calibration is not None else None)
+    step("ground truth")
+    samples = probe_samples(recording, rig, sensor_id=sensor, alpha=alpha,
+                            min_force_n=options.min_force_n, max_offset_mm=options.max_offset_mm)
+    held_out = fitted_here or calibration is None
+    fold = press_folds(samples.press_id, folds=options.folds, seed=options.seed)
+    contact_mask = samples.normal_force_n >= options.contact_min_force_n
+
+    step("contact")
+    contact_samples = samples.subset(contact_mask)
+    c_fold = fold[contact_mask]
+    analytic = _analytic_contact(contact_samples, c_fold, held_out, calibration)
+    learned_force, learned_contact = _learned(samples, calibration, options, held_out)
+    contact_errors = {name: np.full(len(samples), np.nan) for name in CONTACT_METHODS}
+    for name, err in analytic.items():
+        contact_errors[name][contact_mask] = err
+    d = np.linalg.norm(learned_contact - samples.contact_mm, axis=1)
+    contact_errors["learned"][contact_mask] = d[contact_mask]
+
+    step("force")
+    parts, knee = _pdc_sections(samples, fold, held_out, calibration)
+    idw_true = np.full(len(samples), np.nan)
+    idw_est = np.full(len(samples), np.nan)
+    contact_sec = _contact_section(calibration, sensor, contact_samples, held_out)
+    est_contact = estimated_contact(samples.electrodes, contact_sec)
+    for test, sec in parts:
+        idw_true[test] = normal_force_idw(samples.pdc[test], samples.contact_mm[test], sec)
+        idw_est[test] = normal_force_idw(samples.pdc[test], est_contact[test], sec)
+    estimates = {"idw_true_contact": idw_true, "idw_estimated_contact": idw_est,
+                 "learned": learned_force}
+
+    table: dict[str, Any] = {}
+    e_errors: dict[str, FloatArray] = {}
+    e_contact = np.zeros((0, 3))
+    if options.compare_electrode_methods:
+        step("electrode methods")
+        from biotac_calib.fit.electrodes import electrode_method_comparison
+
+        comp = electrode_method_comparison(contact_samples, folds=options.folds,
+                                           seed=options.seed)
+        table = {k: dict(v) for k, v in comp.table.items()}
+        e_errors = {k: np.asarray(v, np.float64) for k, v in comp.errors_mm.items()}
+        e_contact = np.asarray(comp.contact_mm, np.float64)
+    linear = samples.normal_force_n <= knee
+    metrics: dict[str, Any] = {
+        "sensor": sensor, "samples": len(samples),
+        "presses": int(np.unique(samples.press_id[samples.press_id >= 0]).size),
+        "held_out": held_out,
+        "contact": {name: contact_stats(contact_errors[name][contact_mask])
+                    for name in CONTACT_METHODS},
+        "force": {"linear_max_newton": round(knee, 4),
+                  **{name: force_stats(est[linear], samples.normal_force_n[linear])
+                     for name, est in estimates.items()},
+                  "all_forces": {name: force_stats(est, samples.normal_force_n)
+                                 for name, est in estimates.items()}},
+    }
+    if table:
+        metrics["electrode_methods"] = table
+    t0 = int(samples.t_ns[0]) if len(samples) else 0
+    return EvaluateRun(
+        sensor=sensor, held_out=held_out, t_s=(samples.t_ns - t0) / 1e9,
+        press_id=samples.press_id, force_n=samples.normal_force_n, force_estimates_n=estimates,
+        contact_mask=contact_mask, contact_mm=samples.contact_mm,
+        contact_errors_mm=contact_errors, linear_max_newton=knee, metrics=metrics,
+        electrode_methods=table, electrode_errors_mm=e_errors, electrode_contact_mm=e_contact,
+        options=options)
+
+
+def _contact_section(cal: Calibration | None, sensor: str, samples: ProbeSamples,
+                     held_out: bool) -> Mapping[str, Any]:
+    """The contact estimate behind the IDW at the estimated contact: the calibration's, or
+    (held out) the sweep's winner on these samples."""
+    from biotac_calib.fit.exponent import sweep_exponent
+    from biotac_calib.fit.sweep import contact_section
+
+    stored = None if held_out or cal is None else cal.section(sensor, "contact")
+    if stored is not None:
+        return stored
+    return contact_section(sweep_exponent(samples.electrodes, samples.contact_mm,
+                                          samples.press_id, radius_mm=samples.radius_mm,
+                                          folds=2))
+
+
+def _learned(samples: ProbeSamples, cal: Calibration | None, options: EvaluateOptions,
+             held_out: bool) -> tuple[FloatArray, FloatArray]:
+    """Held-out learned force and contact per sample (or the stored model's)."""
+    from biotac_calib import learned
+
+    stored = None if held_out or cal is None else cal.section(samples.sensor_id, "learned")
+    if stored is not None:
+        model = learned.model_from_section(stored)
+        return (model.predict_force(samples.electrodes, samples.pdc),
+                model.predict_contact(samples.electrodes, samples.pdc))
+    from biotac_calib.options import LearnedOptions
+
+    return learned.heldout_predictions(samples, LearnedOptions(), folds=options.folds,
+                                       seed=options.seed)
+
+
+def write_evaluate_outputs(run: EvaluateRun, folder: Path) -> list[Path]:
+    """``metrics.json``, ``results.npz`` + ``options.yaml`` and the figures into ``folder``."""
+    import json
+
+    from biotac_calib.files import atomic_write_text
+    from biotac_calib.plots.evaluate import plot_evaluate_run
+
+    folder.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(folder / "metrics.json", json.dumps(run.metrics, indent=2, sort_keys=True)
+                      + "\n")
+    return [folder / "metrics.json", *run.save(folder), *plot_evaluate_run(run, folder)]
