@@ -311,6 +311,42 @@ class PdcOptions:
         return [round(self.knee_min_n + i * self.knee_step_n, 9) for i in range(count)]
 
 
+@dataclass(frozen=True)
+class EvaluateOptions:
+    """Options of ``evaluate_job`` (``biotac-calib evaluate``).
+
+    Attributes:
+        sensor: The probed BioTac (None: the one in contact during the presses).
+        folds: Press folds of every held-out figure.
+        seed: Seed of the press folds.
+        min_force_n: Least force of a scored force sample (N); the force figures start low.
+        contact_min_force_n: Least force of a scored contact sample (N), as in the sweep.
+        max_offset_mm: Samples whose probe tip is farther off the skin are dropped (mm).
+        compare_electrode_methods: Also score uncalibrated vs the three electrode methods.
+        traces: Presses drawn in the force-over-time figure.
+    """
+
+    sensor: str | None = None
+    folds: int = 5
+    seed: int = 0
+    min_force_n: float = 0.1
+    contact_min_force_n: float = 0.3
+    max_offset_mm: float = 5.0
+    compare_electrode_methods: bool = False
+    traces: int = 4
+
+    def __post_init__(self) -> None:
+        check_positive(min_force_n=self.min_force_n, contact_min_force_n=self.contact_min_force_n,
+                       max_offset_mm=self.max_offset_mm)
+        check_int_at_least("folds", self.folds, 2)
+        check_int_at_least("traces", self.traces, 1)
+        if self.folds > 50:
+            raise OptionError("folds", f"{self.folds} is more than 50; each fold refits every model")
+        if self.contact_min_force_n < self.min_force_n:
+            raise OptionError("contact_min_force_n", f"{self.contact_min_force_n:g} is below "
+                                                     f"min_force_n {self.min_force_n:g}")
+
+
 ELECTRODE_METHODS = ("absolute", "partial", "minimum")
 """Electrode calibration methods of 3.4.4 (``biotac_calib.pipeline.electrodes.METHODS``)."""
 
@@ -347,3 +383,65 @@ class ElectrodeOptions:
             raise OptionError("degree", f"must be at most 9, not {self.degree}")
         check_int_at_least("min_samples", self.min_samples, max(10, self.degree + 1))
         check_positive(min_force_n=self.min_force_n, max_offset_mm=self.max_offset_mm)
+
+
+MAX_RIDGE_ALPHAS = 50
+"""Most ridge penalties ``fit_learned_job`` tries (each costs a solve per fold and degree)."""
+
+
+@dataclass(frozen=True)
+class LearnedOptions:
+    """Options of ``fit_learned_job`` (``biotac-calib fit-learned``) and of the learned
+    estimators that ``evaluate`` scores.
+
+    Attributes:
+        sensor: The probed BioTac.
+        folds: Press folds of the cross validation (>= 3: the degree and alphas of a held-out
+            fold are chosen over the others, leave one out).
+        seed: Seed of the press folds.
+        degrees: Polynomial degrees tried (1..4).
+        ridge_alphas: Ridge penalties tried (finite, > 0; at most ``MAX_RIDGE_ALPHAS``).
+        min_force_n: Least force of a sample and press threshold (N; the lab's 0.1 N, so the
+            force model reaches down toward contact).
+        max_force_n: Upper end of the force model's fitting range (N; pdc saturates near 2 N,
+            thesis 3.5.2); the contact model uses every force.
+        max_offset_mm: Samples whose probe tip is farther off the skin are dropped (mm).
+    """
+
+    sensor: str = "ff"
+    folds: int = 5
+    seed: int = 0
+    degrees: tuple[int, ...] = (1, 2, 3)
+    ridge_alphas: tuple[float, ...] = (1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0)
+    min_force_n: float = 0.1
+    max_force_n: float = 2.0
+    max_offset_mm: float = 5.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.sensor, str) or not self.sensor:
+            raise OptionError("sensor", "must be a sensor id such as ff")
+        check_int_at_least("folds", self.folds, 3)
+        if self.folds > 20:
+            raise OptionError("folds", f"must be at most 20, not {self.folds}")
+        check_int_at_least("seed", self.seed, 0)
+        degrees = tuple(self.degrees)
+        for d in degrees:
+            if isinstance(d, bool) or not isinstance(d, int) or not 1 <= d <= 4:
+                raise OptionError("degrees", f"must be integers in 1..4, not {d!r}")
+        if not degrees:
+            raise OptionError("degrees", "must name at least one degree")
+        object.__setattr__(self, "degrees", tuple(sorted(set(degrees))))
+        alphas = tuple(self.ridge_alphas)
+        for a in alphas:
+            if (isinstance(a, bool) or not isinstance(a, (int, float)) or not math.isfinite(a)
+                    or a <= 0):
+                raise OptionError("ridge_alphas", f"must be finite numbers > 0, not {a!r}")
+        if not alphas or len(set(alphas)) > MAX_RIDGE_ALPHAS:
+            raise OptionError("ridge_alphas", f"must hold 1 to {MAX_RIDGE_ALPHAS} values, not "
+                                              f"{len(set(alphas))}")
+        object.__setattr__(self, "ridge_alphas", tuple(sorted({float(a) for a in alphas})))
+        check_positive(min_force_n=self.min_force_n, max_force_n=self.max_force_n,
+                       max_offset_mm=self.max_offset_mm)
+        if self.max_force_n <= self.min_force_n:
+            raise OptionError("max_force_n", f"{self.max_force_n:g} N must be above "
+                                             f"min_force_n {self.min_force_n:g} N")
