@@ -2,9 +2,9 @@
 
 Figures are printed, not asserted: unit tests never time anything. Recordings are generated
 into a cache folder on first use (``$BIOTAC_CALIB_BENCH_DIR`` or ``reports/bench-cache``).
-``python bench/bench.py [ingest] [memory] [pipeline] [sweep] [synth]`` runs some (default all);
-the last three live beside this script (``bench_pipeline.py``, ``bench_sweep.py``,
-``bench_synth.py``).
+``python bench/bench.py [ingest] [memory] [pipeline] [sweep] [force] [synth]`` runs some (default
+all); the last four live beside this script (``bench_pipeline.py``, ``bench_sweep.py``,
+``bench_force.py``, ``bench_synth.py``).
 """
 
 from __future__ import annotations
@@ -146,6 +146,11 @@ def main() -> int:
         from bench_sweep import bench_sweep
 
         print_figures("sweep-exponent: 50 exponents x 2 methods, 100,000 samples", bench_sweep)
+    if not which or "force" in which:
+        from bench_force import bench_force
+
+        print_figures("force: fit-pdc + fit-electrodes + fit-learned + evaluate (5 folds), "
+                      "~100,000 contact samples", bench_force)
     if not which or "ingest" in which:
         bench_ingest()
     if not which or "memory" in which:

@@ -214,9 +214,7 @@ def evaluate_job(
     """
     from biotac_calib.calibration import alpha_for_stream
     from biotac_calib.evaluate_stats import probed_sensor
-    from biotac_calib.fit.exponent import press_folds
     from biotac_calib.fit.samples import probe_samples
-    from biotac_calib.force import estimated_contact, normal_force_idw
 
     step = progress or (lambda _name: None)
     sensor = options.sensor or probed_sensor(recording)
@@ -226,7 +224,35 @@ def evaluate_job(
     step("ground truth")
     samples = probe_samples(recording, rig, sensor_id=sensor, alpha=alpha,
                             min_force_n=options.min_force_n, max_offset_mm=options.max_offset_mm)
-    held_out = fitted_here or calibration is None
+    return evaluate_samples(samples, calibration, options,
+                            held_out=fitted_here or calibration is None, progress=progress)
+
+
+def evaluate_samples(
+    samples: ProbeSamples,
+    calibration: Calibration | None,
+    options: EvaluateOptions = EvaluateOptions(),
+    *,
+    held_out: bool = True,
+    progress: Callable[[str], None] | None = None,
+) -> EvaluateRun:
+    """``evaluate_job`` from the probe samples on (no recording needed).
+
+    Args:
+        samples: The probed sensor's valid samples (``fit.samples.probe_samples``).
+        calibration: The calibration (its ``contact``, ``pdc`` and ``learned`` sections are
+            scored as stored unless ``held_out``).
+        options: Folds, seed and thresholds.
+        held_out: Refit every model per press fold (the calibration was made on these
+            samples, or there is none).
+        progress: Called with the name of each step as it starts.
+    """
+    from biotac_calib.fit.exponent import press_folds
+    from biotac_calib.force import estimated_contact, normal_force_idw
+
+    step = progress or (lambda _name: None)
+    sensor = samples.sensor_id
+    held_out = held_out or calibration is None
     fold = press_folds(samples.press_id, folds=options.folds, seed=options.seed)
     contact_mask = samples.normal_force_n >= options.contact_min_force_n
 
