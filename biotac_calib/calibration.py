@@ -84,6 +84,7 @@ the bad key. Imported only when a file has that section."""
 SECTION_CHECKS["contact"] = "biotac_calib.fit.sweep:check_contact_section"
 SECTION_CHECKS["pdc"] = "biotac_calib.fit.pdc:check_pdc_section"
 SECTION_CHECKS["electrodes"] = "biotac_calib.fit.electrodes:check_electrodes_section"
+SECTION_CHECKS["learned"] = "biotac_calib.learned:check_learned_section"
 
 
 def _check_section(name: str, value: Any, *, where: str) -> None:

@@ -411,7 +411,7 @@ class LearnedOptions:
     sensor: str = "ff"
     folds: int = 5
     seed: int = 0
-    degrees: tuple[int, ...] = (1, 2, 3)
+    degrees: tuple[int, ...] = (1, 2)
     ridge_alphas: tuple[float, ...] = (1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2, 0.1, 0.3, 1.0)
     min_force_n: float = 0.1
     max_force_n: float = 2.0

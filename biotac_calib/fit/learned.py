@@ -1,0 +1,410 @@
+"""Fitting the learned estimators (``biotac_calib.learned``): ridge regression chosen and scored
+on held-out presses.
+
+Ridge: minimise ``sum w (y - z b - c)^2 / sum w + alpha |b|^2`` over feature columns ``z``
+standardized on the fitting rows, in closed form through ``scipy.linalg.eigh`` of their
+covariance (every alpha of the grid from one decomposition). The sums behind it (``sum w x x'``
+...) are taken once per press fold (``fit.exponent.press_folds``), so the fit of any union of
+folds is a sum of them, and each union's decomposition is made once.
+
+Each model chooses its degree and alpha from the grid by cross validation over press folds
+(force: least mean absolute error over the fitted force range; contact: least mean distance on
+the skin). Held-out figures come from nested cross validation: each fold is predicted by a
+model whose degree and alpha were chosen on the other folds alone (leave one fold out among
+them), so no number the user sees was tuned on the presses it scores.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
+
+from biotac_calib.errors import FitError, param
+from biotac_calib.fit.exponent import press_folds
+from biotac_calib.geometry import project_to_surface
+from biotac_calib.learned import (
+    LearnedModel,
+    check_inputs,
+    features,
+    model_columns,
+    n_features,
+    n_power_columns,
+    rounded,
+)
+
+if TYPE_CHECKING:
+    from biotac_calib.fit.samples import ProbeSamples
+    from biotac_calib.options import LearnedOptions
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class _Stats:
+    """Weighted sums over a block of rows: sum w, sum w x, sum w x x', sum w x y', sum w y."""
+
+    n: float
+    sx: FloatArray
+    gram: FloatArray
+    sxy: FloatArray
+    sy: FloatArray
+
+    @classmethod
+    def of(cls, x: FloatArray, y: FloatArray, w: FloatArray) -> _Stats:
+        xw = x * w[:, None]
+        return cls(float(w.sum()), w @ x, xw.T @ x, xw.T @ y, w @ y)
+
+    def __add__(self, other: _Stats) -> _Stats:
+        return _Stats(self.n + other.n, self.sx + other.sx, self.gram + other.gram,
+                      self.sxy + other.sxy, self.sy + other.sy)
+
+    def cols(self, cols: IntArray) -> _Stats:
+        """The sums of the columns ``cols``."""
+        return _Stats(self.n, self.sx[cols], self.gram[np.ix_(cols, cols)], self.sxy[cols],
+                      self.sy)
+
+
+def _ridge_path(st: _Stats, alphas: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Ridge on columns standardized over the (weighted) rows of ``st``, every alpha at once.
+
+    Returns:
+        (coefficients of the columns as given, a x p x t; intercepts, a x t).
+    """
+    from scipy.linalg import eigh
+
+    n = st.n
+    mu, ybar = st.sx / n, st.sy / n
+    sd = np.sqrt(np.maximum(np.diag(st.gram) / n - mu * mu, 0.0))
+    sd = np.where(sd > 1e-12, sd, 1.0)  # a constant column: its covariance is 0, no weight
+    cov = (st.gram / n - np.outer(mu, mu)) / np.outer(sd, sd)
+    rhs = (st.sxy / n - np.outer(mu, ybar)) / sd[:, None]
+    lam, vec = eigh(cov)
+    proj = vec.T @ rhs
+    lam = np.maximum(lam, 0.0)
+    coefs = np.stack([(vec @ (proj / (lam + a)[:, None])) / sd[:, None] for a in alphas])
+    return coefs, ybar[None, :] - np.einsum("p,apt->at", mu, coefs)
+
+
+FORCE_WEIGHT_OFFSET_N = 0.1
+"""Force samples weigh ``1 / (F + 0.1 N)`` in the force fit: the spread of the force at a
+given pdc grows with the force (press-to-press gain), so unweighted the hard presses decide;
+measured on two synthetic sessions: median held-out error 0.061 -> 0.057 N and 0.045 N alike."""
+
+_TARGETS = ("force", "contact")
+
+
+@dataclass
+class _Problem:
+    """What the cross validation needs, computed once: the features at the grid's highest
+    degree, rows sorted by press fold, and their weighted sums per fold and target."""
+
+    x: FloatArray               # m x P, standardized over every row (conditioning only)
+    mean: FloatArray
+    scale: FloatArray
+    force: FloatArray
+    contact: FloatArray
+    force_rows: BoolArray       # rows of the force fit (force <= max_force_n)
+    fold: IntArray              # sorted; -1: fitted always, never held out
+    bounds: dict[int, tuple[int, int]]
+    n_folds: int
+    degree: int                 # the features' (the grid's highest)
+    radius_mm: float
+    stats: dict[tuple[str, int], _Stats] = field(default_factory=dict)
+    paths: dict[tuple[str, frozenset[int], int], tuple[FloatArray, FloatArray]] = field(
+        default_factory=dict)
+
+    def rows(self, k: int) -> slice:
+        lo, hi = self.bounds.get(k, (0, 0))
+        return slice(lo, hi)
+
+    def path(self, target: str, train: frozenset[int], degree: int, alphas: FloatArray
+             ) -> tuple[FloatArray, FloatArray]:
+        """The ridge path of ``target`` on the folds ``train`` (and the always-fitted rows)."""
+        key = (target, train, degree)
+        if key not in self.paths:
+            parts = [self.stats[(target, k)] for k in (*sorted(train), -1)
+                     if (target, k) in self.stats]
+            if not parts:
+                raise FitError("no sample to fit the learned force model on in a press fold; "
+                               f"record more presses or raise {param('max_force_n')}")
+            total = parts[0]
+            for st in parts[1:]:
+                total = total + st
+            cols = model_columns(target, degree, self.degree)
+            self.paths[key] = _ridge_path(total.cols(cols), alphas)
+        return self.paths[key]
+
+
+def _problem(samples: ProbeSamples, *, max_degree: int, max_force_n: float, folds: int,
+             seed: int) -> tuple[_Problem, IntArray]:
+    """The problem and, per sorted row, its index among the samples."""
+    e, p = check_inputs(samples.electrodes, samples.pdc)
+    force = np.asarray(samples.normal_force_n, dtype=np.float64)
+    contact = np.asarray(samples.contact_mm, dtype=np.float64)
+    press = np.asarray(samples.press_id, dtype=np.int64)
+    ok = np.flatnonzero(np.all(np.isfinite(e), axis=1) & np.isfinite(p) & np.isfinite(force)
+                        & np.all(np.isfinite(contact), axis=1))
+    fold = press_folds(press[ok], folds=folds, seed=seed)
+    n_folds = int(fold.max()) + 1 if fold.size else 0
+    if n_folds < 3:
+        presses = np.unique(press[ok][press[ok] >= 0]).size
+        raise FitError(f"the learned estimators need presses in at least 3 folds to be chosen "
+                       f"and scored on held-out presses; {presses} presses among {ok.size} "
+                       f"valid samples (set {param('folds')} >= 3, record more presses)")
+    order = np.argsort(fold, kind="stable")
+    idx, fold = ok[order], fold[order]
+    x = features(e[idx], p[idx], max_degree)
+    mean = x.mean(axis=0)
+    scale = x.std(axis=0)
+    scale = np.where(scale > 0, scale, 1.0)
+    x -= mean
+    x /= scale
+    f, c = force[idx], contact[idx]
+    rows_f = f <= max_force_n
+    if not rows_f.any():
+        raise FitError(f"no sample at or below {param('max_force_n')} {max_force_n:g} N to fit "
+                       "the force model on")
+    starts = np.searchsorted(fold, np.arange(-1, n_folds), side="left")
+    ends = np.searchsorted(fold, np.arange(-1, n_folds), side="right")
+    bounds = {k: (int(a), int(b)) for k, a, b in zip(range(-1, n_folds), starts, ends,
+                                                     strict=True) if b > a}
+    prob = _Problem(x=x, mean=mean, scale=scale, force=f, contact=c, force_rows=rows_f,
+                    fold=fold, bounds=bounds, n_folds=n_folds, degree=max_degree,
+                    radius_mm=samples.radius_mm)
+    weight_f = 1.0 / (np.maximum(f, 0.0) + FORCE_WEIGHT_OFFSET_N)
+    for k in bounds:
+        r = prob.rows(k)
+        rf = rows_f[r]
+        if rf.any():
+            prob.stats[("force", k)] = _Stats.of(x[r][rf], f[r][rf, None], weight_f[r][rf])
+        prob.stats[("contact", k)] = _Stats.of(x[r], c[r], np.ones(r.stop - r.start))
+    return prob, idx
+
+
+def _predict(prob: _Problem, target: str, k: int, degree: int, coefs: FloatArray,
+             intercepts: FloatArray) -> FloatArray:
+    """Predictions of fold ``k``'s rows for each alpha: a x m (force) or a x m x 3 (contact)."""
+    x = prob.x[prob.rows(k)]
+    a, p, t = coefs.shape
+    # (m x p) @ (p x a t) on column slices of x (views, no copy); numpy's stacked matmul of
+    # thin matrices is far slower
+    b = coefs.transpose(1, 0, 2).reshape(p, a * t)
+    q = n_power_columns(degree)
+    y = x[:, :q] @ b[:q]
+    if p > q:
+        y += x[:, n_power_columns(prob.degree):] @ b[q:]
+    y = y.reshape(-1, a, t).transpose(1, 0, 2) + intercepts[:, None, :]
+    if target == "force":
+        return np.asarray(np.maximum(y[:, :, 0], 0.0))
+    return project_to_surface(y, prob.radius_mm)
+
+
+def _fold_errors(prob: _Problem, target: str, k: int, pred: FloatArray
+                 ) -> tuple[FloatArray, int]:
+    """Summed errors per alpha of fold ``k`` (N or mm) and how many rows they are over."""
+    r = prob.rows(k)
+    if target == "force":
+        rf = prob.force_rows[r]
+        return np.abs(pred[:, rf] - prob.force[r][rf]).sum(axis=1), int(rf.sum())
+    d = np.linalg.norm(pred - prob.contact[r][None], axis=-1)
+    return np.nansum(d, axis=1), int(r.stop - r.start)
+
+
+@dataclass(frozen=True)
+class _Choice:
+    """Degree and alpha per target, and the cross-validation errors behind them."""
+
+    degree: dict[str, int]
+    alpha: dict[str, float]
+    cv: dict[str, FloatArray]  # degrees x alphas: mean abs force error (N), contact (mm)
+
+
+def _choose(prob: _Problem, train: frozenset[int], degrees: tuple[int, ...],
+            alphas: FloatArray) -> _Choice:
+    """Each target's degree and alpha by cross validation over the folds ``train``: each is
+    predicted by the others (the least mean error; the lowest degree and alpha on ties)."""
+    degree: dict[str, int] = {}
+    alpha: dict[str, float] = {}
+    cv: dict[str, FloatArray] = {}
+    for target in _TARGETS:
+        err = np.zeros((len(degrees), alphas.size))
+        count = 0
+        for g in sorted(train):
+            for i, d in enumerate(degrees):
+                coefs, icpt = prob.path(target, train - {g}, d, alphas)
+                pred = _predict(prob, target, g, d, coefs, icpt)
+                s, n = _fold_errors(prob, target, g, pred)
+                err[i] += s
+            count += n
+        cv[target] = err / max(count, 1)
+        best_d, best_a = np.unravel_index(int(np.argmin(cv[target])), cv[target].shape)
+        degree[target], alpha[target] = int(degrees[best_d]), float(alphas[best_a])
+    return _Choice(degree=degree, alpha=alpha, cv=cv)
+
+
+def _coefficients(prob: _Problem, train: frozenset[int], choice: _Choice,
+                  alphas: FloatArray) -> dict[str, tuple[FloatArray, FloatArray]]:
+    """Each target's coefficients on the columns of ``features(.., degree)`` (p x t, zero on
+    the columns it does not use), degree the higher of the two, and its intercepts (t),
+    fitted on the folds ``train``."""
+    degree = max(choice.degree.values())
+    out: dict[str, tuple[FloatArray, FloatArray]] = {}
+    for target in _TARGETS:
+        d = choice.degree[target]
+        coefs, icpt = prob.path(target, train, d, alphas)
+        j = int(np.flatnonzero(alphas == choice.alpha[target])[0])
+        b = np.zeros((n_features(degree), coefs.shape[2]))
+        b[model_columns(target, d, degree)] = coefs[j]
+        out[target] = (b, icpt[j])
+    return out
+
+
+def _columns_of(degree: int, of_degree: int) -> IntArray:
+    """Columns of ``features(.., degree)`` inside ``features(.., of_degree)`` (the contact
+    model uses all of them)."""
+    return model_columns("contact", degree, of_degree)
+
+
+# ---------------------------------------------------------------------------------------------
+# fitting and held-out scoring
+
+
+@dataclass(frozen=True)
+class CrossFit:
+    """``cross_fit``: the model on every press, the held-out predictions and the choices.
+
+    Attributes:
+        model: Fitted on every sample, degrees and alphas by cross validation over all folds
+            (None when not asked for).
+        force_n, contact_mm: Held-out predictions of every sample (NaN: never held out).
+        fold: Press fold of every sample (-1: never held out).
+        degrees, alphas: The grid.
+        cv_force, cv_contact: The final choice's cross-validation errors, degrees x alphas
+            (mean absolute force error in N over the force range, mean contact error in mm).
+        fold_choices: Per held-out fold ``(degree_force, alpha_force, degree_contact,
+            alpha_contact)`` chosen on the other folds.
+    """
+
+    model: LearnedModel | None
+    force_n: FloatArray
+    contact_mm: FloatArray
+    fold: IntArray
+    degrees: tuple[int, ...]
+    alphas: FloatArray
+    cv_force: FloatArray
+    cv_contact: FloatArray
+    fold_choices: tuple[tuple[int, float, int, float], ...]
+
+
+def cross_fit(samples: ProbeSamples, options: LearnedOptions, *, folds: int | None = None,
+              seed: int | None = None, final: bool = True) -> CrossFit:
+    """Nested press-fold cross validation, and the final model.
+
+    Each fold is predicted by models fitted on the other folds, with degrees and alphas chosen
+    by cross validation over those folds only. The final model (``final``) is fitted on every
+    fold, degrees and alphas chosen over all of them.
+
+    Args:
+        samples: The probe samples (tared electrodes, pdc, true force and contact, presses).
+        options: Grid (``degrees``, ``ridge_alphas``) and the force range (``max_force_n``).
+        folds, seed: Instead of ``options.folds`` / ``options.seed``.
+        final: Also fit the model on every press.
+
+    Raises:
+        FitError: Fewer than 3 press folds, or no sample in the force range.
+    """
+    k = options.folds if folds is None else folds
+    s = options.seed if seed is None else seed
+    degrees = tuple(sorted(options.degrees))
+    alphas = np.asarray(sorted(options.ridge_alphas), np.float64)
+    prob, idx = _problem(samples, max_degree=max(degrees), max_force_n=options.max_force_n,
+                         folds=k, seed=s)
+    m = len(samples)
+    force_pred = np.full(m, np.nan)
+    contact_pred = np.full((m, 3), np.nan)
+    every = frozenset(range(prob.n_folds))
+    fold_choices: list[tuple[int, float, int, float]] = []
+    for f in sorted(every):
+        train = every - {f}
+        choice = _choose(prob, train, degrees, alphas)
+        coef = _coefficients(prob, train, choice, alphas)
+        rows = idx[prob.rows(f)]
+        x = prob.x[prob.rows(f)][:, _columns_of(max(choice.degree.values()), prob.degree)]
+        force_pred[rows] = np.maximum(x @ coef["force"][0][:, 0] + coef["force"][1][0], 0.0)
+        contact_pred[rows] = project_to_surface(x @ coef["contact"][0] + coef["contact"][1],
+                                                prob.radius_mm)
+        fold_choices.append((choice.degree["force"], choice.alpha["force"],
+                             choice.degree["contact"], choice.alpha["contact"]))
+    choice = _choose(prob, every, degrees, alphas)
+    model = None
+    if final:
+        coef = _coefficients(prob, every, choice, alphas)
+        model = _model(prob, coef, choice, samples=samples, heldout=heldout_summary(
+            force_pred, contact_pred, samples, max_force_n=options.max_force_n))
+    fold_all = np.full(m, -1, dtype=np.int64)
+    fold_all[idx] = prob.fold
+    return CrossFit(model=model, force_n=force_pred, contact_mm=contact_pred, fold=fold_all,
+                    degrees=degrees, alphas=alphas, cv_force=choice.cv["force"],
+                    cv_contact=choice.cv["contact"], fold_choices=tuple(fold_choices))
+
+
+def _model(prob: _Problem, coef: dict[str, tuple[FloatArray, FloatArray]], choice: _Choice, *,
+           samples: ProbeSamples, heldout: dict[str, float | None]) -> LearnedModel:
+    degree = max(choice.degree.values())
+    cols = _columns_of(degree, prob.degree)
+    press = np.asarray(samples.press_id)
+    fitted = prob.force[prob.force_rows]
+    return LearnedModel(
+        degree=degree, mean=rounded(prob.mean[cols]), scale=rounded(prob.scale[cols]),
+        alpha_force=float(rounded(choice.alpha["force"])),
+        coef_force=rounded(coef["force"][0][:, 0]),
+        intercept_force=float(rounded(coef["force"][1][0])),
+        alpha_contact=float(rounded(choice.alpha["contact"])),
+        coef_contact=rounded(coef["contact"][0].T), intercept_contact=rounded(coef["contact"][1]),
+        degree_force=choice.degree["force"], degree_contact=choice.degree["contact"],
+        radius_mm=float(rounded(prob.radius_mm)),
+        force_range_n=(float(rounded(fitted.min())), float(rounded(fitted.max()))),
+        samples=int(prob.x.shape[0]), presses=int(np.unique(press[press >= 0]).size),
+        heldout=heldout)
+
+
+def force_metrics(pred_n: npt.ArrayLike, true_n: npt.ArrayLike) -> dict[str, float | None]:
+    """``mean_abs_error_n``, ``median_abs_error_n``, ``rmse_n``, ``p95_abs_error_n`` over the
+    finite pairs (None without any)."""
+    err = np.abs(np.asarray(pred_n, np.float64) - np.asarray(true_n, np.float64))
+    err = err[np.isfinite(err)]
+    if err.size == 0:
+        return dict.fromkeys(("mean_abs_error_n", "median_abs_error_n", "rmse_n",
+                              "p95_abs_error_n"))
+    return {"mean_abs_error_n": float(err.mean()), "median_abs_error_n": float(np.median(err)),
+            "rmse_n": float(np.sqrt(np.mean(err * err))),
+            "p95_abs_error_n": float(np.percentile(err, 95))}
+
+
+def contact_metrics(errors_mm: npt.ArrayLike) -> dict[str, float | None]:
+    """``mean_error_mm``, ``median_error_mm``, ``p95_error_mm`` over the finite errors."""
+    err = np.asarray(errors_mm, np.float64)
+    err = err[np.isfinite(err)]
+    if err.size == 0:
+        return dict.fromkeys(("mean_error_mm", "median_error_mm", "p95_error_mm"))
+    return {"mean_error_mm": float(err.mean()), "median_error_mm": float(np.median(err)),
+            "p95_error_mm": float(np.percentile(err, 95))}
+
+
+def heldout_summary(force_pred: FloatArray, contact_pred: FloatArray, samples: ProbeSamples, *,
+                    max_force_n: float) -> dict[str, float | None]:
+    """The section's ``heldout`` figures: force over the fitted range (up to ``max_force_n``)
+    and contact over every sample."""
+    force = np.asarray(samples.normal_force_n, np.float64)
+    in_range = force <= max_force_n
+    fm = force_metrics(force_pred[in_range], force[in_range])
+    cm = contact_metrics(np.linalg.norm(contact_pred - samples.contact_mm, axis=1))
+    out: dict[str, float | None] = {
+        f"force_{k}": (None if v is None else round(v, 6)) for k, v in fm.items()}
+    out.update({f"contact_{k}": (None if v is None else round(v, 4)) for k, v in cm.items()})
+    return out
