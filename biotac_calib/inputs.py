@@ -7,6 +7,7 @@ here once; every file read is named in ``files`` for the provenance.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -63,6 +64,7 @@ class ProbeInputs:
         files: Every file read: recordings, rig, calibration.
         time_window_ns: First and last sample of the probed sensor.
         notes: Things worth telling the user.
+        reading: How the recording was read (for the provenance).
     """
 
     rig: Rig
@@ -72,15 +74,19 @@ class ProbeInputs:
     files: list[Path]
     time_window_ns: tuple[int, int]
     notes: list[str] = field(default_factory=list)
+    reading: dict[str, Any] = field(default_factory=dict)
 
     def provenance(self, command_line: list[str], options: Any) -> dict[str, Any]:
         """The calibration's provenance: the command, every file read, the sensor's time
-        window and the job's resolved options."""
+        window, the job's resolved options and (under ``input``) how the recording was read."""
         from biotac_calib.calibration import make_provenance
         from biotac_calib.runs import options_dict
 
+        opts = options_dict(options)
+        if self.reading:
+            opts["input"] = dict(self.reading)
         return make_provenance(command_line=command_line, inputs=self.files,
-                               time_window_ns=self.time_window_ns, options=options_dict(options))
+                               time_window_ns=self.time_window_ns, options=opts)
 
 
 def probe_inputs(
@@ -91,10 +97,12 @@ def probe_inputs(
     rig_path: Path,
     calibration: Path | None = None,
     camera: CameraTagOptions | None = None,
-    time_source: str = "header",
-    msg_dirs: tuple[Path, ...] = (),
+    reading: Mapping[str, Any] | None = None,
 ) -> ProbeInputs:
     """Load the calibration's alpha for ``sensor`` and detect camera tags if asked.
+
+    ``reading`` says how the recording was read (``time_source``, ``msg_dirs``: the camera
+    images are read the same way); it goes into the provenance's options under ``input``.
 
     Raises:
         UnknownSensorError: ``sensor`` is not in the recording.
@@ -102,6 +110,7 @@ def probe_inputs(
         TopicError: Camera topics missing.
     """
     stream = recording.sensor(sensor)
+    read_as = dict(reading or {})
     notes: list[str] = []
     base = alpha = None
     files = [s.path for s in recording.sources] + [rig_path]
@@ -123,9 +132,10 @@ def probe_inputs(
         tags = tag_poses_from_camera(
             [s.path for s in recording.sources], camera_info_topic=camera.camera_info_topic,
             image_topic=camera.image_topic, tag_size_m=camera.tag_size_m, family=camera.family,
-            time_source=time_source, msg_dirs=msg_dirs)
+            time_source=str(read_as.get("time_source", "header")),
+            msg_dirs=tuple(Path(d) for d in read_as.get("msg_dirs") or ()))
         notes.append("tags detected in the camera images: " + (", ".join(
             f"id {k} ({len(v)} poses)" for k, v in tags.items()) or "none"))
     window = (int(stream.t_ns[0]), int(stream.t_ns[-1]))
     return ProbeInputs(rig=rig, alpha=alpha, base=base, tags=tags, files=files,
-                       time_window_ns=window, notes=notes)
+                       time_window_ns=window, notes=notes, reading=read_as)

@@ -144,6 +144,16 @@ def recording_paths(recordings: list[Path] | None, *, default: str | None = None
     return [path]
 
 
+def reading_options(*, msg_dir: list[Path] | None = None, time_source: str = "header",
+                    tactile_topic: list[str] | None = None, wrench_topic: str | None = None,
+                    tag_topic: str | None = None, **extra: Any) -> dict[str, Any]:
+    """How the recordings were read, for the provenance's options (they change the results
+    as much as the job's own options do)."""
+    return {"msg_dirs": [str(p) for p in msg_dir or []], "time_source": time_source,
+            "tactile_topics": list(tactile_topic or []), "wrench_topic": wrench_topic,
+            "tag_topic": tag_topic, **extra}
+
+
 def read(
     recordings: list[Path] | None,
     *,

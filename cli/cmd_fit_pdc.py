@@ -26,6 +26,7 @@ from biotac_calib_cli._app import (
     options,
     print_notes,
     read,
+    reading_options,
     recording_paths,
 )
 
@@ -118,8 +119,10 @@ def fit_pdc_cmd(
     rec = read(paths, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
                wrench_topic=wrench_topic, tag_topic=tag_topic)
     inputs = jobs.probe_inputs(rec, sensor=sensor, rig=rig_obj, rig_path=rig_path,
-                               calibration=calibration, time_source=time_source,
-                               msg_dirs=tuple(msg_dir or ()))
+                               calibration=calibration, reading=reading_options(
+                                   msg_dir=msg_dir, time_source=time_source,
+                                   tactile_topic=tactile_topic, wrench_topic=wrench_topic,
+                                   tag_topic=tag_topic))
     contact = None if inputs.base is None else inputs.base.section(sensor, "contact")
     run = fit_pdc_job(rec, inputs.rig, opts, alpha=inputs.alpha, contact=contact)
     print_notes(notes + inputs.notes + run.notes())

@@ -24,6 +24,7 @@ from biotac_calib_cli._app import (
     options,
     print_notes,
     read,
+    reading_options,
 )
 
 if TYPE_CHECKING:
@@ -101,7 +102,10 @@ def fit_temperature_cmd(
                default="coldstart")
     fit = fit_temperature_job(rec, opts)
     prov = make_provenance(command_line=command_line(), inputs=[s.path for s in rec.sources],
-                           time_window_ns=fit.time_window_ns, options=options_dict(opts))
+                           time_window_ns=fit.time_window_ns, options={
+                               **options_dict(opts), "input": reading_options(
+                                   msg_dir=msg_dir, time_source=time_source,
+                                   tactile_topic=tactile_topic)})
     with StagedOutputs() as staged:
         written = write_temperature_outputs(
             fit, calibration=staged.file(output, option="-o", example="calibration.yaml",

@@ -25,6 +25,7 @@ from biotac_calib_cli._app import (
     options,
     print_notes,
     read,
+    reading_options,
     recording_paths,
 )
 
@@ -102,12 +103,16 @@ def report_cmd(
         print_notes(notes)
         inputs = [s.path for s in cold.sources] + [*probe_paths, rig_path]
         prov = make_provenance(command_line=command_line(), inputs=inputs,
-                               options=opts.resolved())
+                               options={**opts.resolved(), "input": reading_options(
+                                   msg_dir=msg_dir, time_source=time_source,
+                                   tactile_topic=tactile_topic, wrench_topic=wrench_topic,
+                                   tag_topic=tag_topic)})
         run = report_job(cold, probe_rec, rig_obj, opts, progress=steps.advance)
         with StagedOutputs() as staged:
             written = write_report_outputs(run, staged.folder(output, option="-o"),
                                            provenance=prov, progress=steps.advance)
             staged.commit()
+    print_notes(written.notes)
     res = run.sweep.result
     for sid, f in run.temperature.sensors.items():
         print(f"temperature {sid}: drift {float(f.drift_before_counts.mean()):.1f} -> "

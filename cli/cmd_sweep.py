@@ -26,6 +26,7 @@ from biotac_calib_cli._app import (
     options,
     print_notes,
     read,
+    reading_options,
     recording_paths,
 )
 
@@ -128,6 +129,7 @@ def sweep_exponent_cmd(
     """Score the contact estimates (eq. 3.8, 3.11) over exponents n against the rig's truth;
     write OUTDIR/sweep.csv, presses.csv, results.npz, figs. 3.18-3.20 and the calibration."""
     from biotac_calib import jobs
+    from biotac_calib.runs import options_dict
 
     opts = options(jobs.SweepOptions, sensor=sensor, n_min=n_min, n_max=n_max, n_step=n_step,
                    min_force_n=min_force, max_offset_mm=max_offset, folds=folds, seed=seed)
@@ -138,11 +140,12 @@ def sweep_exponent_cmd(
     jobs.check_calibration_target(cal_path, folder=output, names=("--calibration-out", "-o"))
     paths = recording_paths(recordings, default="probe")
     rig_obj, rig_path, notes = jobs.rig_for(rig, paths[0])  # a bad rig fails before the reading
-    rec = read(paths, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
-               wrench_topic=wrench_topic, tag_topic=tag_topic)
+    topics = {"msg_dir": msg_dir, "time_source": time_source, "tactile_topic": tactile_topic,
+              "wrench_topic": wrench_topic, "tag_topic": tag_topic}
+    reading = reading_options(**topics, camera=camera and options_dict(camera))
+    rec = read(paths, **topics)
     inputs = jobs.probe_inputs(rec, sensor=sensor, rig=rig_obj, rig_path=rig_path, camera=camera,
-                               calibration=calibration, time_source=time_source,
-                               msg_dirs=tuple(msg_dir or ()))
+                               calibration=calibration, reading=reading)
     run = jobs.sweep_job(rec, inputs.rig, opts, alpha=inputs.alpha, tags=inputs.tags)
     print_notes(notes + inputs.notes + run.notes())
     with jobs.StagedOutputs() as staged:
@@ -153,8 +156,6 @@ def sweep_exponent_cmd(
                                            provenance=inputs.provenance(command_line(), opts),
                                            plots=None if no_plots else folder)
         files = staged.commit_all(written.files)
-    if json_out:
-        print(json.dumps(run.json_summary(outputs=files), indent=2, sort_keys=True))
-        return
-    print("\n".join([*run.summary_lines(), run.calibration_line(cal_path),
+    print(json.dumps(run.json_summary(outputs=files), indent=2, sort_keys=True) if json_out else
+          "\n".join([*run.summary_lines(), run.calibration_line(cal_path),
                      f"wrote: {', '.join(map(str, files))}"]))
