@@ -402,7 +402,11 @@ def test_cli_with_a_temperature_calibration(sessions: dict[int, Any], tmp_path: 
         "biotac-calib", "sweep-exponent", str(s.recording), "--calibration", str(cal_in),
         "--calibration-out", str(cal_out), "--no-plots", "-o", str(tmp_path / "out"), "--json"]
     assert prov["options"] == {"sensor": "ff", "n_min": 0.1, "n_max": 5.0, "n_step": 0.1,
-                               "min_force_n": 0.3, "max_offset_mm": 5.0, "folds": 5, "seed": 0}
+                               "min_force_n": 0.3, "max_offset_mm": 5.0, "folds": 5, "seed": 0,
+                               # how the recording was read changes the result as much
+                               "input": {"msg_dirs": [], "time_source": "header",
+                                         "tactile_topics": [], "wrench_topic": None,
+                                         "tag_topic": None, "camera": None}}
     assert prov["inputs"] == [{"name": f.name, "size": f.stat().st_size, "sha256": sha256_of(f)}
                               for f in (s.recording, s.rig, cal_in)]
     assert not list((tmp_path / "out").glob("*.png"))

@@ -192,7 +192,10 @@ def test_fit_temperature_on_synth_coldstart_matches_the_truth(
     # and every file read, with its size and sha256
     assert prov["command_line"] == ["biotac-calib", "fit-temperature", str(rec), "-o", str(out),
                                     "--json", "--export-lab", str(lab)]
-    assert prov["options"] == {"sensors": None, "min_tdc_range": 30.0, "guard_samples": None}
+    assert prov["options"] == {"sensors": None, "min_tdc_range": 30.0, "guard_samples": None,
+                               "input": {"msg_dirs": [], "time_source": "header",
+                                         "tactile_topics": [], "wrench_topic": None,
+                                         "tag_topic": None}}
     assert prov["inputs"] == [{"name": rec.name, "size": rec.stat().st_size,
                                "sha256": sha256_of(rec)}]
     stamps = [truth["recording_start_t_ns"], truth["recording_start_t_ns"] + 179_990_000_000]
@@ -217,8 +220,8 @@ def test_fit_temperature_keeps_other_sections_and_plots(
     assert cal.provenance["command_line"] == [
         "biotac-calib", "fit-temperature", str(rec), "-o", str(out), "--sensor", "ff", "--sensor",
         "th", "--plot", str(tmp_path / "plots")]
-    assert cal.provenance["options"] == {"sensors": ["ff", "th"], "min_tdc_range": 30.0,
-                                         "guard_samples": None}
+    assert {k: v for k, v in cal.provenance["options"].items() if k != "input"} == {
+        "sensors": ["ff", "th"], "min_tdc_range": 30.0, "guard_samples": None}
     assert cal.sensors["ff"]["contact"] == contact
     ff_alpha = alpha_for(cal, "ff")
     assert ff_alpha is not None

@@ -100,7 +100,10 @@ def test_report_end_to_end(recordings: dict[str, Path], first_run: dict[str, Any
     prov = cal.provenance
     assert prov["command_line"] == ["biotac-calib", *_argv(recordings)]
     assert prov["options"] == {"sensor": "ff", "min_tdc_range": 30.0, "min_force_n": 0.3,
-                               "temperature": TEMPERATURE_DEFAULTS, "sweep": SWEEP_DEFAULTS}
+                               "temperature": TEMPERATURE_DEFAULTS, "sweep": SWEEP_DEFAULTS,
+                               "input": {"msg_dirs": [], "time_source": "header",
+                                         "tactile_topics": [], "wrench_topic": None,
+                                         "tag_topic": None}}
     files = [recordings["cold"], recordings["probe"], recordings["rig"]]
     assert prov["inputs"] == [{"name": p.name, "size": p.stat().st_size, "sha256": sha256_of(p)}
                               for p in files]
