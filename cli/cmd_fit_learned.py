@@ -26,6 +26,7 @@ from biotac_calib_cli._app import (
     options,
     print_notes,
     read,
+    reading_options,
     recording_paths,
 )
 
@@ -120,8 +121,10 @@ def fit_learned_cmd(
     rec = read(paths, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
                wrench_topic=wrench_topic, tag_topic=tag_topic)
     inputs = jobs.probe_inputs(rec, sensor=sensor, rig=rig_obj, rig_path=rig_path,
-                               calibration=calibration, time_source=time_source,
-                               msg_dirs=tuple(msg_dir or ()))
+                               calibration=calibration, reading=reading_options(
+                                   msg_dir=msg_dir, time_source=time_source,
+                                   tactile_topic=tactile_topic, wrench_topic=wrench_topic,
+                                   tag_topic=tag_topic))
     run = fit_learned_job(rec, inputs.rig, opts, alpha=inputs.alpha)
     print_notes(notes + inputs.notes + run.notes())
     with jobs.StagedOutputs() as staged:

@@ -13,7 +13,7 @@ from conftest import REPO
 
 LIBRARY = REPO / "biotac_calib"
 WORKFLOW = ("inspect", "export", "synth", "replay", "fit-temperature", "sweep-exponent",
-            "fit-electrodes", "fit-pdc", "evaluate", "report")
+            "fit-electrodes", "fit-pdc", "fit-learned", "evaluate", "report")
 """Every command, in the order ``--help`` lists them (the workflow's)."""
 FLAG = re.compile(r"(^|[\s(\"'])--[a-z]")
 
