@@ -115,14 +115,15 @@ def check_inputs(electrodes: npt.ArrayLike, pdc: npt.ArrayLike) -> tuple[FloatAr
     return e, p
 
 
-def features(electrodes: npt.ArrayLike, pdc: npt.ArrayLike, degree: int) -> FloatArray:
-    """The feature matrix (m x ``n_features(degree)``) of tared electrodes (m x 19, counts) and
-    pdc (m, counts), columns as ``feature_names``. A non-finite input gives a non-finite row."""
+def _powers(electrodes: npt.ArrayLike, pdc: npt.ArrayLike, degree: int, columns: int
+            ) -> tuple[FloatArray, FloatArray]:
+    """A matrix of ``columns`` columns, its first ``n_power_columns(degree)`` filled (pdc, mag,
+    powers and their products), and the direction ``u`` (m x 19)."""
     _check_degree(degree)
     e, p = check_inputs(electrodes, pdc)
     mag = np.sqrt(np.einsum("ij,ij->i", e, e))
     u = e / np.where(mag > 0, mag, 1.0)[:, None]
-    out = np.empty((e.shape[0], n_features(degree)))
+    out = np.empty((e.shape[0], columns))
     out[:, 0], out[:, 1] = p, mag
     power = u.copy()
     for k in range(degree):
@@ -131,10 +132,36 @@ def features(electrodes: npt.ArrayLike, pdc: npt.ArrayLike, degree: int) -> Floa
         out[:, at + N_ELECTRODES:at + 2 * N_ELECTRODES] = p[:, None] * power
         out[:, at + 2 * N_ELECTRODES:at + 3 * N_ELECTRODES] = mag[:, None] * power
         power = power * u
+    return out, u
+
+
+def features(electrodes: npt.ArrayLike, pdc: npt.ArrayLike, degree: int) -> FloatArray:
+    """The feature matrix (m x ``n_features(degree)``) of tared electrodes (m x 19, counts) and
+    pdc (m, counts), columns as ``feature_names``. A non-finite input gives a non-finite row."""
+    out, u = _powers(electrodes, pdc, degree, n_features(degree))
     if degree >= 2:
         i, j = np.array(_PAIRS).T
         out[:, n_power_columns(degree):] = u[:, i] * u[:, j]
     return out
+
+
+def linear_predict(electrodes: npt.ArrayLike, pdc: npt.ArrayLike, degree: int, *,
+                   mean: FloatArray, scale: FloatArray, coef: FloatArray,
+                   intercept: FloatArray) -> FloatArray:
+    """``((features - mean) / scale) @ coef + intercept`` (m x t for coef p x t) without
+    building the 171 product columns: their part is the quadratic form ``u' B u``, B holding
+    the products' coefficients (a 19 x 19 matrix per output instead of m x 171 numbers)."""
+    q = n_power_columns(degree)
+    head, u = _powers(electrodes, pdc, degree, q)
+    y = ((head - mean[:q]) / scale[:q]) @ coef[:q] + intercept
+    if degree >= 2:
+        w = coef[q:] / scale[q:, None]
+        b = np.zeros((coef.shape[1], N_ELECTRODES, N_ELECTRODES))
+        i, j = np.array(_PAIRS).T
+        b[:, i, j] = w.T
+        quad = np.stack([np.einsum("mi,mi->m", u @ bt, u) for bt in b], axis=1)
+        y += quad - (mean[q:] / scale[q:]) @ coef[q:]
+    return np.asarray(y)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -188,17 +215,17 @@ class LearnedModel:
         """Names of the feature columns."""
         return feature_names(self.degree)
 
-    def _z(self, electrodes: npt.ArrayLike, pdc: npt.ArrayLike) -> FloatArray:
-        return (features(electrodes, pdc, self.degree) - self.mean) / self.scale
-
     def predict_force(self, electrodes: npt.ArrayLike, pdc: npt.ArrayLike) -> FloatArray:
         """Normal force (N, >= 0) of tared electrodes (m x 19) and pdc (m)."""
-        f = self._z(electrodes, pdc) @ self.coef_force + self.intercept_force
-        return np.asarray(np.maximum(f, 0.0))
+        f = linear_predict(electrodes, pdc, self.degree, mean=self.mean, scale=self.scale,
+                           coef=self.coef_force[:, None],
+                           intercept=np.array([self.intercept_force]))
+        return np.asarray(np.maximum(f[:, 0], 0.0))
 
     def predict_contact(self, electrodes: npt.ArrayLike, pdc: npt.ArrayLike) -> FloatArray:
         """Contact points on the skin (m x 3, mm) of tared electrodes (m x 19) and pdc (m)."""
-        c = self._z(electrodes, pdc) @ self.coef_contact.T + self.intercept_contact
+        c = linear_predict(electrodes, pdc, self.degree, mean=self.mean, scale=self.scale,
+                           coef=self.coef_contact.T, intercept=self.intercept_contact)
         return project_to_surface(c, self.radius_mm)
 
 

@@ -406,6 +406,8 @@ class LearnedOptions:
         max_force_n: Upper end of the force model's fitting range (N; pdc saturates near 2 N,
             thesis 3.5.2); the contact model uses every force.
         max_offset_mm: Samples whose probe tip is farther off the skin are dropped (mm).
+        max_fit_samples: Samples the fits use at most (every k-th beyond it; every sample is
+            still predicted and scored held out).
     """
 
     sensor: str = "ff"
@@ -416,10 +418,12 @@ class LearnedOptions:
     min_force_n: float = 0.1
     max_force_n: float = 2.0
     max_offset_mm: float = 5.0
+    max_fit_samples: int = 30_000
 
     def __post_init__(self) -> None:
         if not isinstance(self.sensor, str) or not self.sensor:
             raise OptionError("sensor", "must be a sensor id such as ff")
+        check_int_at_least("max_fit_samples", self.max_fit_samples, 1000)
         check_int_at_least("folds", self.folds, 3)
         if self.folds > 20:
             raise OptionError("folds", f"must be at most 20, not {self.folds}")

@@ -29,6 +29,7 @@ from biotac_calib.learned import (
     LearnedModel,
     check_inputs,
     features,
+    linear_predict,
     model_columns,
     n_features,
     n_power_columns,
@@ -141,23 +142,28 @@ class _Problem:
 
 
 def _problem(samples: ProbeSamples, *, max_degree: int, max_force_n: float, folds: int,
-             seed: int) -> tuple[_Problem, IntArray]:
-    """The problem and, per sorted row, its index among the samples."""
+             seed: int, max_fit_samples: int) -> tuple[_Problem, IntArray, IntArray]:
+    """The problem over the fitted rows; every valid sample's index and fold."""
     e, p = check_inputs(samples.electrodes, samples.pdc)
     force = np.asarray(samples.normal_force_n, dtype=np.float64)
     contact = np.asarray(samples.contact_mm, dtype=np.float64)
     press = np.asarray(samples.press_id, dtype=np.int64)
     ok = np.flatnonzero(np.all(np.isfinite(e), axis=1) & np.isfinite(p) & np.isfinite(force)
                         & np.all(np.isfinite(contact), axis=1))
-    fold = press_folds(press[ok], folds=folds, seed=seed)
-    n_folds = int(fold.max()) + 1 if fold.size else 0
+    fold_ok = press_folds(press[ok], folds=folds, seed=seed)
+    n_folds = int(fold_ok.max()) + 1 if fold_ok.size else 0
     if n_folds < 3:
         presses = np.unique(press[ok][press[ok] >= 0]).size
         raise FitError(f"the learned estimators need presses in at least 3 folds to be chosen "
                        f"and scored on held-out presses; {presses} presses among {ok.size} "
                        f"valid samples (set {param('folds')} >= 3, record more presses)")
+    # 100 Hz samples of one press are near copies: beyond max_fit_samples every k-th one
+    # carries the same presses at a fraction of the cost (measured on 96,740 samples, every
+    # 4th: held-out errors within 1 %)
+    stride = max(1, -(-ok.size // max_fit_samples))
+    fit, fold = ok[::stride], fold_ok[::stride]
     order = np.argsort(fold, kind="stable")
-    idx, fold = ok[order], fold[order]
+    idx, fold = fit[order], fold[order]
     x = features(e[idx], p[idx], max_degree)
     mean = x.mean(axis=0)
     scale = x.std(axis=0)
@@ -183,7 +189,7 @@ def _problem(samples: ProbeSamples, *, max_degree: int, max_force_n: float, fold
         if rf.any():
             prob.stats[("force", k)] = _Stats.of(x[r][rf], f[r][rf, None], weight_f[r][rf])
         prob.stats[("contact", k)] = _Stats.of(x[r], c[r], np.ones(r.stop - r.start))
-    return prob, idx
+    return prob, ok, fold_ok
 
 
 def _predict(prob: _Problem, target: str, k: int, degree: int, coefs: FloatArray,
@@ -322,8 +328,9 @@ def cross_fit(samples: ProbeSamples, options: LearnedOptions, *, folds: int | No
     s = options.seed if seed is None else seed
     degrees = tuple(sorted(options.degrees))
     alphas = np.asarray(sorted(options.ridge_alphas), np.float64)
-    prob, idx = _problem(samples, max_degree=max(degrees), max_force_n=options.max_force_n,
-                         folds=k, seed=s)
+    prob, ok, fold_ok = _problem(samples, max_degree=max(degrees),
+                                 max_force_n=options.max_force_n, folds=k, seed=s,
+                                 max_fit_samples=options.max_fit_samples)
     m = len(samples)
     force_pred = np.full(m, np.nan)
     contact_pred = np.full((m, 3), np.nan)
@@ -333,11 +340,15 @@ def cross_fit(samples: ProbeSamples, options: LearnedOptions, *, folds: int | No
         train = every - {f}
         choice = _choose(prob, train, degrees, alphas)
         coef = _coefficients(prob, train, choice, alphas)
-        rows = idx[prob.rows(f)]
-        x = prob.x[prob.rows(f)][:, _columns_of(max(choice.degree.values()), prob.degree)]
-        force_pred[rows] = np.maximum(x @ coef["force"][0][:, 0] + coef["force"][1][0], 0.0)
-        contact_pred[rows] = project_to_surface(x @ coef["contact"][0] + coef["contact"][1],
-                                                prob.radius_mm)
+        rows = ok[fold_ok == f]  # every sample of the fold, fitted on or not
+        degree = max(choice.degree.values())
+        cols = _columns_of(degree, prob.degree)
+        y = linear_predict(
+            samples.electrodes[rows], samples.pdc[rows], degree, mean=prob.mean[cols],
+            scale=prob.scale[cols], coef=np.hstack([coef["force"][0], coef["contact"][0]]),
+            intercept=np.concatenate([coef["force"][1], coef["contact"][1]]))
+        force_pred[rows] = np.maximum(y[:, 0], 0.0)
+        contact_pred[rows] = project_to_surface(y[:, 1:], prob.radius_mm)
         fold_choices.append((choice.degree["force"], choice.alpha["force"],
                              choice.degree["contact"], choice.alpha["contact"]))
     choice = _choose(prob, every, degrees, alphas)
@@ -347,7 +358,7 @@ def cross_fit(samples: ProbeSamples, options: LearnedOptions, *, folds: int | No
         model = _model(prob, coef, choice, samples=samples, heldout=heldout_summary(
             force_pred, contact_pred, samples, max_force_n=options.max_force_n))
     fold_all = np.full(m, -1, dtype=np.int64)
-    fold_all[idx] = prob.fold
+    fold_all[ok] = fold_ok
     return CrossFit(model=model, force_n=force_pred, contact_mm=contact_pred, fold=fold_all,
                     degrees=degrees, alphas=alphas, cv_force=choice.cv["force"],
                     cv_contact=choice.cv["contact"], fold_choices=tuple(fold_choices))

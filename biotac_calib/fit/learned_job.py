@@ -174,9 +174,12 @@ class LearnedRun(SavedRun):
         lf, bf, af = f["learned"], f["linear_pdc"], f["all_forces"]["learned"]
         lc, ic = c["learned"], c["improved"]
         k = self.options.folds
+        fitted = (f" (the fits use {mod.samples} of them, evenly spaced)"
+                  if mod.samples < self.force_n.size else "")
         return [
-            f"sensor {self.options.sensor}: {mod.samples} samples in {mod.presses} presses; "
-            f"held out by press ({k} folds, degree and alpha chosen on the other folds)",
+            f"sensor {self.options.sensor}: {self.force_n.size} samples in {mod.presses} "
+            f"presses{fitted}; held out by press ({k} folds, degree and alpha chosen on the "
+            "other folds)",
             f"  force (<= {f['max_force_n']:g} N, {f['samples']} samples): learned median "
             f"{lf['median_abs_error_n']:.3f} N, mean {lf['mean_abs_error_n']:.3f} N, RMSE "
             f"{lf['rmse_n']:.3f} N, p95 {lf['p95_abs_error_n']:.3f} N; one pdc line: median "

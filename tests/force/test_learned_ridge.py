@@ -98,6 +98,16 @@ def test_a_noiseless_linear_law_is_given_back_on_held_out_presses() -> None:
                                samples.contact_mm, atol=1e-6)
 
 
+def test_beyond_max_fit_samples_every_kth_is_fitted_and_every_sample_predicted() -> None:
+    samples = _linear_samples(presses=12, per_press=200)  # 2400 samples: every 3rd is fitted
+    opts = LearnedOptions(degrees=(1,), ridge_alphas=(1e-9,), max_force_n=100.0,
+                          max_fit_samples=1000)
+    fit = cross_fit(samples, opts)
+    assert fit.model is not None and fit.model.samples == 800
+    np.testing.assert_allclose(fit.force_n, samples.normal_force_n, atol=1e-5)
+    assert np.all(fit.fold >= 0)
+
+
 def test_the_cross_validation_table_holds_every_degree_and_alpha() -> None:
     samples = _linear_samples()
     opts = LearnedOptions(degrees=(1, 2), ridge_alphas=(1e-9, 0.1, 10.0), max_force_n=100.0)
@@ -121,6 +131,7 @@ def test_fewer_than_three_press_folds_are_refused() -> None:
     ("degrees", ()), ("ridge_alphas", (0.0,)), ("ridge_alphas", (math.nan,)),
     ("ridge_alphas", ()), ("ridge_alphas", tuple(float(i + 1) for i in range(51))),
     ("min_force_n", 0.0), ("max_force_n", 0.05), ("max_offset_mm", -1.0), ("sensor", ""),
+    ("max_fit_samples", 999),
 ])
 def test_learned_options_refuse_bad_values_naming_the_parameter(field: str,
                                                                value: object) -> None:
