@@ -14,14 +14,18 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	touch $(STAMP)
 
+# One BLAS thread: the same sums in the same order (same input, same output) and no
+# oversubscription of the small matrices the fits solve (measured: 23 ms vs 0.75 s per eigh).
+BLAS := OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
+
 test: $(STAMP)
-	MPLBACKEND=Agg $(BIN)/python -m pytest -q
+	$(BLAS) MPLBACKEND=Agg $(BIN)/python -m pytest -q
 
 demo: $(STAMP)
-	MPLBACKEND=Agg bash recordings/demo.sh
+	$(BLAS) MPLBACKEND=Agg bash recordings/demo.sh
 
 bench: $(STAMP)
-	MPLBACKEND=Agg PYTHONPATH=tests $(BIN)/python bench/bench.py
+	$(BLAS) MPLBACKEND=Agg PYTHONPATH=tests $(BIN)/python bench/bench.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check biotac_calib cli tests bench

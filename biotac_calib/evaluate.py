@@ -260,7 +260,8 @@ def evaluate_samples(
     contact_samples = samples.subset(contact_mask)
     c_fold = fold[contact_mask]
     analytic = _analytic_contact(contact_samples, c_fold, held_out, calibration)
-    learned_force, learned_contact = _learned(samples, calibration, options, held_out)
+    parts, knee = _pdc_sections(samples, fold, held_out, calibration)
+    learned_force, learned_contact = _learned(samples, calibration, options, held_out, knee)
     contact_errors = {name: np.full(len(samples), np.nan) for name in CONTACT_METHODS}
     for name, err in analytic.items():
         contact_errors[name][contact_mask] = err
@@ -268,7 +269,6 @@ def evaluate_samples(
     contact_errors["learned"][contact_mask] = d[contact_mask]
 
     step("force")
-    parts, knee = _pdc_sections(samples, fold, held_out, calibration)
     idw_true = np.full(len(samples), np.nan)
     idw_est = np.full(len(samples), np.nan)
     contact_sec = _contact_section(calibration, sensor, contact_samples, held_out)
@@ -332,7 +332,7 @@ def _contact_section(cal: Calibration | None, sensor: str, samples: ProbeSamples
 
 
 def _learned(samples: ProbeSamples, cal: Calibration | None, options: EvaluateOptions,
-             held_out: bool) -> tuple[FloatArray, FloatArray]:
+             held_out: bool, knee_n: float) -> tuple[FloatArray, FloatArray]:
     """Held-out learned force and contact per sample (or the stored model's)."""
     from biotac_calib import learned
 
@@ -343,8 +343,9 @@ def _learned(samples: ProbeSamples, cal: Calibration | None, options: EvaluateOp
                 model.predict_contact(samples.electrodes, samples.pdc))
     from biotac_calib.options import LearnedOptions
 
-    return learned.heldout_predictions(samples, LearnedOptions(), folds=options.folds,
-                                       seed=options.seed)
+    # Fitted over the force range the figures score (up to the knee), like eq. 3.14's lines.
+    return learned.heldout_predictions(samples, LearnedOptions(max_force_n=knee_n),
+                                       folds=options.folds, seed=options.seed)
 
 
 def write_evaluate_outputs(run: EvaluateRun, folder: Path) -> list[Path]:

@@ -14,11 +14,24 @@ Each command is ``options -> job -> result -> writer``::
 from __future__ import annotations
 
 from biotac_calib.calibration import check_calibration_target
+from biotac_calib.evaluate import EvaluateRun, evaluate_job, evaluate_samples, write_evaluate_outputs
 from biotac_calib.files import StagedOutputs, check_targets
+from biotac_calib.fit.electrodes_job import ElectrodeRun, fit_electrodes_job
+from biotac_calib.fit.electrodes_outputs import write_electrode_outputs
+from biotac_calib.fit.learned_job import LearnedRun, fit_learned_job
+from biotac_calib.fit.learned_outputs import write_learned_outputs
+from biotac_calib.fit.pdc_job import PdcRun, fit_pdc_job
+from biotac_calib.fit.pdc_outputs import write_pdc_outputs
 from biotac_calib.fit.sweep import SweepOptions, SweepRun, sweep_job
 from biotac_calib.fit.temperature import TemperatureFit, TemperatureOptions, fit_temperature_job
 from biotac_calib.ingest.tags import CameraTagOptions
 from biotac_calib.inputs import ProbeInputs, probe_inputs, resolve_rig, rig_for
+from biotac_calib.options import (
+    ElectrodeOptions,
+    EvaluateOptions,
+    LearnedOptions,
+    PdcOptions,
+)
 from biotac_calib.outputs import (
     Written,
     write_replay_outputs,
@@ -29,10 +42,47 @@ from biotac_calib.pipeline.job import ReplayOptions, ReplayRun, checked_alphas, 
 from biotac_calib.report import ReportOptions, ReportRun, report_job, write_report_outputs
 
 __all__ = [
-    "CameraTagOptions", "ProbeInputs", "ReplayOptions", "ReplayRun", "ReportOptions", "ReportRun",
-    "StagedOutputs", "SweepOptions", "SweepRun", "TemperatureFit", "TemperatureOptions", "Written",
-    "check_calibration_target", "check_targets", "checked_alphas", "fit_temperature_job",
-    "probe_inputs", "replay_job", "report_job", "resolve_rig", "rig_for", "sweep_job",
-    "write_replay_outputs", "write_report_outputs", "write_sweep_outputs",
+    "CameraTagOptions",
+    "ElectrodeOptions",
+    "ElectrodeRun",
+    "EvaluateOptions",
+    "EvaluateRun",
+    "LearnedOptions",
+    "LearnedRun",
+    "PdcOptions",
+    "PdcRun",
+    "ProbeInputs",
+    "ReplayOptions",
+    "ReplayRun",
+    "ReportOptions",
+    "ReportRun",
+    "StagedOutputs",
+    "SweepOptions",
+    "SweepRun",
+    "TemperatureFit",
+    "TemperatureOptions",
+    "Written",
+    "check_calibration_target",
+    "check_targets",
+    "checked_alphas",
+    "evaluate_job",
+    "evaluate_samples",
+    "fit_electrodes_job",
+    "fit_learned_job",
+    "fit_pdc_job",
+    "fit_temperature_job",
+    "probe_inputs",
+    "replay_job",
+    "report_job",
+    "resolve_rig",
+    "rig_for",
+    "sweep_job",
+    "write_electrode_outputs",
+    "write_evaluate_outputs",
+    "write_learned_outputs",
+    "write_pdc_outputs",
+    "write_replay_outputs",
+    "write_report_outputs",
+    "write_sweep_outputs",
     "write_temperature_outputs",
 ]

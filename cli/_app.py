@@ -27,7 +27,8 @@ PARAM_FLAGS = {
     "tactile_topics": "--tactile-topic", "min_force_n": "--min-force",
     "max_offset_mm": "--max-offset", "reset_at_s": "--reset-at", "stages": "--stage",
     "tag_size_m": "--tag-size", "camera_info_topic": "--camera-info", "family": "--tag-family",
-    "calibration": "--calibration", "rig": "--rig",
+    "calibration": "--calibration", "rig": "--rig", "max_force_n": "--max-force",
+    "degrees": "--degree", "ridge_alphas": "--ridge-alpha",
     "output": "-o", "export_lab": "--export-lab",
 }
 """Library parameter names whose flag is not ``--`` + the name with dashes."""

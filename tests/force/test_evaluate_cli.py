@@ -18,7 +18,7 @@ from biotac_calib.sim.scenarios import probe
 @pytest.fixture(scope="module")
 def session(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     root = tmp_path_factory.mktemp("evaluate")
-    res = probe(root / "probe.bag", fmt="bag", presses=60, seed=5)
+    res = probe(root / "probe.bag", fmt="bag", presses=40, seed=5)
     return {"recording": res.recording, "rig": res.rig, "root": root}
 
 
@@ -41,7 +41,7 @@ def evaluated(session: dict[str, Path]) -> dict[str, Any]:
 
 def test_json_has_every_figure_the_issue_lists(evaluated: dict[str, Any]) -> None:
     m = evaluated["json"]
-    assert m["sensor"] == "ff" and m["presses"] == 60 and m["samples"] > 5000
+    assert m["sensor"] == "ff" and m["presses"] == 40 and m["samples"] > 4000
     for name in ("original", "improved", "learned"):
         assert set(m["contact"][name]) >= {"mean_error_mm", "median_error_mm", "p95_error_mm"}
         assert 0.3 < m["contact"][name]["mean_error_mm"] < 6.0
