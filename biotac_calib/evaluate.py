@@ -150,27 +150,44 @@ def _contact_n(cal: Calibration | None, sensor: str, method: str) -> float | Non
 
 
 def _analytic_contact(samples: ProbeSamples, fold: IntArray, held_out: bool,
-                      cal: Calibration | None) -> dict[str, FloatArray]:
-    """Per sample errors of eq. 3.8 and 3.11: at an n chosen on the other folds (held out), or
-    at the calibration's n."""
-    from biotac_calib.fit.exponent import errors_at, sweep_exponent
+                      cal: Calibration | None
+                      ) -> tuple[dict[str, FloatArray], dict[int, dict[str, Any]]]:
+    """Per sample errors of eq. 3.8 and 3.11 at an n chosen on the other folds (held out), or
+    at the calibration's n; and per fold the contact section (winning method and its n) that
+    the estimated-contact force uses (key -1: one section for every sample).
+
+    The per-sample errors of every exponent are computed once (``sample_errors``); each fold's
+    n is the exponent with the least mean error over the other folds' samples.
+    """
+    from biotac_calib.fit.exponent import errors_at, exponent_grid, sample_errors
 
     m = len(samples)
     out = {name: np.full(m, np.nan) for name in ("original", "improved")}
-    for name in out:
-        n_stored = None if held_out else _contact_n(cal, samples.sensor_id, name)
-        if n_stored is not None:
-            out[name] = errors_at(samples.electrodes, samples.contact_mm, n_stored,
-                                  methods=(name,), radius_mm=samples.radius_mm)[name]
-            continue
-        for f in np.unique(fold[fold >= 0]):
-            train, test = fold != f, fold == f
-            res = sweep_exponent(samples.electrodes[train], samples.contact_mm[train],
-                                 samples.press_id[train], radius_mm=samples.radius_mm, folds=2)
-            n = res.methods[name].best_n
-            out[name][test] = errors_at(samples.electrodes[test], samples.contact_mm[test], n,
-                                        methods=(name,), radius_mm=samples.radius_mm)[name]
-    return out
+    stored = None if held_out or cal is None else cal.section(samples.sensor_id, "contact")
+    if stored is not None:
+        for name in out:
+            n = _contact_n(cal, samples.sensor_id, name)
+            if n is not None:
+                out[name] = errors_at(samples.electrodes, samples.contact_mm, n,
+                                      methods=(name,), radius_mm=samples.radius_mm)[name]
+        return out, {-1: dict(stored)}
+    grid = exponent_grid()
+    errs = sample_errors(samples.electrodes, samples.contact_mm, grid, radius_mm=samples.radius_mm)
+    sections: dict[int, dict[str, Any]] = {}
+    for f in np.unique(fold[fold >= 0]).tolist():
+        train, test = fold != f, fold == f
+        best: dict[str, tuple[float, int]] = {}
+        for name in out:
+            with np.errstate(invalid="ignore"):
+                train_mean = np.asarray(np.nanmean(errs[name][:, train], axis=1,
+                                                   dtype=np.float64))
+            k = int(np.nanargmin(train_mean))
+            best[name] = (float(train_mean[k]), k)
+            out[name][test] = errs[name][k, test]
+        win = min(best, key=lambda n: (best[n][0], n))
+        sections[int(f)] = {"method": win, "exponent": float(grid[best[win][1]]),
+                            "radius_mm": samples.radius_mm}
+    return out, sections
 
 
 def _pdc_sections(samples: ProbeSamples, fold: IntArray, held_out: bool,
@@ -259,7 +276,7 @@ def evaluate_samples(
     step("contact")
     contact_samples = samples.subset(contact_mask)
     c_fold = fold[contact_mask]
-    analytic = _analytic_contact(contact_samples, c_fold, held_out, calibration)
+    analytic, contact_secs = _analytic_contact(contact_samples, c_fold, held_out, calibration)
     parts, knee = _pdc_sections(samples, fold, held_out, calibration)
     learned_force, learned_contact = _learned(samples, calibration, options, held_out, knee)
     contact_errors = {name: np.full(len(samples), np.nan) for name in CONTACT_METHODS}
@@ -271,11 +288,13 @@ def evaluate_samples(
     step("force")
     idw_true = np.full(len(samples), np.nan)
     idw_est = np.full(len(samples), np.nan)
-    contact_sec = _contact_section(calibration, sensor, contact_samples, held_out)
-    est_contact = estimated_contact(samples.electrodes, contact_sec)
-    for test, sec in parts:
-        idw_true[test] = normal_force_idw(samples.pdc[test], samples.contact_mm[test], sec)
-        idw_est[test] = normal_force_idw(samples.pdc[test], est_contact[test], sec)
+    est_contact = np.full((len(samples), 3), np.nan)
+    for f, sec in contact_secs.items():
+        rows = np.ones(len(samples), bool) if f == -1 else fold == f
+        est_contact[rows] = estimated_contact(samples.electrodes[rows], sec)
+    for test, pdc_sec in parts:
+        idw_true[test] = normal_force_idw(samples.pdc[test], samples.contact_mm[test], pdc_sec)
+        idw_est[test] = normal_force_idw(samples.pdc[test], est_contact[test], pdc_sec)
     estimates = {"idw_true_contact": idw_true, "idw_estimated_contact": idw_est,
                  "learned": learned_force}
 
@@ -314,21 +333,6 @@ def evaluate_samples(
         contact_errors_mm=contact_errors, linear_max_newton=knee, metrics=metrics,
         electrode_methods=table, electrode_errors_mm=e_errors, electrode_contact_mm=e_contact,
         options=options)
-
-
-def _contact_section(cal: Calibration | None, sensor: str, samples: ProbeSamples,
-                     held_out: bool) -> Mapping[str, Any]:
-    """The contact estimate behind the IDW at the estimated contact: the calibration's, or
-    (held out) the sweep's winner on these samples."""
-    from biotac_calib.fit.exponent import sweep_exponent
-    from biotac_calib.fit.sweep import contact_section
-
-    stored = None if held_out or cal is None else cal.section(sensor, "contact")
-    if stored is not None:
-        return stored
-    return contact_section(sweep_exponent(samples.electrodes, samples.contact_mm,
-                                          samples.press_id, radius_mm=samples.radius_mm,
-                                          folds=2))
 
 
 def _learned(samples: ProbeSamples, cal: Calibration | None, options: EvaluateOptions,
