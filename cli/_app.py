@@ -106,6 +106,19 @@ TagTopicOpt = Annotated[
     typer.Option("--tag-topic", help="AprilTag detections or /tf topic (default /tag_detections).",
                  metavar="TOPIC", rich_help_panel=INPUT),
 ]
+# Options of every command that scores or fits against the probe rig.
+RigOpt = Annotated[Path | None, typer.Option(
+    "--rig", help="Rig file (default <stem>.rig.yaml beside the recording).", metavar="FILE",
+    rich_help_panel=INPUT)]
+ProbeCalibrationOpt = Annotated[Path | None, typer.Option(
+    "--calibration", help="Calibration file: temperature alpha of the sensor; its other "
+                          "sections are kept in the output.", metavar="FILE",
+    rich_help_panel=INPUT)]
+ProbedSensorOpt = Annotated[str, typer.Option("--sensor", help="The probed BioTac.", metavar="ID",
+                                              rich_help_panel=METHOD)]
+MaxOffsetOpt = Annotated[float, typer.Option(
+    "--max-offset", help="Drop samples whose tip is farther off the skin (mm).",
+    metavar="FLOAT", rich_help_panel=METHOD)]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object.", metavar="",
                                        rich_help_panel=OUTPUT)]
 

@@ -16,6 +16,7 @@ from biotac_calib_cli._app import (
     JsonOpt,
     MsgDirOpt,
     RecordingArg,
+    RigOpt,
     TactileTopicOpt,
     TagTopicOpt,
     TimeSourceOpt,
@@ -29,9 +30,6 @@ from biotac_calib_cli._app import (
     recording_paths,
 )
 
-RigOpt = Annotated[Path | None, typer.Option(
-    "--rig", help="Rig file (default <stem>.rig.yaml beside the recording).", metavar="FILE",
-    rich_help_panel=INPUT)]
 CalibrationOpt = Annotated[Path | None, typer.Option(
     "--calibration", help="The calibration to score (without: every model is fitted per press "
                           "fold on this recording).", metavar="FILE", rich_help_panel=INPUT)]

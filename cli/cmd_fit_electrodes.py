@@ -14,7 +14,10 @@ from biotac_calib_cli._app import (
     METHOD,
     OUTPUT,
     JsonOpt,
+    MaxOffsetOpt,
     MsgDirOpt,
+    ProbeCalibrationOpt,
+    ProbedSensorOpt,
     RecordingArg,
     TactileTopicOpt,
     TagTopicOpt,
@@ -35,17 +38,9 @@ RigOpt = Annotated[Path | None, typer.Option(
                       "method needs none and reads one only when given).", metavar="FILE",
         rich_help_panel=INPUT)]
 
-CalibrationOpt = Annotated[Path | None, typer.Option(
-        "--calibration", help="Calibration file: temperature alpha of the sensor; its other "
-                              "sections are kept in the output.", metavar="FILE",
-        rich_help_panel=INPUT)]
-
 MethodOpt = Annotated[str, typer.Option(
         "--method", help="absolute (force), partial (eq. 3.12) or minimum (eq. 3.13, no rig).",
         metavar="|".join(ELECTRODE_METHODS), rich_help_panel=METHOD)]
-
-SensorOpt = Annotated[str, typer.Option("--sensor", help="The probed BioTac.", metavar="ID",
-                                        rich_help_panel=METHOD)]
 
 DegreeOpt = Annotated[int, typer.Option("--degree", help="Degree of the transfer polynomials.",
                                         metavar="INT", rich_help_panel=METHOD)]
@@ -56,10 +51,6 @@ MinSamplesOpt = Annotated[int, typer.Option(
 
 MinForceOpt = Annotated[float, typer.Option(
         "--min-force", help="Least force of a fitted sample and press threshold (N).",
-        metavar="FLOAT", rich_help_panel=METHOD)]
-
-MaxOffsetOpt = Annotated[float, typer.Option(
-        "--max-offset", help="Drop samples whose tip is farther off the skin (mm).",
         metavar="FLOAT", rich_help_panel=METHOD)]
 
 OutputOpt = Annotated[Path, typer.Option(
@@ -81,8 +72,8 @@ def fit_electrodes_cmd(
     recordings: RecordingArg = None,
     rig: RigOpt = None,
     method: MethodOpt = ElectrodeOptions.method,
-    sensor: SensorOpt = ElectrodeOptions.sensor,
-    calibration: CalibrationOpt = None,
+    sensor: ProbedSensorOpt = ElectrodeOptions.sensor,
+    calibration: ProbeCalibrationOpt = None,
     degree: DegreeOpt = ElectrodeOptions.degree,
     min_samples: MinSamplesOpt = ElectrodeOptions.min_samples,
     min_force: MinForceOpt = ElectrodeOptions.min_force_n,

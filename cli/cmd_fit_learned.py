@@ -10,12 +10,15 @@ import typer
 
 from biotac_calib.options import LearnedOptions
 from biotac_calib_cli._app import (
-    INPUT,
     METHOD,
     OUTPUT,
     JsonOpt,
+    MaxOffsetOpt,
     MsgDirOpt,
+    ProbeCalibrationOpt,
+    ProbedSensorOpt,
     RecordingArg,
+    RigOpt,
     TactileTopicOpt,
     TagTopicOpt,
     TimeSourceOpt,
@@ -29,18 +32,6 @@ from biotac_calib_cli._app import (
     reading_options,
     recording_paths,
 )
-
-RigOpt = Annotated[Path | None, typer.Option(
-        "--rig", help="Rig file (default <stem>.rig.yaml beside the recording).", metavar="FILE",
-        rich_help_panel=INPUT)]
-
-CalibrationOpt = Annotated[Path | None, typer.Option(
-        "--calibration", help="Calibration file: temperature alpha of the sensor; its other "
-                              "sections are kept in the output.", metavar="FILE",
-        rich_help_panel=INPUT)]
-
-SensorOpt = Annotated[str, typer.Option("--sensor", help="The probed BioTac.", metavar="ID",
-                                        rich_help_panel=METHOD)]
 
 DegreeOpt = Annotated[list[int] | None, typer.Option(
         "--degree", help="Polynomial degrees tried, 1..4 (repeat; default 1 and 2).",
@@ -57,10 +48,6 @@ MinForceOpt = Annotated[float, typer.Option(
 MaxForceOpt = Annotated[float, typer.Option(
         "--max-force", help="Fit the force model on forces up to this (N; pdc saturates near "
                             "2 N).", metavar="FLOAT", rich_help_panel=METHOD)]
-
-MaxOffsetOpt = Annotated[float, typer.Option(
-        "--max-offset", help="Drop samples whose tip is farther off the skin (mm).",
-        metavar="FLOAT", rich_help_panel=METHOD)]
 
 FoldsOpt = Annotated[int, typer.Option("--folds", help="Press folds of the cross validation.",
                                        metavar="INT", rich_help_panel=METHOD)]
@@ -85,8 +72,8 @@ PlotOpt = Annotated[Path | None, typer.Option(
 def fit_learned_cmd(
     recordings: RecordingArg = None,
     rig: RigOpt = None,
-    calibration: CalibrationOpt = None,
-    sensor: SensorOpt = LearnedOptions.sensor,
+    calibration: ProbeCalibrationOpt = None,
+    sensor: ProbedSensorOpt = LearnedOptions.sensor,
     degree: DegreeOpt = None,
     ridge_alpha: RidgeAlphaOpt = None,
     min_force: MinForceOpt = LearnedOptions.min_force_n,

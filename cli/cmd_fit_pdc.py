@@ -14,8 +14,11 @@ from biotac_calib_cli._app import (
     METHOD,
     OUTPUT,
     JsonOpt,
+    MaxOffsetOpt,
     MsgDirOpt,
+    ProbedSensorOpt,
     RecordingArg,
+    RigOpt,
     TactileTopicOpt,
     TagTopicOpt,
     TimeSourceOpt,
@@ -30,24 +33,13 @@ from biotac_calib_cli._app import (
     recording_paths,
 )
 
-RigOpt = Annotated[Path | None, typer.Option(
-        "--rig", help="Rig file (default <stem>.rig.yaml beside the recording).", metavar="FILE",
-        rich_help_panel=INPUT)]
-
 CalibrationOpt = Annotated[Path | None, typer.Option(
         "--calibration", help="Calibration file: temperature alpha of the sensor, and its "
                               "contact section for eq. 3.14 at the estimated contact.",
         metavar="FILE", rich_help_panel=INPUT)]
 
-SensorOpt = Annotated[str, typer.Option("--sensor", help="The probed BioTac.", metavar="ID",
-                                        rich_help_panel=METHOD)]
-
 MinForceOpt = Annotated[float, typer.Option(
         "--min-force", help="Least force of a fitted sample and press threshold (N).",
-        metavar="FLOAT", rich_help_panel=METHOD)]
-
-MaxOffsetOpt = Annotated[float, typer.Option(
-        "--max-offset", help="Drop samples whose tip is farther off the skin (mm).",
         metavar="FLOAT", rich_help_panel=METHOD)]
 
 MinSamplesOpt = Annotated[int, typer.Option(
@@ -86,7 +78,7 @@ def fit_pdc_cmd(
     recordings: RecordingArg = None,
     rig: RigOpt = None,
     calibration: CalibrationOpt = None,
-    sensor: SensorOpt = PdcOptions.sensor,
+    sensor: ProbedSensorOpt = PdcOptions.sensor,
     min_force: MinForceOpt = PdcOptions.min_force_n,
     max_offset: MaxOffsetOpt = PdcOptions.max_offset_mm,
     min_samples: MinSamplesOpt = PdcOptions.min_samples,

@@ -14,7 +14,10 @@ from biotac_calib_cli._app import (
     METHOD,
     OUTPUT,
     JsonOpt,
+    MaxOffsetOpt,
     MsgDirOpt,
+    ProbeCalibrationOpt,
+    ProbedSensorOpt,
     RecordingArg,
     TactileTopicOpt,
     TagTopicOpt,
@@ -34,18 +37,10 @@ RigOpt = Annotated[Path | None, typer.Option(
         "--rig", help="Rig file (tag ids, fixed transforms; default <stem>.rig.yaml beside the "
                       "recording).", metavar="FILE", rich_help_panel=INPUT)]
 
-CalibrationOpt = Annotated[Path | None, typer.Option(
-        "--calibration", help="Calibration file: temperature alpha of the sensor; its other "
-                              "sections are kept in the output.", metavar="FILE",
-        rich_help_panel=INPUT)]
-
 CalibrationOutOpt = Annotated[Path | None, typer.Option(
         "--calibration-out", help="Where to write the calibration (default OUTDIR/"
                                   "calibration.yaml).", metavar="FILE",
         rich_help_panel=OUTPUT)]
-
-SensorOpt = Annotated[str, typer.Option("--sensor", help="The probed BioTac.", metavar="ID",
-                                        rich_help_panel=METHOD)]
 
 NMinOpt = Annotated[float, typer.Option("--n-min", help="Smallest exponent.", metavar="FLOAT",
                                          rich_help_panel=METHOD)]
@@ -58,10 +53,6 @@ NStepOpt = Annotated[float, typer.Option("--n-step", help="Exponent step.", meta
 
 MinForceOpt = Annotated[float, typer.Option(
         "--min-force", help="Least force of a scored sample and press threshold (N).",
-        metavar="FLOAT", rich_help_panel=METHOD)]
-
-MaxOffsetOpt = Annotated[float, typer.Option(
-        "--max-offset", help="Drop samples whose tip is farther off the skin (mm).",
         metavar="FLOAT", rich_help_panel=METHOD)]
 
 FoldsOpt = Annotated[int, typer.Option("--folds", help="Press folds of the held-out score.",
@@ -103,9 +94,9 @@ TagFamilyOpt = Annotated[str, typer.Option(
 def sweep_exponent_cmd(
     recordings: RecordingArg = None,
     rig: RigOpt = None,
-    calibration: CalibrationOpt = None,
+    calibration: ProbeCalibrationOpt = None,
     calibration_out: CalibrationOutOpt = None,
-    sensor: SensorOpt = SweepOptions.sensor,
+    sensor: ProbedSensorOpt = SweepOptions.sensor,
     n_min: NMinOpt = SweepOptions.n_min,
     n_max: NMaxOpt = SweepOptions.n_max,
     n_step: NStepOpt = SweepOptions.n_step,
