@@ -27,6 +27,7 @@ from biotac_calib.runs import SavedRun, options_from_dict, prefixed, sub_arrays
 
 if TYPE_CHECKING:
     from biotac_calib.calibration import Calibration
+    from biotac_calib.fit.pdc_job import PdcRun
     from biotac_calib.fit.samples import ProbeSamples
     from biotac_calib.groundtruth import Rig
     from biotac_calib.ingest.recording import Recording
@@ -59,6 +60,8 @@ class EvaluateRun(SavedRun):
         electrode_methods: Fig. 3.23's table when asked for, else empty.
         electrode_errors_mm: Per electrode method, the contact errors of its samples.
         electrode_contact_mm: The true contacts of those samples.
+        pdc: The pdc transfer functions fitted on all samples, with what figs. 3.24 and 3.25
+            draw (pdc against force per region, contacts coloured by pdc in a force band).
         options: The job's options.
     """
 
@@ -78,6 +81,7 @@ class EvaluateRun(SavedRun):
     electrode_methods: dict[str, Any] = field(default_factory=dict)
     electrode_errors_mm: dict[str, FloatArray] = field(default_factory=dict)
     electrode_contact_mm: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
+    pdc: PdcRun | None = None
     options: EvaluateOptions = field(default_factory=EvaluateOptions)
 
     def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -88,7 +92,12 @@ class EvaluateRun(SavedRun):
         arrays.update(prefixed(self.force_estimates_n, "force"))
         arrays.update(prefixed(self.contact_errors_mm, "contact"))
         arrays.update(prefixed(self.electrode_errors_mm, "electrodes"))
-        meta = {"sensor": self.sensor, "held_out": self.held_out,
+        pdc_meta: dict[str, Any] | None = None
+        if self.pdc is not None:
+            pdc_arrays, pdc_meta = self.pdc.to_arrays()
+            arrays.update(prefixed(pdc_arrays, "pdc"))
+            pdc_meta = {"meta": pdc_meta, "options": self.pdc.options_data()}
+        meta = {"pdc": pdc_meta,"sensor": self.sensor, "held_out": self.held_out,
                 "linear_max_newton": self.linear_max_newton, "metrics": self.metrics,
                 "electrode_methods": self.electrode_methods,
                 "force_order": list(self.force_estimates_n),
@@ -102,7 +111,13 @@ class EvaluateRun(SavedRun):
                     options: Mapping[str, Any]) -> EvaluateRun:
         force, contact = sub_arrays(arrays, "force"), sub_arrays(arrays, "contact")
         electrodes = sub_arrays(arrays, "electrodes")
-        return cls(
+        pdc = None
+        if meta.get("pdc") is not None:
+            from biotac_calib.fit.pdc_job import PdcRun
+
+            pdc = PdcRun.from_arrays(sub_arrays(arrays, "pdc"), meta["pdc"]["meta"],
+                                     meta["pdc"]["options"])
+        return cls(pdc=pdc,
             sensor=str(meta["sensor"]), held_out=bool(meta["held_out"]), t_s=arrays["t_s"],
             press_id=arrays["press_id"], force_n=arrays["force_n"],
             force_estimates_n={k: force[k] for k in meta["force_order"]},
@@ -310,6 +325,9 @@ def evaluate_samples(
         table = {k: dict(v) for k, v in comp.table.items()}
         e_errors = {k: np.asarray(v, np.float64) for k, v in comp.errors_mm.items()}
         e_contact = np.asarray(comp.contact_mm, np.float64)
+    from biotac_calib.fit.pdc_job import pdc_run
+
+    pdc_view = pdc_run(samples)
     linear = samples.normal_force_n <= knee
     metrics: dict[str, Any] = {
         "sensor": sensor, "samples": len(samples),
@@ -332,7 +350,7 @@ def evaluate_samples(
         contact_mask=contact_mask, contact_mm=samples.contact_mm,
         contact_errors_mm=contact_errors, linear_max_newton=knee, metrics=metrics,
         electrode_methods=table, electrode_errors_mm=e_errors, electrode_contact_mm=e_contact,
-        options=options)
+        pdc=pdc_view, options=options)
 
 
 def _learned(samples: ProbeSamples, cal: Calibration | None, options: EvaluateOptions,

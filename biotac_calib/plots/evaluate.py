@@ -81,6 +81,11 @@ def plot_evaluate_run(run: EvaluateRun, folder: str | Path) -> list[Path]:
     errors = {k: np.abs(v - run.force_n) for k, v in run.force_estimates_n.items()}
     files.append(plot_force_error_histograms(errors, out / "force_errors.png"))
     files.append(plot_contact_error_histograms(run, out / "contact_errors.png"))
+    if run.pdc is not None:
+        from biotac_calib.plots.force import plot_pdc_force_band, plot_pdc_vs_force
+
+        files.append(plot_pdc_vs_force(run.pdc, out / "pdc_vs_force.png"))
+        files.append(plot_pdc_force_band(run.pdc, out / "pdc_force_band.png"))
     if run.electrode_methods:
         from biotac_calib.plots.electrodes import plot_electrode_method_comparison
 

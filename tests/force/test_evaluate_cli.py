@@ -78,7 +78,7 @@ def test_run_reloads_and_redraws_the_same_figures(evaluated: dict[str, Any],
     assert again.metrics == evaluated["json"]
     names = sorted(p.name for p in out.glob("*.png"))
     assert names == ["contact_errors.png", "electrode_methods.png", "force_errors.png",
-                     "force_traces.png"]
+                     "force_traces.png", "pdc_force_band.png", "pdc_vs_force.png"]
     plot_evaluate_run(again, tmp_path)
     for name in names:
         assert (tmp_path / name).read_bytes() == (out / name).read_bytes(), name
