@@ -206,17 +206,22 @@ def _analytic_contact(samples: ProbeSamples, fold: IntArray, held_out: bool,
 
 
 def _pdc_sections(samples: ProbeSamples, fold: IntArray, held_out: bool,
-                  cal: Calibration | None) -> tuple[list[tuple[npt.NDArray[np.bool_],
-                                                               Mapping[str, Any]]], float]:
-    """(test mask, pdc section) per fold, or one stored section for all; and the knee."""
-    from biotac_calib.fit.pdc import fit_pdc, pdc_section
+                  cal: Calibration | None, whole: Mapping[str, Any]
+                  ) -> tuple[list[tuple[npt.NDArray[np.bool_], Mapping[str, Any]]], float]:
+    """(test mask, pdc section) per fold, or one stored section for all; and the knee.
+
+    ``whole`` is the section fitted on every sample (its knee bounds the linear range when
+    the models are refitted per fold).
+    """
+    from biotac_calib.fit.pdc import fit_pdc, nearest_electrode, pdc_section
 
     stored = None if held_out or cal is None else cal.section(samples.sensor_id, "pdc")
-    whole = stored if stored is not None else pdc_section(fit_pdc(samples))
     if stored is not None:
         return [(np.ones(len(samples), bool), stored)], float(stored["linear_max_newton"])
+    nearest = nearest_electrode(samples.contact_mm)  # once, not per fold
     parts: list[tuple[npt.NDArray[np.bool_], Mapping[str, Any]]] = [
-        (np.asarray(fold == f), pdc_section(fit_pdc(samples.subset(fold != f))))
+        (np.asarray(fold == f), pdc_section(fit_pdc(samples.subset(fold != f),
+                                                    electrode=nearest[fold != f])))
         for f in np.unique(fold[fold >= 0])]
     return parts, float(whole["linear_max_newton"])
 
@@ -292,7 +297,10 @@ def evaluate_samples(
     contact_samples = samples.subset(contact_mask)
     c_fold = fold[contact_mask]
     analytic, contact_secs = _analytic_contact(contact_samples, c_fold, held_out, calibration)
-    parts, knee = _pdc_sections(samples, fold, held_out, calibration)
+    from biotac_calib.fit.pdc_job import pdc_run
+
+    pdc_view = pdc_run(samples)  # on every sample: figs. 3.24/3.25 and the linear range
+    parts, knee = _pdc_sections(samples, fold, held_out, calibration, pdc_view.section())
     learned_force, learned_contact = _learned(samples, calibration, options, held_out, knee)
     contact_errors = {name: np.full(len(samples), np.nan) for name in CONTACT_METHODS}
     for name, err in analytic.items():
@@ -325,9 +333,6 @@ def evaluate_samples(
         table = {k: dict(v) for k, v in comp.table.items()}
         e_errors = {k: np.asarray(v, np.float64) for k, v in comp.errors_mm.items()}
         e_contact = np.asarray(comp.contact_mm, np.float64)
-    from biotac_calib.fit.pdc_job import pdc_run
-
-    pdc_view = pdc_run(samples)
     linear = samples.normal_force_n <= knee
     metrics: dict[str, Any] = {
         "sensor": sensor, "samples": len(samples),
