@@ -57,7 +57,7 @@ class ProbeInputs:
     """What a probe job needs besides the recording.
 
     Attributes:
-        rig: The rig.
+        rig: The rig (None for a job that needs none, such as the minimum electrode method).
         alpha: Temperature coefficients of the probed sensor (None: no temperature stage).
         base: The calibration file given (its sections are kept in the output), or None.
         tags: Tag poses detected in camera images (None: the recording's detections).
@@ -67,7 +67,7 @@ class ProbeInputs:
         reading: How the recording was read (for the provenance).
     """
 
-    rig: Rig
+    rig: Rig | None
     alpha: npt.NDArray[np.float64] | None
     base: Calibration | None
     tags: dict[int, TagPoses] | None
@@ -93,8 +93,8 @@ def probe_inputs(
     recording: Recording,
     *,
     sensor: str,
-    rig: Rig,
-    rig_path: Path,
+    rig: Rig | None = None,
+    rig_path: Path | None = None,
     calibration: Path | None = None,
     camera: CameraTagOptions | None = None,
     reading: Mapping[str, Any] | None = None,
@@ -113,7 +113,7 @@ def probe_inputs(
     read_as = dict(reading or {})
     notes: list[str] = []
     base = alpha = None
-    files = [s.path for s in recording.sources] + [rig_path]
+    files = [s.path for s in recording.sources] + ([rig_path] if rig_path is not None else [])
     if calibration is not None:
         from biotac_calib.calibration import alpha_for_stream, alphas_for_sensors, load_calibration
 

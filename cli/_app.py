@@ -158,6 +158,45 @@ def recording_paths(recordings: list[Path] | None, *, default: str | None = None
     return [path]
 
 
+def read_probe(
+    recordings: list[Path] | None,
+    *,
+    rig: Path | None,
+    sensor: str,
+    calibration: Path | None = None,
+    camera: Any = None,
+    rig_needed: bool = True,
+    msg_dir: list[Path] | None = None,
+    time_source: str = "header",
+    tactile_topic: list[str] | None = None,
+    wrench_topic: str | None = None,
+    tag_topic: str | None = None,
+) -> tuple[Any, Any]:
+    """A probe session and its side inputs, for every command that fits or scores against the
+    rig: (recording, ``inputs.ProbeInputs``).
+
+    The rig (given, or beside the recording) is loaded before the recording is read, so a bad
+    rig costs nothing; with ``rig_needed`` False only a rig given explicitly is read. The notes
+    (rig beside the recording, no alpha, camera tags) are in ``ProbeInputs.notes``.
+    """
+    import dataclasses
+
+    from biotac_calib.inputs import probe_inputs, rig_for
+    from biotac_calib.options import options_dict
+
+    paths = recording_paths(recordings, default="probe")
+    rig_obj, rig_path, notes = (rig_for(rig, paths[0]) if rig_needed or rig is not None
+                                else (None, None, []))
+    topics: dict[str, Any] = {"msg_dir": msg_dir, "time_source": time_source,
+                              "tactile_topic": tactile_topic, "wrench_topic": wrench_topic,
+                              "tag_topic": tag_topic}
+    rec = read(paths, **topics)
+    inputs = probe_inputs(rec, sensor=sensor, rig=rig_obj, rig_path=rig_path,
+                          calibration=calibration, camera=camera, reading=reading_options(
+                              **topics, camera=None if camera is None else options_dict(camera)))
+    return rec, dataclasses.replace(inputs, notes=notes + inputs.notes)
+
+
 def reading_options(*, msg_dir: list[Path] | None = None, time_source: str = "header",
                     tactile_topic: list[str] | None = None, wrench_topic: str | None = None,
                     tag_topic: str | None = None, **extra: Any) -> dict[str, Any]:

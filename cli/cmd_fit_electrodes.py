@@ -29,8 +29,7 @@ from biotac_calib_cli._app import (
     info,
     options,
     print_notes,
-    read,
-    recording_paths,
+    read_probe,
 )
 
 RigOpt = Annotated[Path | None, typer.Option(
@@ -92,20 +91,18 @@ def fit_electrodes_cmd(
     eq. 3.12) on the samples whose true contact is nearest to it, or its minimum over presses
     all over the surface (eq. 3.13, no rig). Writes sensors.<id>.electrodes to the calibration."""
     from biotac_calib import jobs
-    from biotac_calib.fit.electrodes_job import electrode_inputs, electrode_rig, fit_electrodes_job
+    from biotac_calib.fit.electrodes_job import fit_electrodes_job
     from biotac_calib.fit.electrodes_outputs import write_electrode_outputs
 
     opts = options(ElectrodeOptions, method=method, sensor=sensor, degree=degree,
                    min_samples=min_samples, min_force_n=min_force, max_offset_mm=max_offset)
     jobs.check_calibration_target(output, folder=plot, names=("-o", "--plot"))
-    paths = recording_paths(recordings, default="probe")
-    rig_obj, rig_path, notes = electrode_rig(rig, paths[0], method=method)
-    rec = read(paths, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
-               wrench_topic=wrench_topic, tag_topic=tag_topic)
-    inputs = electrode_inputs(rec, sensor=sensor, rig=rig_obj, rig_path=rig_path,
-                              calibration=calibration)
+    rec, inputs = read_probe(recordings, rig=rig, sensor=sensor, calibration=calibration,
+                             rig_needed=method != "minimum", msg_dir=msg_dir,
+                             time_source=time_source, tactile_topic=tactile_topic,
+                             wrench_topic=wrench_topic, tag_topic=tag_topic)
     run = fit_electrodes_job(rec, inputs.rig, opts, alpha=inputs.alpha)
-    print_notes(notes + inputs.notes + run.notes())
+    print_notes(inputs.notes + run.notes())
     with jobs.StagedOutputs() as staged:
         folder = staged.folder_or_none(plot, option="--plot")
         written = write_electrode_outputs(

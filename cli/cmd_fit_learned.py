@@ -28,9 +28,7 @@ from biotac_calib_cli._app import (
     examples,
     options,
     print_notes,
-    read,
-    reading_options,
-    recording_paths,
+    read_probe,
 )
 
 DegreeOpt = Annotated[list[int] | None, typer.Option(
@@ -103,17 +101,11 @@ def fit_learned_cmd(
                    ridge_alphas=tuple(ridge_alpha or LearnedOptions.ridge_alphas))
     jobs.check_targets(("--plot", plot, None))
     jobs.check_calibration_target(output, names=("-o", "-o"))
-    paths = recording_paths(recordings, default="probe")
-    rig_obj, rig_path, notes = jobs.rig_for(rig, paths[0])  # a bad rig fails before the reading
-    rec = read(paths, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
-               wrench_topic=wrench_topic, tag_topic=tag_topic)
-    inputs = jobs.probe_inputs(rec, sensor=sensor, rig=rig_obj, rig_path=rig_path,
-                               calibration=calibration, reading=reading_options(
-                                   msg_dir=msg_dir, time_source=time_source,
-                                   tactile_topic=tactile_topic, wrench_topic=wrench_topic,
-                                   tag_topic=tag_topic))
+    rec, inputs = read_probe(recordings, rig=rig, sensor=sensor, calibration=calibration,
+                             msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
+                             wrench_topic=wrench_topic, tag_topic=tag_topic)
     run = fit_learned_job(rec, inputs.rig, opts, alpha=inputs.alpha)
-    print_notes(notes + inputs.notes + run.notes())
+    print_notes(inputs.notes + run.notes())
     with jobs.StagedOutputs() as staged:
         plots = staged.folder_or_none(plot, option="--plot")
         written = write_learned_outputs(

@@ -28,9 +28,7 @@ from biotac_calib_cli._app import (
     examples,
     options,
     print_notes,
-    read,
-    reading_options,
-    recording_paths,
+    read_probe,
 )
 
 CalibrationOpt = Annotated[Path | None, typer.Option(
@@ -106,18 +104,12 @@ def fit_pdc_cmd(
                    knee_step_n=knee_step_n)
     jobs.check_targets(("--export-lab", export_lab, None), ("--plot", plot, None))
     jobs.check_calibration_target(output, names=("-o", "-o"))
-    paths = recording_paths(recordings, default="probe")
-    rig_obj, rig_path, notes = jobs.rig_for(rig, paths[0])  # a bad rig fails before the reading
-    rec = read(paths, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
-               wrench_topic=wrench_topic, tag_topic=tag_topic)
-    inputs = jobs.probe_inputs(rec, sensor=sensor, rig=rig_obj, rig_path=rig_path,
-                               calibration=calibration, reading=reading_options(
-                                   msg_dir=msg_dir, time_source=time_source,
-                                   tactile_topic=tactile_topic, wrench_topic=wrench_topic,
-                                   tag_topic=tag_topic))
+    rec, inputs = read_probe(recordings, rig=rig, sensor=sensor, calibration=calibration,
+                             msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
+                             wrench_topic=wrench_topic, tag_topic=tag_topic)
     contact = None if inputs.base is None else inputs.base.section(sensor, "contact")
     run = fit_pdc_job(rec, inputs.rig, opts, alpha=inputs.alpha, contact=contact)
-    print_notes(notes + inputs.notes + run.notes())
+    print_notes(inputs.notes + run.notes())
     with jobs.StagedOutputs() as staged:
         plots = staged.folder_or_none(plot, option="--plot")
         written = write_pdc_outputs(

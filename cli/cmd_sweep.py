@@ -28,9 +28,7 @@ from biotac_calib_cli._app import (
     examples,
     options,
     print_notes,
-    read,
-    reading_options,
-    recording_paths,
+    read_probe,
 )
 
 RigOpt = Annotated[Path | None, typer.Option(
@@ -120,7 +118,6 @@ def sweep_exponent_cmd(
     """Score the contact estimates (eq. 3.8, 3.11) over exponents n against the rig's truth;
     write OUTDIR/sweep.csv, presses.csv, results.npz, figs. 3.18-3.20 and the calibration."""
     from biotac_calib import jobs
-    from biotac_calib.runs import options_dict
 
     opts = options(jobs.SweepOptions, sensor=sensor, n_min=n_min, n_max=n_max, n_step=n_step,
                    min_force_n=min_force, max_offset_mm=max_offset, folds=folds, seed=seed)
@@ -129,16 +126,12 @@ def sweep_exponent_cmd(
         tag_size_m=tag_size, family=tag_family)
     cal_path = calibration_out or output / "calibration.yaml"
     jobs.check_calibration_target(cal_path, folder=output, names=("--calibration-out", "-o"))
-    paths = recording_paths(recordings, default="probe")
-    rig_obj, rig_path, notes = jobs.rig_for(rig, paths[0])  # a bad rig fails before the reading
-    topics = {"msg_dir": msg_dir, "time_source": time_source, "tactile_topic": tactile_topic,
-              "wrench_topic": wrench_topic, "tag_topic": tag_topic}
-    reading = reading_options(**topics, camera=camera and options_dict(camera))
-    rec = read(paths, **topics)
-    inputs = jobs.probe_inputs(rec, sensor=sensor, rig=rig_obj, rig_path=rig_path, camera=camera,
-                               calibration=calibration, reading=reading)
+    rec, inputs = read_probe(recordings, rig=rig, sensor=sensor, calibration=calibration,
+                             camera=camera, msg_dir=msg_dir, time_source=time_source,
+                             tactile_topic=tactile_topic, wrench_topic=wrench_topic,
+                             tag_topic=tag_topic)
     run = jobs.sweep_job(rec, inputs.rig, opts, alpha=inputs.alpha, tags=inputs.tags)
-    print_notes(notes + inputs.notes + run.notes())
+    print_notes(inputs.notes + run.notes())
     with jobs.StagedOutputs() as staged:
         cal_file = staged.file(cal_path, option="--calibration-out", example="calibration.yaml",
                                copy_existing=True)

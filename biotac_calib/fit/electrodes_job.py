@@ -31,7 +31,6 @@ from biotac_calib.options import ElectrodeOptions
 from biotac_calib.runs import SavedRun, options_from_dict, prefixed, sub_arrays
 
 if TYPE_CHECKING:
-    from biotac_calib.calibration import Calibration
     from biotac_calib.fit.samples import ProbeSamples
     from biotac_calib.groundtruth import Rig
     from biotac_calib.ingest.recording import Recording
@@ -265,86 +264,3 @@ def fit_electrodes_job(
         samples.press_id[samples.press_id >= 0]).size))
     return ElectrodeRun(fit=fit, **arrays, minima_samples=minima_samples, counts=counts,
                         presses=presses, options=o, samples=samples)
-
-
-# ---------------------------------------------------------------------------------------------
-# side inputs of the command (the rig is optional for the minimum method)
-
-
-@dataclass(frozen=True)
-class ElectrodeInputs:
-    """What ``fit-electrodes`` needs besides the recording (``inputs.ProbeInputs`` with an
-    optional rig).
-
-    Attributes:
-        rig: The rig, or None (minimum method without one).
-        alpha: Temperature coefficients of the sensor (None: no temperature stage).
-        base: The calibration file given (its sections are kept in the output), or None.
-        files: Every file read.
-        time_window_ns: First and last sample of the sensor.
-        notes: Things worth telling the user.
-    """
-
-    rig: Rig | None
-    alpha: npt.NDArray[np.float64] | None
-    base: Calibration | None
-    files: list[Path]
-    time_window_ns: tuple[int, int]
-    notes: list[str] = field(default_factory=list)
-
-    def provenance(self, command_line: list[str], options: Any) -> dict[str, Any]:
-        """The calibration's provenance (command, files read, time window, options)."""
-        from biotac_calib.calibration import make_provenance
-        from biotac_calib.options import options_dict
-
-        return make_provenance(command_line=command_line, inputs=self.files,
-                               time_window_ns=self.time_window_ns, options=options_dict(options))
-
-
-def electrode_rig(rig: Path | None, recording: Path, *, method: str
-                  ) -> tuple[Rig | None, Path | None, list[str]]:
-    """The rig (given, or beside the recording) for the fitting methods; for ``minimum`` only a
-    rig given explicitly (one beside the recording is not needed and not read).
-
-    Raises:
-        UsageError: No rig for a fitting method; RigError: a bad one.
-    """
-    from biotac_calib.inputs import rig_for
-
-    if method == "minimum" and rig is None:
-        return None, None, []
-    return rig_for(rig, recording)
-
-
-def electrode_inputs(recording: Recording, *, sensor: str, rig: Rig | None,
-                     rig_path: Path | None, calibration: Path | None = None) -> ElectrodeInputs:
-    """The calibration's alpha for ``sensor`` (``inputs.probe_inputs``; without a rig too).
-
-    Raises:
-        UnknownSensorError: ``sensor`` is not in the recording.
-        CalibrationFileError: A bad calibration file, or alphas for another electrode count.
-    """
-    if rig is not None and rig_path is not None:
-        from biotac_calib.inputs import probe_inputs
-
-        p = probe_inputs(recording, sensor=sensor, rig=rig, rig_path=rig_path,
-                         calibration=calibration)
-        return ElectrodeInputs(rig=p.rig, alpha=p.alpha, base=p.base, files=p.files,
-                               time_window_ns=p.time_window_ns, notes=p.notes)
-    stream = recording.sensor(sensor)
-    files = [s.path for s in recording.sources]
-    base = alpha = None
-    if calibration is not None:
-        from biotac_calib.calibration import alpha_for_stream, alphas_for_sensors, load_calibration
-
-        base = load_calibration(calibration)
-        alphas_for_sensors(base, [sensor], source=str(calibration))
-        alpha = alpha_for_stream(base, sensor, stream.n_electrodes, source=str(calibration))
-        files.append(calibration)
-    notes = [] if alpha is not None else [
-        f"no temperature alpha for {sensor}: the pipeline skipped the temperature stage (run "
-        f"fit-temperature and pass {param('calibration')})"]
-    return ElectrodeInputs(rig=None, alpha=alpha, base=base, files=files,
-                           time_window_ns=(int(stream.t_ns[0]), int(stream.t_ns[-1])),
-                           notes=notes)
-
