@@ -22,8 +22,8 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.evaluate_stats import contact_stats, force_stats
-from biotac_calib.options import EvaluateOptions
-from biotac_calib.runs import SavedRun, options_from_dict, prefixed, sub_arrays
+from biotac_calib.options import EvaluateOptions, options_from_dict
+from biotac_calib.runs import SavedRun, prefixed, sub_arrays
 
 if TYPE_CHECKING:
     from biotac_calib.calibration import Calibration

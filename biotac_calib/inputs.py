@@ -80,7 +80,7 @@ class ProbeInputs:
         """The calibration's provenance: the command, every file read, the sensor's time
         window, the job's resolved options and (under ``input``) how the recording was read."""
         from biotac_calib.calibration import make_provenance
-        from biotac_calib.runs import options_dict
+        from biotac_calib.options import options_dict
 
         opts = options_dict(options)
         if self.reading:

@@ -23,14 +23,9 @@ import numpy as np
 from biotac_calib import __version__
 from biotac_calib.fit.sweep import SweepRun
 from biotac_calib.fit.temperature import TemperatureFit
-from biotac_calib.options import ReportOptions
+from biotac_calib.options import ReportOptions, options_from_dict
 from biotac_calib.outputs import Written
-from biotac_calib.runs import (
-    SavedRun,
-    options_from_dict,
-    prefixed,
-    sub_arrays,
-)
+from biotac_calib.runs import SavedRun, prefixed, sub_arrays
 
 if TYPE_CHECKING:
     from biotac_calib.groundtruth import Rig

@@ -24,12 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.errors import RecordingError
-from biotac_calib.options import (  # noqa: F401  (re-exported: the run helpers' old home)
-    check_int_at_least,
-    check_positive,
-    options_dict,
-    options_from_dict,
-)
+from biotac_calib.options import options_dict
 
 RESULTS_FILE = "results.npz"
 OPTIONS_FILE = "options.yaml"

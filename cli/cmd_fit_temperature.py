@@ -90,8 +90,8 @@ def fit_temperature_cmd(
     from biotac_calib.calibration import Calibration, load_calibration, make_provenance
     from biotac_calib.files import StagedOutputs, check_targets
     from biotac_calib.fit.temperature import fit_temperature_job
+    from biotac_calib.options import options_dict
     from biotac_calib.outputs import write_temperature_outputs
-    from biotac_calib.runs import options_dict
 
     opts = options(TemperatureOptions, sensors=tuple(sensor) if sensor else None,
                    min_tdc_range=min_tdc_range)

@@ -27,8 +27,8 @@ from biotac_calib.fit.electrodes import (
     fit_targets,
 )
 from biotac_calib.geometry import N_ELECTRODES
-from biotac_calib.options import ElectrodeOptions
-from biotac_calib.runs import SavedRun, options_from_dict, prefixed, sub_arrays
+from biotac_calib.options import ElectrodeOptions, options_from_dict
+from biotac_calib.runs import SavedRun, prefixed, sub_arrays
 
 if TYPE_CHECKING:
     from biotac_calib.fit.samples import ProbeSamples

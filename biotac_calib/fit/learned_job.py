@@ -19,8 +19,8 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.learned import LearnedModel, learned_section, model_from_section
-from biotac_calib.options import LearnedOptions
-from biotac_calib.runs import SavedRun, options_from_dict
+from biotac_calib.options import LearnedOptions, options_from_dict
+from biotac_calib.runs import SavedRun
 
 if TYPE_CHECKING:
     from biotac_calib.fit.learned import CrossFit

@@ -20,8 +20,8 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.fit.pdc import PdcFit, fit_pdc, pdc_section
-from biotac_calib.options import PdcOptions
-from biotac_calib.runs import SavedRun, options_from_dict, prefixed, sub_arrays
+from biotac_calib.options import PdcOptions, options_from_dict
+from biotac_calib.runs import SavedRun, prefixed, sub_arrays
 
 if TYPE_CHECKING:
     from biotac_calib.fit.samples import ProbeSamples

@@ -23,14 +23,9 @@ from biotac_calib.fit.exponent import (
     errors_at,
     sweep_exponent,
 )
-from biotac_calib.options import SweepOptions
+from biotac_calib.options import SweepOptions, options_from_dict
 from biotac_calib.pipeline.job import ReplayTrace
-from biotac_calib.runs import (
-    SavedRun,
-    options_from_dict,
-    prefixed,
-    sub_arrays,
-)
+from biotac_calib.runs import SavedRun, prefixed, sub_arrays
 
 if TYPE_CHECKING:
     from biotac_calib.groundtruth import Rig, Truth

@@ -34,17 +34,10 @@ import numpy.typing as npt
 
 from biotac_calib.errors import FitError, UnknownSensorError, param
 from biotac_calib.ingest.recording import Recording, SensorStream
-from biotac_calib.options import TemperatureOptions
+from biotac_calib.options import TemperatureOptions, options_from_dict
 from biotac_calib.pipeline.config import DEFAULT_CONFIG, PipelineConfig
 from biotac_calib.pipeline.replay import contact_intervals, replay
-from biotac_calib.runs import (
-    FIGURE_POINTS,
-    SavedRun,
-    options_from_dict,
-    prefixed,
-    sub_arrays,
-    thin,
-)
+from biotac_calib.runs import FIGURE_POINTS, SavedRun, prefixed, sub_arrays, thin
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]

@@ -18,16 +18,9 @@ import numpy.typing as npt
 
 from biotac_calib.errors import OptionError, UsageError
 from biotac_calib.ingest.recording import Recording
-from biotac_calib.options import STAGES, ReplayOptions  # noqa: F401  (also re-exported)
+from biotac_calib.options import STAGES, ReplayOptions, options_from_dict  # noqa: F401  (also re-exported)
 from biotac_calib.pipeline.replay import ReplayResult, contact_intervals, replay_all
-from biotac_calib.runs import (
-    FIGURE_POINTS,
-    SavedRun,
-    options_from_dict,
-    prefixed,
-    sub_arrays,
-    thin,
-)
+from biotac_calib.runs import FIGURE_POINTS, SavedRun, prefixed, sub_arrays, thin
 
 if TYPE_CHECKING:
     from biotac_calib.calibration import Calibration

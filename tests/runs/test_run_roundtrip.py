@@ -14,7 +14,8 @@ from biotac_calib.errors import OptionError, RecordingError
 from biotac_calib.groundtruth import load_rig
 from biotac_calib.ingest import read_recording
 from biotac_calib.ingest.recording import Recording
-from biotac_calib.runs import load_run, options_dict
+from biotac_calib.options import options_dict
+from biotac_calib.runs import load_run
 from biotac_calib.sim.scenarios import coldstart, probe
 
 
