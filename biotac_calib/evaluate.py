@@ -22,7 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.evaluate_stats import contact_stats, force_stats
-from biotac_calib.options import EvaluateOptions, options_from_dict
+from biotac_calib.options import EvaluateOptions, PdcOptions, options_from_dict
 from biotac_calib.runs import SavedRun, prefixed, sub_arrays
 
 if TYPE_CHECKING:
@@ -206,7 +206,7 @@ def _analytic_contact(samples: ProbeSamples, fold: IntArray, held_out: bool,
 
 
 def _pdc_sections(samples: ProbeSamples, fold: IntArray, held_out: bool,
-                  cal: Calibration | None, whole: Mapping[str, Any]
+                  cal: Calibration | None, whole: Mapping[str, Any], options: PdcOptions
                   ) -> tuple[list[tuple[npt.NDArray[np.bool_], Mapping[str, Any]]], float]:
     """(test mask, pdc section) per fold, or one stored section for all; and the knee.
 
@@ -220,8 +220,10 @@ def _pdc_sections(samples: ProbeSamples, fold: IntArray, held_out: bool,
         return [(np.ones(len(samples), bool), stored)], float(stored["linear_max_newton"])
     nearest = nearest_electrode(samples.contact_mm)  # once, not per fold
     parts: list[tuple[npt.NDArray[np.bool_], Mapping[str, Any]]] = [
-        (np.asarray(fold == f), pdc_section(fit_pdc(samples.subset(fold != f),
-                                                    electrode=nearest[fold != f])))
+        (np.asarray(fold == f), pdc_section(fit_pdc(
+            samples.subset(fold != f), electrode=nearest[fold != f],
+            min_samples=options.min_samples, knee_grid_n=options.knee_grid(),
+            linear_fraction=options.linear_fraction)))
         for f in np.unique(fold[fold >= 0])]
     return parts, float(whole["linear_max_newton"])
 
@@ -299,8 +301,11 @@ def evaluate_samples(
     analytic, contact_secs = _analytic_contact(contact_samples, c_fold, held_out, calibration)
     from biotac_calib.fit.pdc_job import pdc_run
 
-    pdc_view = pdc_run(samples)  # on every sample: figs. 3.24/3.25 and the linear range
-    parts, knee = _pdc_sections(samples, fold, held_out, calibration, pdc_view.section())
+    pdc_opts = PdcOptions(sensor=sensor, min_force_n=options.min_force_n,
+                          max_offset_mm=options.max_offset_mm)
+    pdc_view = pdc_run(samples, pdc_opts)  # on every sample: figs. 3.24/3.25, the linear range
+    parts, knee = _pdc_sections(samples, fold, held_out, calibration, pdc_view.section(),
+                                pdc_opts)
     learned_force, learned_contact = _learned(samples, calibration, options, held_out, knee)
     contact_errors = {name: np.full(len(samples), np.nan) for name in CONTACT_METHODS}
     for name, err in analytic.items():
@@ -371,8 +376,10 @@ def _learned(samples: ProbeSamples, cal: Calibration | None, options: EvaluateOp
     from biotac_calib.options import LearnedOptions
 
     # Fitted over the force range the figures score (up to the knee), like eq. 3.14's lines.
-    return learned.heldout_predictions(samples, LearnedOptions(max_force_n=knee_n),
-                                       folds=options.folds, seed=options.seed)
+    opts = LearnedOptions(sensor=samples.sensor_id, folds=options.folds, seed=options.seed,
+                          min_force_n=options.min_force_n, max_force_n=knee_n,
+                          max_offset_mm=options.max_offset_mm)
+    return learned.heldout_predictions(samples, opts, folds=opts.folds, seed=opts.seed)
 
 
 def write_evaluate_outputs(run: EvaluateRun, folder: Path) -> list[Path]:

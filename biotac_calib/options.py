@@ -36,7 +36,9 @@ STAGES = ("raw", "temperature", "filtered", "normalized", "calibrated")
 def check_positive(**values: float) -> None:
     """``OptionError`` for a value that is NaN, infinite or <= 0 (named by its parameter)."""
     for name, x in values.items():
-        if not isinstance(x, (int, float)) or not math.isfinite(x) or x <= 0:
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            raise OptionError(name, f"must be a finite number > 0, not {x!r}")
+        if not math.isfinite(x) or x <= 0:
             raise OptionError(name, f"must be a finite number > 0, not {x:g}")
 
 
@@ -317,7 +319,7 @@ class EvaluateOptions:
 
     Attributes:
         sensor: The probed BioTac (None: the one in contact during the presses).
-        folds: Press folds of every held-out figure.
+        folds: Press folds of every held-out figure (3..20, as the learned estimators need).
         seed: Seed of the press folds.
         min_force_n: Least force of a scored force sample (N); the force figures start low.
         contact_min_force_n: Least force of a scored contact sample (N), as in the sweep.
@@ -338,10 +340,12 @@ class EvaluateOptions:
     def __post_init__(self) -> None:
         check_positive(min_force_n=self.min_force_n, contact_min_force_n=self.contact_min_force_n,
                        max_offset_mm=self.max_offset_mm)
-        check_int_at_least("folds", self.folds, 2)
+        # The learned estimators choose their degree and penalty on the other folds' own folds:
+        # the bounds of LearnedOptions, so a bad value fails here and not after the analytic work.
+        check_int_at_least("folds", self.folds, 3)
         check_int_at_least("traces", self.traces, 1)
-        if self.folds > 50:
-            raise OptionError("folds", f"{self.folds} is more than 50; each fold refits every model")
+        if self.folds > 20:
+            raise OptionError("folds", f"must be at most 20, not {self.folds}")
         if self.contact_min_force_n < self.min_force_n:
             raise OptionError("contact_min_force_n", f"{self.contact_min_force_n:g} is below "
                                                      f"min_force_n {self.min_force_n:g}")

@@ -13,7 +13,7 @@ Three methods make all electrodes weigh alike in the contact estimate (eq. 3.8/3
 An electrode with fewer than ``min_samples`` samples is flagged (``calibrated`` false) and left
 uncalibrated, never fitted on a handful of points. How the calibrated values replace e* is
 ``biotac_calib.pipeline.electrodes`` (re-exported here: ``calibrated_values``,
-``check_electrodes_section``). ``compare_electrode_methods`` is fig. 3.23: uncalibrated and the
+``check_electrodes_section``). ``electrode_method_comparison`` is fig. 3.23: uncalibrated and the
 three methods, each at its own best exponent, in-sample and on held-out presses.
 """
 
@@ -46,7 +46,7 @@ if TYPE_CHECKING:
 __all__ = [
     "COMPARED_METHODS", "METHODS", "POLYNOMIAL_METHODS", "ElectrodeFit", "MethodComparison",
     "MethodRow",
-    "assign_electrodes", "calibrated_values", "check_electrodes_section", "compare_electrode_methods",
+    "assign_electrodes", "calibrated_values", "check_electrodes_section",
     "electrode_method_comparison", "electrode_minima", "electrode_section", "fit_electrodes",
     "fit_from_section", "partial_forces",
 ]
@@ -238,38 +238,20 @@ def _fit_for(method: str, samples: ProbeSamples, *, degree: int, min_samples: in
     return fit_electrodes(samples, method=method, degree=degree, min_samples=min_samples)
 
 
-def _improved_errors(values: FloatArray, truth_mm: FloatArray, ns: FloatArray, *,
-                     radius_mm: float, chunk: int = 16384) -> npt.NDArray[np.float32]:
-    """Distance errors of eq. 3.11 alone (k exponents x m samples, NaN where undefined): the
-    sweep's arithmetic (``fit.exponent``) without the eq. 3.8 half the folds do not need."""
-    from biotac_calib.contact import iter_weighted_sums, log_ratios
-    from biotac_calib.fit.exponent import _errors_one_exponent
-
-    m = values.shape[0]
-    out = np.empty((ns.size, m), dtype=np.float32)
-    radius = np.float32(radius_mm)
-    truth = np.asarray(truth_mm, dtype=np.float32)
-    for start in range(0, m, chunk):
-        stop = min(start + chunk, m)
-        tc = np.ascontiguousarray(truth[start:stop].T)
-        sums = iter_weighted_sums(log_ratios(values[start:stop], method="improved"), ns)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            for k, s in enumerate(sums):
-                out[k, start:stop] = _errors_one_exponent(s, tc, radius)
-    return out
-
-
 def _heldout_mean(method: str, samples: ProbeSamples, fold: IntArray, n_folds: int,
                   ns: FloatArray, *, degree: int, min_samples: int) -> float:
     """Mean error on held-out presses: per fold, the calibration fitted and n chosen on the
     other folds, the fold scored at that n (NaN when no fold could be scored)."""
+    from biotac_calib.fit.exponent import sample_errors
+
     e = np.asarray(samples.electrodes, dtype=np.float64)
     truth = np.asarray(samples.contact_mm, dtype=np.float64)
     pooled: list[npt.NDArray[np.float32]] = []
     for f in range(n_folds):
         train, test = fold != f, fold == f
         fit = _fit_for(method, samples.subset(train), degree=degree, min_samples=min_samples)
-        errs = _improved_errors(_values(method, fit, e), truth, ns, radius_mm=samples.radius_mm)
+        errs = sample_errors(_values(method, fit, e), truth, ns, radius_mm=samples.radius_mm,
+                             methods=("improved",))["improved"]
         with np.errstate(invalid="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # an exponent with no finite error
             train_mean = np.nanmean(errs[:, train], axis=1)
@@ -344,19 +326,3 @@ def electrode_method_comparison(
                     "heldout_mean_error_mm": float(held_mean) if np.isfinite(held_mean) else None}
     return MethodComparison(table=table, errors_mm=errors, contact_mm=truth,
                             samples=int(ok.sum()), folds=n_folds)
-
-
-def compare_electrode_methods(
-    samples: ProbeSamples,
-    *,
-    folds: int = 5,
-    seed: int = 0,
-    exponents: npt.ArrayLike | None = None,
-) -> dict[str, MethodRow]:
-    """Fig. 3.23's table: ``{none|absolute|partial|minimum: {best_n, mean_error_mm,
-    heldout_mean_error_mm}}``, each method at its own best n (see
-    ``electrode_method_comparison``, which also gives the per-sample errors the figure draws).
-    """
-    return electrode_method_comparison(samples, folds=folds, seed=seed,
-                                       exponents=exponents).table
-

@@ -61,7 +61,6 @@ class ElectrodeRun(SavedRun):
         counts: The ground truth's sample counts (empty without a rig).
         presses: Presses the ground truth found (0 without a rig).
         options: The job's options.
-        samples: The probe samples (in memory only; None without a rig or after ``load``).
     """
 
     KIND: ClassVar[str] = "electrodes"
@@ -77,7 +76,6 @@ class ElectrodeRun(SavedRun):
     counts: dict[str, int] = field(default_factory=dict)
     presses: int = 0
     options: ElectrodeOptions = field(default_factory=ElectrodeOptions)
-    samples: ProbeSamples | None = field(default=None, repr=False)
 
     def section(self) -> dict[str, Any]:
         """The ``sensors.<id>.electrodes`` section."""
@@ -263,4 +261,4 @@ def fit_electrodes_job(
     presses = 0 if samples is None else int(counts.get("presses", np.unique(
         samples.press_id[samples.press_id >= 0]).size))
     return ElectrodeRun(fit=fit, **arrays, minima_samples=minima_samples, counts=counts,
-                        presses=presses, options=o, samples=samples)
+                        presses=presses, options=o)

@@ -186,8 +186,9 @@ def sample_errors(
     *,
     radius_mm: float = SKIN_RADIUS_MM,
     chunk: int = 16384,
+    methods: Sequence[str] = METHODS,
 ) -> dict[str, F32Array]:
-    """Distance errors (mm) of both methods for every exponent and sample.
+    """Distance errors (mm) of the methods (default both) for every exponent and sample.
 
     Args:
         electrodes_norm: m x 19 normalized electrodes.
@@ -195,26 +196,26 @@ def sample_errors(
         exponents: k exponents (> 0).
         radius_mm: Skin radius.
         chunk: Samples per block (keeps the float32 work arrays in cache).
+        methods: Which estimators to score.
 
     Returns:
-        ``{"original": k x m, "improved": k x m}`` float32 (NaN where undefined).
+        ``{method: k x m}`` float32 (NaN where undefined).
     """
     e = np.asarray(electrodes_norm, dtype=np.float64)
     truth = np.asarray(truth_contact_mm, dtype=np.float32)
     ns = np.atleast_1d(np.asarray(exponents, dtype=np.float64))
     m = e.shape[0]
-    out = {name: np.empty((ns.size, m), dtype=np.float32) for name in METHODS}
+    out = {name: np.empty((ns.size, m), dtype=np.float32) for name in methods}
     radius = np.float32(radius_mm)
     for start in range(0, m, chunk):
         stop = min(start + chunk, m)
         ec = e[start:stop]
         tc = np.ascontiguousarray(truth[start:stop].T)
-        it_o = iter_weighted_sums(log_ratios(ec, method="original"), ns)
-        it_i = iter_weighted_sums(log_ratios(ec, method="improved"), ns)
         with np.errstate(invalid="ignore", divide="ignore"):
-            for k, (s_o, s_i) in enumerate(zip(it_o, it_i, strict=True)):
-                out["original"][k, start:stop] = _errors_one_exponent(s_o, tc, radius)
-                out["improved"][k, start:stop] = _errors_one_exponent(s_i, tc, radius)
+            for name in methods:
+                sums = iter_weighted_sums(log_ratios(ec, method=name), ns)  # type: ignore[arg-type]
+                for k, s in enumerate(sums):
+                    out[name][k, start:stop] = _errors_one_exponent(s, tc, radius)
     return out
 
 
@@ -356,5 +357,6 @@ def errors_at(
     radius_mm: float = SKIN_RADIUS_MM,
 ) -> dict[str, FloatArray]:
     """Per-sample distance errors (mm) of the given methods at one exponent (for the plots)."""
-    errs = sample_errors(electrodes_norm, truth_contact_mm, [float(exponent)], radius_mm=radius_mm)
+    errs = sample_errors(electrodes_norm, truth_contact_mm, [float(exponent)], radius_mm=radius_mm,
+                         methods=methods)
     return {name: errs[name][0].astype(np.float64) for name in methods}

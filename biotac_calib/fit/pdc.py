@@ -32,6 +32,7 @@ import numpy.typing as npt
 
 from biotac_calib.errors import CalibrationFileError, FitError, param
 from biotac_calib.geometry import N_ELECTRODES, REGIONS, nearest_electrodes
+from biotac_calib.yamlio import json_floats
 
 if TYPE_CHECKING:
     from biotac_calib.fit.samples import ProbeSamples
@@ -306,22 +307,17 @@ def fit_pdc(
                   knee_grid_n=grid, knee_sse=sse)
 
 
-def _floats(values: npt.ArrayLike, digits: int = 9) -> list[float | None]:
-    return [None if not math.isfinite(float(v)) else float(f"{float(v):.{digits}g}")
-            for v in np.asarray(values, dtype=np.float64)]
-
-
 def pdc_section(fit: PdcFit) -> dict[str, Any]:
     """The ``sensors.<id>.pdc`` section: the 19 transfers (F = newtons_per_count * pdc +
     intercept_newton), the knee, the samples and RMSE per location, and where each came from."""
     return {
-        "newtons_per_count": _floats(fit.newtons_per_count),
-        "intercept_newton": _floats(fit.intercept_newton),
+        "newtons_per_count": json_floats(fit.newtons_per_count),
+        "intercept_newton": json_floats(fit.intercept_newton),
         "linear_max_newton": round(fit.linear_max_newton, 6),
         "fit_max_newton": round(fit.fit_max_newton, 6),
         "min_force_n": round(fit.min_force_n, 6),
         "samples": [int(n) for n in fit.samples],
-        "rmse_newton": _floats(fit.rmse_newton, 6),
+        "rmse_newton": json_floats(fit.rmse_newton, 6),
         "knee_source": fit.knee_source,
         "source": list(fit.source),
     }

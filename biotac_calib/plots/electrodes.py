@@ -1,7 +1,7 @@
 """Figures of the electrode calibration (thesis figs. 3.21-3.23). Agg backend, atomic PNGs.
 
 They draw from an ``ElectrodeRun`` (fig. 3.21 transfer functions, fig. 3.22 minima) or from the
-``compare_electrode_methods`` table and per-method errors (fig. 3.23); never from recordings.
+``electrode_method_comparison`` table and per-method errors (fig. 3.23); never from recordings.
 """
 
 from __future__ import annotations
@@ -157,7 +157,7 @@ def plot_electrode_method_comparison(
     on one colour scale (fig. 3.23's rows).
 
     Args:
-        table: ``compare_electrode_methods`` output.
+        table: ``electrode_method_comparison(...).table``.
         path: PNG file.
         errors_mm: Per method, m errors at its best n (``MethodComparison.errors_mm``).
         contact_mm: The m true contacts they belong to.

@@ -21,6 +21,7 @@ import numpy.typing as npt
 from biotac_calib.geometry import ELECTRODE_SURFACE_MM, REGIONS, SKIN_RADIUS_MM
 from biotac_calib.plots import save_png
 from biotac_calib.plots.contact import unroll
+from biotac_calib.runs import thin
 
 if TYPE_CHECKING:
     from biotac_calib.fit.pdc_job import PdcRun
@@ -32,10 +33,6 @@ COLORS = {"true": "tab:red", "idw_true_contact": "tab:cyan", "idw_estimated_cont
           "learned": "tab:purple"}
 LABELS = {"true": "F/T sensor (truth)", "idw_true_contact": "eq. 3.14 at the true contact",
           "idw_estimated_contact": "eq. 3.14 at the estimated contact"}
-
-
-def _stride(n: int, most: int) -> slice:
-    return slice(None, None, max(1, -(-n // most)))
 
 
 def plot_pdc_vs_force(run: PdcRun, path: str | Path) -> Path:
@@ -54,7 +51,7 @@ def plot_pdc_vs_force(run: PdcRun, path: str | Path) -> Path:
         for j, e in enumerate(members):
             i, color = e - 1, cycle[j % len(cycle)]
             idx = np.flatnonzero(run.electrode == i)
-            idx = idx[_stride(idx.size, PANEL_POINTS)]
+            idx = idx[thin(idx.size, PANEL_POINTS)]
             ax.scatter(run.force_n[idx], run.pdc[idx], s=2, color=color, lw=0, alpha=0.35)
             f_line = np.array([0.0, knee])
             own = fit.source[i] == "electrode"

@@ -123,7 +123,7 @@ def test_run_saves_loads_and_redraws_the_same_figures(session: tuple[Recording, 
     assert {p.name for p in written.files} == {"electrodes.csv", "results.npz", "options.yaml",
                                                "electrode_transfer.png"}
     again = ElectrodeRun.load(tmp_path / "a")
-    assert again.options == opts and again.samples is None
+    assert again.options == opts
     assert again.section() == run.section()
     np.testing.assert_array_equal(again.assigned_value, run.assigned_value)
     write_electrode_outputs(again, tmp_path / "b", plots=tmp_path / "b")

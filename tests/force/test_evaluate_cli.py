@@ -99,5 +99,7 @@ def test_a_bad_calibration_is_one_line_and_leaves_nothing(session: dict[str, Pat
 def test_bad_options_are_usage_errors(session: dict[str, Path], tmp_path: Path,
                                       capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = run_cli(["evaluate", str(session["recording"]), "--rig", str(session["rig"]),
-                            "--folds", "1", "-o", str(tmp_path / "o")], capsys)
-    assert code == 2 and err.startswith("error: --folds must be an integer >= 2")
+                            "--folds", "2", "-o", str(tmp_path / "o")], capsys)
+    # the learned estimators choose on the other folds' own folds: 3 at least, refused early
+    assert code == 2 and err.startswith("error: --folds must be an integer >= 3")
+    assert not (tmp_path / "o").exists()
