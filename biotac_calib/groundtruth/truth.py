@@ -22,12 +22,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.errors import OptionError, RecordingError, TopicError, param
+from biotac_calib.errors import RecordingError, TopicError, param
 from biotac_calib.geometry import project_to_surface, signed_distance_to_surface, surface_normals
 from biotac_calib.groundtruth.align import interpolate_poses, interpolate_vectors
 from biotac_calib.groundtruth.presses import Press, segment_presses, wrench_bias
 from biotac_calib.groundtruth.rig import Rig
 from biotac_calib.ingest.recording import TagPoses, Wrench
+from biotac_calib.options import check_positive
 
 if TYPE_CHECKING:
     from biotac_calib.ingest.recording import Recording
@@ -203,10 +204,7 @@ def ground_truth(
     """
     from scipy.spatial.transform import Rotation
 
-    if min_force_n <= 0:
-        raise OptionError("min_force_n", f"must be > 0, got {min_force_n!r}")
-    if max_offset_mm <= 0:
-        raise OptionError("max_offset_mm", f"must be > 0, got {max_offset_mm!r}")
+    check_positive(min_force_n=min_force_n, max_offset_mm=max_offset_mm)  # NaN refused too
     streams = source if isinstance(source, RigStreams) else RigStreams.from_recording(
         source, sensor_id)
     rig.check_tags(streams.tags)

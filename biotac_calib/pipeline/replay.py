@@ -99,15 +99,14 @@ def tare_pac(stream: SensorStream, offset_index: IntArray
     idx = np.asarray(offset_index, dtype=np.int64)
     pac0 = stream.pac0.astype(np.float64)
     pac1 = stream.pac1.astype(np.float64)
-    if idx.size == 0:
-        return pac0, pac1, stream.pac_values.astype(np.float64)
     counts = np.diff(stream.pac_offsets)
+    m = counts.size
     values = stream.pac_values.astype(np.float64)
-    sums = np.zeros(counts.size)
-    np.add.at(sums, np.repeat(np.arange(counts.size), counts), values)
-    means = np.divide(sums, counts, out=np.zeros(counts.size), where=counts > 0)
-    row = np.repeat(np.arange(counts.size), counts)
-    return pac0 - pac0[idx], pac1 - pac1[idx], values - means[idx][row]
+    row = np.repeat(np.arange(m), counts)
+    means = np.divide(np.bincount(row, weights=values, minlength=m), counts,
+                      out=np.zeros(m), where=counts > 0)
+    values -= np.repeat(means[idx], counts)
+    return pac0 - pac0[idx], pac1 - pac1[idx], values
 
 
 def replay(

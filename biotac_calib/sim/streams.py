@@ -24,7 +24,7 @@ from biotac_calib.ingest.recording import FINGERS
 from biotac_calib.sidecars import sidecar_paths
 from biotac_calib.sim import serialize as ser
 from biotac_calib.sim.model import N_PAC, ContactTrack, SensorCounts
-from biotac_calib.yamlio import dump_yaml
+from biotac_calib.yamlio import dump_yaml, to_plain
 
 if TYPE_CHECKING:
     from biotac_calib.ingest.writers import RecordingWriter
@@ -348,7 +348,7 @@ def _finish(path: Path, fmt: str, streams: list[_Stream], truth: dict[str, Any],
             with contextlib.suppress(FileNotFoundError, IsADirectoryError):
                 p.unlink()
         raise
-    import yaml
-
-    return SynthResult(path, rig_path, truth_path, yaml.safe_load(truth_text),
+    # The truth as the file holds it (same rounding), without parsing the file back.
+    return SynthResult(path, rig_path, truth_path,
+                       to_plain(truth, float_digits=TRUTH_DECIMALS, fixed_point=True),
                        {s.topic: s.count for s in streams})
