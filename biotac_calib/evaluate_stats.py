@@ -27,31 +27,35 @@ def _r(x: float, digits: int) -> float | None:
     return None if not np.isfinite(x) else round(float(x), digits)
 
 
+def error_figures(abs_errors: npt.ArrayLike) -> tuple[float, float, float, float, int] | None:
+    """Mean, median, RMS and 95th percentile of the finite absolute errors, and their count
+    (None without any): the one computation behind every error table of the tool."""
+    e = _finite(abs_errors)
+    if e.size == 0:
+        return None
+    return (float(e.mean()), float(np.median(e)), float(np.sqrt(np.mean(e * e))),
+            float(np.percentile(e, 95)), int(e.size))
+
+
 def contact_stats(errors_mm: npt.ArrayLike) -> dict[str, Any]:
     """Mean, median, RMSE and 95th percentile of distance errors (mm), and the sample count."""
-    e = _finite(errors_mm)
-    if e.size == 0:
+    f = error_figures(errors_mm)
+    if f is None:
         return {"mean_error_mm": None, "median_error_mm": None, "rmse_mm": None,
                 "p95_error_mm": None, "samples": 0}
-    return {"mean_error_mm": _r(float(e.mean()), 4),
-            "median_error_mm": _r(float(np.median(e)), 4),
-            "rmse_mm": _r(float(np.sqrt(np.mean(e * e))), 4),
-            "p95_error_mm": _r(float(np.percentile(e, 95)), 4), "samples": int(e.size)}
+    return {"mean_error_mm": _r(f[0], 4), "median_error_mm": _r(f[1], 4), "rmse_mm": _r(f[2], 4),
+            "p95_error_mm": _r(f[3], 4), "samples": f[4]}
 
 
 def force_stats(estimate_n: npt.ArrayLike, true_n: npt.ArrayLike) -> dict[str, Any]:
     """Mean and median absolute error, RMSE and 95th percentile of the absolute error (N)."""
-    est = np.asarray(estimate_n, dtype=np.float64)
-    true = np.asarray(true_n, dtype=np.float64)
-    d = est - true
-    e = np.abs(d[np.isfinite(d)])
-    if e.size == 0:
+    d = np.asarray(estimate_n, dtype=np.float64) - np.asarray(true_n, dtype=np.float64)
+    f = error_figures(np.abs(d))
+    if f is None:
         return {"mean_abs_error_n": None, "median_abs_error_n": None, "rmse_n": None,
                 "p95_abs_error_n": None, "samples": 0}
-    return {"mean_abs_error_n": _r(float(e.mean()), 4),
-            "median_abs_error_n": _r(float(np.median(e)), 4),
-            "rmse_n": _r(float(np.sqrt(np.mean(e * e))), 4),
-            "p95_abs_error_n": _r(float(np.percentile(e, 95)), 4), "samples": int(e.size)}
+    return {"mean_abs_error_n": _r(f[0], 4), "median_abs_error_n": _r(f[1], 4),
+            "rmse_n": _r(f[2], 4), "p95_abs_error_n": _r(f[3], 4), "samples": f[4]}
 
 
 def probed_sensor(recording: Recording, *, min_force_n: float = 0.3) -> str:

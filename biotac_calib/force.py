@@ -120,20 +120,16 @@ def estimated_contact(electrodes_norm: npt.ArrayLike, contact_section: Mapping[s
 def force_error_summary(estimate_n: npt.ArrayLike, true_n: npt.ArrayLike) -> dict[str, Any]:
     """Mean, median, RMSE and 95th percentile of |estimate - true| (N) over the samples with an
     estimate, and how many those are (``samples``) and lack one (``undefined``)."""
+    from biotac_calib.evaluate_stats import error_figures
+
     est = np.asarray(estimate_n, dtype=np.float64).reshape(-1)
     ref = np.asarray(true_n, dtype=np.float64).reshape(-1)
     ok = np.isfinite(est) & np.isfinite(ref)
-    err = est[ok] - ref[ok]
-    if err.size == 0:
-        nan = float("nan")
-        stats = {"mean_abs_error_n": nan, "median_abs_error_n": nan, "rmse_n": nan,
-                 "p95_abs_error_n": nan}
-    else:
-        a = np.abs(err)
-        stats = {"mean_abs_error_n": float(a.mean()), "median_abs_error_n": float(np.median(a)),
-                 "rmse_n": float(np.sqrt(np.mean(err**2))),
-                 "p95_abs_error_n": float(np.percentile(a, 95))}
-    return {**stats, "samples": int(ok.sum()), "undefined": int((~ok).sum())}
+    f = error_figures(np.abs(est[ok] - ref[ok]))
+    nan = float("nan")
+    mean, median, rmse, p95 = (nan,) * 4 if f is None else f[:4]
+    return {"mean_abs_error_n": mean, "median_abs_error_n": median, "rmse_n": rmse,
+            "p95_abs_error_n": p95, "samples": int(ok.sum()), "undefined": int((~ok).sum())}
 
 
 def export_lab_force(section: Mapping[str, Any], folder: str | Path) -> Path:

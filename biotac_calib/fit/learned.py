@@ -387,24 +387,20 @@ def _model(prob: _Problem, coef: dict[str, tuple[FloatArray, FloatArray]], choic
 def force_metrics(pred_n: npt.ArrayLike, true_n: npt.ArrayLike) -> dict[str, float | None]:
     """``mean_abs_error_n``, ``median_abs_error_n``, ``rmse_n``, ``p95_abs_error_n`` over the
     finite pairs (None without any)."""
-    err = np.abs(np.asarray(pred_n, np.float64) - np.asarray(true_n, np.float64))
-    err = err[np.isfinite(err)]
-    if err.size == 0:
-        return dict.fromkeys(("mean_abs_error_n", "median_abs_error_n", "rmse_n",
-                              "p95_abs_error_n"))
-    return {"mean_abs_error_n": float(err.mean()), "median_abs_error_n": float(np.median(err)),
-            "rmse_n": float(np.sqrt(np.mean(err * err))),
-            "p95_abs_error_n": float(np.percentile(err, 95))}
+    from biotac_calib.evaluate_stats import error_figures
+
+    f = error_figures(np.abs(np.asarray(pred_n, np.float64) - np.asarray(true_n, np.float64)))
+    keys = ("mean_abs_error_n", "median_abs_error_n", "rmse_n", "p95_abs_error_n")
+    return dict.fromkeys(keys) if f is None else dict(zip(keys, f[:4], strict=True))
 
 
 def contact_metrics(errors_mm: npt.ArrayLike) -> dict[str, float | None]:
     """``mean_error_mm``, ``median_error_mm``, ``p95_error_mm`` over the finite errors."""
-    err = np.asarray(errors_mm, np.float64)
-    err = err[np.isfinite(err)]
-    if err.size == 0:
-        return dict.fromkeys(("mean_error_mm", "median_error_mm", "p95_error_mm"))
-    return {"mean_error_mm": float(err.mean()), "median_error_mm": float(np.median(err)),
-            "p95_error_mm": float(np.percentile(err, 95))}
+    from biotac_calib.evaluate_stats import error_figures
+
+    f = error_figures(errors_mm)
+    keys = ("mean_error_mm", "median_error_mm", "p95_error_mm")
+    return dict.fromkeys(keys) if f is None else dict(zip(keys, (f[0], f[1], f[3]), strict=True))
 
 
 def heldout_summary(force_pred: FloatArray, contact_pred: FloatArray, samples: ProbeSamples, *,
