@@ -453,3 +453,89 @@ class LearnedOptions:
         if self.max_force_n <= self.min_force_n:
             raise OptionError("max_force_n", f"{self.max_force_n:g} N must be above "
                                              f"min_force_n {self.min_force_n:g} N")
+
+
+GRASP_OBJECTS = ("soft", "rigid", "fragile")
+"""Objects of ``simulate-grasp`` (``grasp.plant.OBJECTS``)."""
+GRASP_ESTIMATORS = ("idw", "learned")
+"""Force estimators of the grasp: eq. 3.14 at the estimated contact, or the learned model."""
+MAX_GRASP_DURATION_S = 120.0
+"""Longest simulated grasp (s): the 1 kHz loop keeps every cycle's state in memory."""
+
+
+@dataclass(frozen=True)
+class SimulateGraspOptions:
+    """Options of ``simulate_grasp_job`` (``biotac-calib simulate-grasp``).
+
+    Attributes:
+        target_force_n: Grip force to hold (N), from the calibrated estimate; None with
+            ``target_pdc``.
+        target_pdc: Grip target in normalized pdc counts instead, as the thesis ran it (no
+            force calibration needed; the held force is then not verified in newtons).
+        estimator: ``idw`` (eq. 3.14 at the estimated contact) or ``learned``.
+        object: ``soft``, ``rigid`` or ``fragile``.
+        cold_start: The sensors are powered on when the simulation starts (warm-up drift);
+            otherwise they have been on for an hour.
+        seed: Seed of the grasp (contact points, press-to-press gains, noise).
+        hand_seed: Seed of the simulated BioTacs (the hand the calibration describes; the
+            built-in samples' hand is seed 0).
+        duration_s: Simulated time (s).
+        close_at_s: When the gripper command goes from open (1) to closed (0) (s).
+        tolerance_rel: Band around the target that counts as settled (fraction).
+        max_displacement_mm: Object displacement that fails the verification (mm).
+    """
+
+    target_force_n: float | None = 1.0
+    target_pdc: float | None = None
+    estimator: str = "idw"
+    object: str = "soft"
+    cold_start: bool = False
+    seed: int = 0
+    hand_seed: int = 0
+    duration_s: float = 5.0
+    close_at_s: float = 0.5
+    tolerance_rel: float = 0.10
+    max_displacement_mm: float = 2.0
+
+    def __post_init__(self) -> None:
+        if (self.target_force_n is None) == (self.target_pdc is None):
+            raise OptionError("target_force_n", f"and {param('target_pdc')} exclude each other: "
+                                                "give exactly one")
+        if self.target_force_n is not None:
+            check_positive(target_force_n=self.target_force_n)
+            if self.target_force_n > 10.0:
+                raise OptionError("target_force_n", "must be at most 10 N (the BioTac's range)")
+        if self.target_pdc is not None:
+            check_positive(target_pdc=self.target_pdc)
+            if self.target_pdc > 1000.0:
+                raise OptionError("target_pdc", "must be at most 1000 counts")
+        if self.estimator not in GRASP_ESTIMATORS:
+            raise OptionError("estimator", f"must be one of {', '.join(GRASP_ESTIMATORS)}, not "
+                                           f"{self.estimator!r}")
+        if self.object not in GRASP_OBJECTS:
+            raise OptionError("object", f"must be one of {', '.join(GRASP_OBJECTS)}, not "
+                                        f"{self.object!r}")
+        check_int_at_least("seed", self.seed, 0)
+        check_int_at_least("hand_seed", self.hand_seed, 0)
+        check_positive(duration_s=self.duration_s, tolerance_rel=self.tolerance_rel,
+                       max_displacement_mm=self.max_displacement_mm)
+        if self.duration_s > MAX_GRASP_DURATION_S:
+            raise OptionError("duration_s", f"must be at most {MAX_GRASP_DURATION_S:g} s")
+        if not (isinstance(self.close_at_s, (int, float)) and math.isfinite(self.close_at_s)
+                and 0.0 <= self.close_at_s < self.duration_s - 1.0):
+            raise OptionError("close_at_s", "must be >= 0 and at least 1 s before the end "
+                                            f"({param('duration_s')})")
+        if self.tolerance_rel >= 1.0:
+            raise OptionError("tolerance_rel", "must be below 1")
+
+    @property
+    def force_mode(self) -> bool:
+        """Whether the target is a force in newtons (else pdc counts)."""
+        return self.target_force_n is not None
+
+    @property
+    def target(self) -> float:
+        """The target in its unit (N or pdc counts)."""
+        value = self.target_force_n if self.target_force_n is not None else self.target_pdc
+        assert value is not None
+        return float(value)
