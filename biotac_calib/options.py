@@ -539,3 +539,33 @@ class SimulateGraspOptions:
         value = self.target_force_n if self.target_force_n is not None else self.target_pdc
         assert value is not None
         return float(value)
+
+
+@dataclass(frozen=True)
+class ReplayGraspOptions:
+    """Options of ``replay_grasp_job`` (``biotac-calib replay-grasp``).
+
+    Attributes:
+        fingers: The two grasping fingers (first finger, thumb).
+        estimator: Force estimate of the fingers that have one (``idw`` or ``learned``).
+        target_force_n: Grip target of the offline controller (N), for the efforts it would
+            have commanded.
+        hold_band_rel: The grip counts as held while it stays within this fraction of its
+            value 0.3 s before.
+    """
+
+    fingers: tuple[str, str] = ("ff", "th")
+    estimator: str = "idw"
+    target_force_n: float = 1.0
+    hold_band_rel: float = 0.05
+
+    def __post_init__(self) -> None:
+        fingers = tuple(str(f) for f in self.fingers)
+        if len(fingers) != 2 or fingers[0] == fingers[1] or not all(fingers):
+            raise OptionError("fingers", f"must be two different sensor ids such as ff,th, not "
+                                         f"{','.join(fingers) or '(none)'}")
+        object.__setattr__(self, "fingers", fingers)
+        if self.estimator not in GRASP_ESTIMATORS:
+            raise OptionError("estimator", f"must be one of {', '.join(GRASP_ESTIMATORS)}, not "
+                                           f"{self.estimator!r}")
+        check_positive(target_force_n=self.target_force_n, hold_band_rel=self.hold_band_rel)

@@ -13,8 +13,11 @@ from conftest import REPO
 
 LIBRARY = REPO / "biotac_calib"
 WORKFLOW = ("inspect", "export", "synth", "replay", "fit-temperature", "sweep-exponent",
-            "fit-electrodes", "fit-pdc", "fit-learned", "evaluate", "report")
+            "fit-electrodes", "fit-pdc", "fit-learned", "evaluate", "simulate-grasp",
+            "replay-grasp", "report")
 """Every command, in the order ``--help`` lists them (the workflow's)."""
+SIMULATIONS = ("simulate-grasp",)
+"""Commands that read no recording (they simulate one)."""
 FLAG = re.compile(r"(^|[\s(\"'])--[a-z]")
 
 
@@ -110,7 +113,8 @@ def test_every_command_help_has_panels_metavars_and_examples(
             and "--help" not in line]
     assert rows, out
     assert not [r for r in rows if re.search(r"<(str|path|float|int|bool|list\[)", r)], rows
-    assert re.search(r"RECORDING|SCENARIO", out), out
+    if command not in SIMULATIONS:
+        assert re.search(r"RECORDING|SCENARIO", out), out
 
 
 def test_a_library_option_error_prints_as_its_flag(tmp_path: Path,
