@@ -80,16 +80,17 @@ def project_to_surface(points_mm: npt.ArrayLike, radius_mm: float = SKIN_RADIUS_
     """
     p = np.asarray(points_mm, dtype=np.float64)
     out = np.empty_like(p)
-    x = p[..., 0]
+    x, y, z = p[..., 0], p[..., 1], p[..., 2]
     sphere = x >= 0
     with np.errstate(invalid="ignore", divide="ignore"):
-        norm3 = np.linalg.norm(p, axis=-1)
-        norm_yz = np.hypot(p[..., 1], p[..., 2])
-        scale_s = radius_mm / norm3
-        scale_c = radius_mm / norm_yz
-        out[..., 0] = np.where(sphere, x * scale_s, x)
-        out[..., 1] = np.where(sphere, p[..., 1] * scale_s, p[..., 1] * scale_c)
-        out[..., 2] = np.where(sphere, p[..., 2] * scale_s, p[..., 2] * scale_c)
+        # |p| summed as np.linalg.norm sums it (bit for bit) without its m x 3 temporaries;
+        # one scale per point, the sphere's or the cylinder's
+        norm3 = np.sqrt(x * x + y * y + z * z)
+        norm_yz = np.hypot(y, z)
+        scale = np.where(sphere, radius_mm / norm3, radius_mm / norm_yz)
+        out[..., 0] = np.where(sphere, x * scale, x)
+        np.multiply(y, scale, out=out[..., 1])
+        np.multiply(z, scale, out=out[..., 2])
     undefined = np.where(sphere, norm3 == 0, norm_yz == 0)
     out[undefined] = np.nan
     return out
@@ -141,8 +142,19 @@ def nearest_electrodes(
     """
     p = np.atleast_2d(np.asarray(points_mm, dtype=np.float64))
     ref = ELECTRODE_SURFACE_MM if on_surface else ELECTRODE_POSITIONS_MM
-    d = np.linalg.norm(p[:, None, :] - ref[None, :, :], axis=-1)
-    idx = np.argsort(d, axis=1, kind="stable")[:, :k]
+    # per coordinate on n x 19 arrays (no n x 19 x 3 temporary), summed in the order
+    # np.linalg.norm sums them, so the distances are its own bit for bit
+    d = p[:, 0:1] - ref[:, 0]
+    d *= d
+    t = p[:, 1:2] - ref[:, 1]
+    t *= t
+    d += t
+    np.subtract(p[:, 2:3], ref[:, 2], out=t)
+    t *= t
+    d += t
+    np.sqrt(d, out=d)
+    # for one, argmin: the first of equal distances, as the stable sort takes it
+    idx = d.argmin(axis=1)[:, None] if k == 1 else np.argsort(d, axis=1, kind="stable")[:, :k]
     return idx.astype(np.int64), np.take_along_axis(d, idx, axis=1)
 
 
