@@ -134,7 +134,9 @@ def iter_weighted_sums(
                 np.exp(step_factor, out=step_factor)
                 last_step = step
             w *= step_factor
-        yield (p4.T @ w.T).T
+        # n x 19 @ 19 x 4 (BLAS' fast shape; 4 x 19 @ 19 x n runs at half its speed), then
+        # laid out 4 x n so each column of the view is contiguous
+        yield np.ascontiguousarray((w @ p4).T).T
 
 
 def _finish(sums: npt.NDArray[np.float32], undefined: BoolArray, radius_mm: float,
