@@ -188,14 +188,26 @@ def _analytic_contact(samples: ProbeSamples, fold: IntArray, held_out: bool,
         return out, {-1: dict(stored)}
     grid = exponent_grid()
     errs = sample_errors(samples.electrodes, samples.contact_mm, grid, radius_mm=samples.radius_mm)
+    folds = np.unique(fold[fold >= 0]).tolist()
+    # per fold (and the never held-out samples, fold -1) each exponent's summed error and
+    # count of defined errors, once: a fold's training mean is the other groups' sums over
+    # their counts (nanmean's figure, without copying the k x m errors per fold)
+    groups = np.unique(fold)
+    member = (fold[:, None] == groups[None, :]).astype(np.float64)
+    sums, counts = {}, {}
+    for name in out:
+        undefined = np.isnan(errs[name])
+        sums[name] = np.where(undefined, 0.0, errs[name].astype(np.float64)) @ member
+        counts[name] = (~undefined).astype(np.float64) @ member
     sections: dict[int, dict[str, Any]] = {}
-    for f in np.unique(fold[fold >= 0]).tolist():
-        train, test = fold != f, fold == f
+    for f in folds:
+        others = groups != f
+        test = fold == f
         best: dict[str, tuple[float, int]] = {}
         for name in out:
-            with np.errstate(invalid="ignore"):
-                train_mean = np.asarray(np.nanmean(errs[name][:, train], axis=1,
-                                                   dtype=np.float64))
+            with np.errstate(invalid="ignore", divide="ignore"):
+                train_mean = (sums[name][:, others].sum(axis=1)
+                              / counts[name][:, others].sum(axis=1))
             k = int(np.nanargmin(train_mean))
             best[name] = (float(train_mean[k]), k)
             out[name][test] = errs[name][k, test]
@@ -206,19 +218,20 @@ def _analytic_contact(samples: ProbeSamples, fold: IntArray, held_out: bool,
 
 
 def _pdc_sections(samples: ProbeSamples, fold: IntArray, held_out: bool,
-                  cal: Calibration | None, whole: Mapping[str, Any], options: PdcOptions
+                  cal: Calibration | None, whole: Mapping[str, Any], options: PdcOptions,
+                  *, nearest: IntArray
                   ) -> tuple[list[tuple[npt.NDArray[np.bool_], Mapping[str, Any]]], float]:
     """(test mask, pdc section) per fold, or one stored section for all; and the knee.
 
     ``whole`` is the section fitted on every sample (its knee bounds the linear range when
-    the models are refitted per fold).
+    the models are refitted per fold); ``nearest`` the electrode nearest each sample's true
+    contact (0-based).
     """
-    from biotac_calib.fit.pdc import fit_pdc, nearest_electrode, pdc_section
+    from biotac_calib.fit.pdc import fit_pdc, pdc_section
 
     stored = None if held_out or cal is None else cal.section(samples.sensor_id, "pdc")
     if stored is not None:
         return [(np.ones(len(samples), bool), stored)], float(stored["linear_max_newton"])
-    nearest = nearest_electrode(samples.contact_mm)  # once, not per fold
     parts: list[tuple[npt.NDArray[np.bool_], Mapping[str, Any]]] = [
         (np.asarray(fold == f), pdc_section(fit_pdc(
             samples.subset(fold != f), electrode=nearest[fold != f],
@@ -287,7 +300,7 @@ def evaluate_samples(
         progress: Called with the name of each step as it starts.
     """
     from biotac_calib.fit.exponent import press_folds
-    from biotac_calib.force import estimated_contact, normal_force_idw
+    from biotac_calib.force import estimated_contact, idw_neighbours, idw_of_nearest
 
     step = progress or (lambda _name: None)
     sensor = samples.sensor_id
@@ -303,9 +316,12 @@ def evaluate_samples(
 
     pdc_opts = PdcOptions(sensor=sensor, min_force_n=options.min_force_n,
                           max_offset_mm=options.max_offset_mm)
-    pdc_view = pdc_run(samples, pdc_opts)  # on every sample: figs. 3.24/3.25, the linear range
+    # the 3 electrodes nearest each true contact, once: the pdc fits' assignment (the
+    # nearest) and eq. 3.14 at the true contact, on every sample and per fold
+    near_true = idw_neighbours(samples.contact_mm)
+    pdc_view = pdc_run(samples, pdc_opts, nearest=near_true)  # figs. 3.24/3.25, linear range
     parts, knee = _pdc_sections(samples, fold, held_out, calibration, pdc_view.section(),
-                                pdc_opts)
+                                pdc_opts, nearest=near_true[0][:, 0])
     learned_force, learned_contact = _learned(samples, calibration, options, held_out, knee)
     contact_errors = {name: np.full(len(samples), np.nan) for name in CONTACT_METHODS}
     for name, err in analytic.items():
@@ -320,9 +336,12 @@ def evaluate_samples(
     for f, sec in contact_secs.items():
         rows = np.ones(len(samples), bool) if f == -1 else fold == f
         est_contact[rows] = estimated_contact(samples.electrodes[rows], sec)
+    near_est = idw_neighbours(est_contact)  # once for every fold's rows
     for test, pdc_sec in parts:
-        idw_true[test] = normal_force_idw(samples.pdc[test], samples.contact_mm[test], pdc_sec)
-        idw_est[test] = normal_force_idw(samples.pdc[test], est_contact[test], pdc_sec)
+        idw_true[test] = idw_of_nearest(samples.pdc[test], near_true[0][test],
+                                        near_true[1][test], pdc_sec)
+        idw_est[test] = idw_of_nearest(samples.pdc[test], near_est[0][test], near_est[1][test],
+                                       pdc_sec)
     estimates = {"idw_true_contact": idw_true, "idw_estimated_contact": idw_est,
                  "learned": learned_force}
 

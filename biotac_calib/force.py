@@ -22,6 +22,7 @@ from biotac_calib.fit.pdc import transfer_arrays
 from biotac_calib.geometry import SKIN_RADIUS_MM, nearest_electrodes
 
 FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
 
 EXACT_HIT_MM = 1e-6
 """A contact closer than this to an electrode location is on it (eq. 3.14, d_1 = 0); 1 nm,
@@ -59,14 +60,28 @@ def normal_force_idw(pdc: npt.ArrayLike, contact_mm: npt.ArrayLike, section: Map
     c = np.asarray(contact_mm, dtype=np.float64).reshape(-1, 3)
     if c.shape[0] != p.shape[0]:
         raise ValueError(f"{p.shape[0]} pdc values but {c.shape[0]} contact points")
+    return idw_of_nearest(p, *idw_neighbours(c, k=k), section)
+
+
+def idw_neighbours(contact_mm: npt.ArrayLike, *, k: int = 3) -> tuple[IntArray, FloatArray]:
+    """The k electrodes eq. 3.14 blends for each contact (m x 3, mm): 0-based indices m x k,
+    nearest first, and their distances m x k (mm); a non-finite contact gets index 0 and NaN
+    distances (a NaN force). Found once, they serve ``idw_of_nearest`` for any section.
+
+    Raises:
+        ValueError: k outside 1..19.
+    """
     if not 1 <= k <= 19:
         raise ValueError(f"k must be in 1..19, not {k}")
+    c = np.asarray(contact_mm, dtype=np.float64).reshape(-1, 3)
     ok = np.all(np.isfinite(c), axis=1)
-    idx = np.zeros((p.shape[0], k), dtype=np.int64)
-    dist = np.full((p.shape[0], k), np.nan)
+    if ok.all():
+        return nearest_electrodes(c, k)
+    idx = np.zeros((c.shape[0], k), dtype=np.int64)
+    dist = np.full((c.shape[0], k), np.nan)
     if ok.any():
         idx[ok], dist[ok] = nearest_electrodes(c[ok], k)
-    return idw_of_nearest(p, idx, dist, section)
+    return idx, dist
 
 
 def idw_of_nearest(pdc: npt.ArrayLike, idx: npt.ArrayLike, dist_mm: npt.ArrayLike,

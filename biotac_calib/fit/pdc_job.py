@@ -168,7 +168,9 @@ class PdcRun(SavedRun):
 
 
 def pdc_run(samples: ProbeSamples, options: PdcOptions | None = None, *,
-            contact: Mapping[str, Any] | None = None) -> PdcRun:
+            contact: Mapping[str, Any] | None = None,
+            nearest: tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]] | None = None
+            ) -> PdcRun:
     """Fit and score eq. 3.14 on probe samples already taken (``fit.samples.probe_samples``).
 
     Args:
@@ -176,12 +178,19 @@ def pdc_run(samples: ProbeSamples, options: PdcOptions | None = None, *,
         options: ``min_samples``, the knee grid and ``linear_fraction`` are used here
             (default ``PdcOptions()``).
         contact: A ``contact`` calibration section: eq. 3.14 also at its estimated contact.
+        nearest: The 3 electrodes nearest each sample's true contact, if the caller has them
+            (``force.idw_neighbours(samples.contact_mm)``); else they are found here.
     """
-    from biotac_calib.force import estimated_contact, idw_of_nearest, normal_force_idw
-    from biotac_calib.geometry import nearest_electrodes
+    from biotac_calib.force import (
+        estimated_contact,
+        idw_neighbours,
+        idw_of_nearest,
+        normal_force_idw,
+    )
 
     options = options or PdcOptions()
-    idx, dist = nearest_electrodes(samples.contact_mm, 3)  # once: the fit's and eq. 3.14's
+    # once: the fit's assignment and eq. 3.14's
+    idx, dist = idw_neighbours(samples.contact_mm) if nearest is None else nearest
     fit = fit_pdc(samples, min_samples=options.min_samples, knee_grid_n=options.knee_grid(),
                   linear_fraction=options.linear_fraction, electrode=idx[:, 0])
     section = pdc_section(fit)
