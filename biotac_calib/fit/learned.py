@@ -32,7 +32,6 @@ from biotac_calib.learned import (
     linear_predict,
     model_columns,
     n_features,
-    n_power_columns,
     rounded,
 )
 
@@ -56,9 +55,16 @@ class _Stats:
     sy: FloatArray
 
     @classmethod
-    def of(cls, x: FloatArray, y: FloatArray, w: FloatArray) -> _Stats:
-        xw = x * w[:, None]
-        return cls(float(w.sum()), w @ x, xw.T @ x, xw.T @ y, w @ y)
+    def of(cls, x: FloatArray, y: FloatArray, w: FloatArray | None = None) -> _Stats:
+        """The sums of rows ``x`` (m x p), targets ``y`` (m x t) and weights ``w`` (m; None:
+        every row weighs 1)."""
+        if w is None:
+            # x' x of one operand: numpy computes it as a symmetric product (syrk), half the
+            # work of a general one
+            return cls(float(x.shape[0]), x.sum(axis=0), x.T @ x, x.T @ y, y.sum(axis=0))
+        sw = np.sqrt(w)[:, None]  # sum w x x' = (sqrt(w) x)' (sqrt(w) x): symmetric again
+        xs = x * sw
+        return cls(float(w.sum()), w @ x, xs.T @ xs, xs.T @ (y * sw), w @ y)
 
     def __add__(self, other: _Stats) -> _Stats:
         return _Stats(self.n + other.n, self.sx + other.sx, self.gram + other.gram,
@@ -84,7 +90,7 @@ def _ridge_path(st: _Stats, alphas: FloatArray) -> tuple[FloatArray, FloatArray]
     sd = np.where(sd > 1e-12, sd, 1.0)  # a constant column: its covariance is 0, no weight
     cov = (st.gram / n - np.outer(mu, mu)) / np.outer(sd, sd)
     rhs = (st.sxy / n - np.outer(mu, ybar)) / sd[:, None]
-    lam, vec = eigh(cov)
+    lam, vec = eigh(cov, driver="evd")  # divide and conquer: the fastest LAPACK driver here
     proj = vec.T @ rhs
     lam = np.maximum(lam, 0.0)
     coefs = np.stack([(vec @ (proj / (lam + a)[:, None])) / sd[:, None] for a in alphas])
@@ -115,6 +121,8 @@ class _Problem:
     n_folds: int
     degree: int                 # the features' (the grid's highest)
     radius_mm: float
+    used: dict[str, IntArray] = field(default_factory=dict)  # per target: the columns of x
+    # its sums hold (those of its models of the grid's degrees), ascending
     stats: dict[tuple[str, int], _Stats] = field(default_factory=dict)
     paths: dict[tuple[str, frozenset[int], int], tuple[FloatArray, FloatArray]] = field(
         default_factory=dict)
@@ -137,13 +145,15 @@ class _Problem:
             for st in parts[1:]:
                 total = total + st
             cols = model_columns(target, degree, self.degree)
-            self.paths[key] = _ridge_path(total.cols(cols), alphas)
+            self.paths[key] = _ridge_path(
+                total.cols(np.searchsorted(self.used[target], cols)), alphas)
         return self.paths[key]
 
 
-def _problem(samples: ProbeSamples, *, max_degree: int, max_force_n: float, folds: int,
-             seed: int, max_fit_samples: int) -> tuple[_Problem, IntArray, IntArray]:
+def _problem(samples: ProbeSamples, *, degrees: tuple[int, ...], max_force_n: float,
+             folds: int, seed: int, max_fit_samples: int) -> tuple[_Problem, IntArray, IntArray]:
     """The problem over the fitted rows; every valid sample's index and fold."""
+    max_degree = max(degrees)
     e, p = check_inputs(samples.electrodes, samples.pdc)
     force = np.asarray(samples.normal_force_n, dtype=np.float64)
     contact = np.asarray(samples.contact_mm, dtype=np.float64)
@@ -166,9 +176,11 @@ def _problem(samples: ProbeSamples, *, max_degree: int, max_force_n: float, fold
     idx, fold = fit[order], fold[order]
     x = features(e[idx], p[idx], max_degree)
     mean = x.mean(axis=0)
-    scale = x.std(axis=0)
-    scale = np.where(scale > 0, scale, 1.0)
     x -= mean
+    # x.std(axis=0) bit for bit (numpy's own steps: the mean, the centred squares' mean) on
+    # the centred x itself, one pass and one m x P temporary fewer
+    scale = np.sqrt(np.square(x).sum(axis=0) / x.shape[0])
+    scale = np.where(scale > 0, scale, 1.0)
     x /= scale
     f, c = force[idx], contact[idx]
     rows_f = f <= max_force_n
@@ -179,45 +191,86 @@ def _problem(samples: ProbeSamples, *, max_degree: int, max_force_n: float, fold
     ends = np.searchsorted(fold, np.arange(-1, n_folds), side="right")
     bounds = {k: (int(a), int(b)) for k, a, b in zip(range(-1, n_folds), starts, ends,
                                                      strict=True) if b > a}
+    used = {t: np.unique(np.concatenate([model_columns(t, d, max_degree) for d in degrees]))
+            for t in _TARGETS}
     prob = _Problem(x=x, mean=mean, scale=scale, force=f, contact=c, force_rows=rows_f,
                     fold=fold, bounds=bounds, n_folds=n_folds, degree=max_degree,
-                    radius_mm=samples.radius_mm)
+                    radius_mm=samples.radius_mm, used=used)
     weight_f = 1.0 / (np.maximum(f, 0.0) + FORCE_WEIGHT_OFFSET_N)
     for k in bounds:
         r = prob.rows(k)
         rf = rows_f[r]
         if rf.any():
-            prob.stats[("force", k)] = _Stats.of(x[r][rf], f[r][rf, None], weight_f[r][rf])
-        prob.stats[("contact", k)] = _Stats.of(x[r], c[r], np.ones(r.stop - r.start))
+            prob.stats[("force", k)] = _Stats.of(_columns(x[r][rf], used["force"]),
+                                                 f[r][rf, None], weight_f[r][rf])
+        prob.stats[("contact", k)] = _Stats.of(_columns(x[r], used["contact"]), c[r])
     return prob, ok, fold_ok
 
 
-def _predict(prob: _Problem, target: str, k: int, degree: int, coefs: FloatArray,
-             intercepts: FloatArray) -> FloatArray:
-    """Predictions of fold ``k``'s rows for each alpha: a x m (force) or a x m x 3 (contact)."""
-    x = prob.x[prob.rows(k)]
-    a, p, t = coefs.shape
-    # (m x p) @ (p x a t) on column slices of x (views, no copy); numpy's stacked matmul of
-    # thin matrices is far slower
-    b = coefs.transpose(1, 0, 2).reshape(p, a * t)
-    q = n_power_columns(degree)
-    y = x[:, :q] @ b[:q]
-    if p > q:
-        y += x[:, n_power_columns(prob.degree):] @ b[q:]
-    y = y.reshape(-1, a, t).transpose(1, 0, 2) + intercepts[:, None, :]
-    if target == "force":
-        return np.asarray(np.maximum(y[:, :, 0], 0.0))
-    return project_to_surface(y, prob.radius_mm)
+def _columns(x: FloatArray, cols: IntArray) -> FloatArray:
+    """``x[:, cols]``, without a copy when ``cols`` are all of them in order."""
+    if cols.size == x.shape[1] and np.array_equal(cols, np.arange(x.shape[1])):
+        return x
+    return x[:, cols]
 
 
-def _fold_errors(prob: _Problem, target: str, k: int, pred: FloatArray
-                 ) -> tuple[FloatArray, int]:
-    """Summed errors per alpha of fold ``k`` (N or mm) and how many rows they are over."""
+def _runs(cols: IntArray) -> list[tuple[int, int, int]]:
+    """``cols`` (ascending) as runs of consecutive columns: (first column, end column, place
+    of the first in ``cols``)."""
+    breaks = np.flatnonzero(np.diff(cols) != 1) + 1
+    starts = np.concatenate([[0], breaks])
+    ends = np.concatenate([breaks, [cols.size]])
+    return [(int(cols[a]), int(cols[b - 1]) + 1, int(a)) for a, b in zip(starts, ends,
+                                                                         strict=True)]
+
+
+def _fold_errors(prob: _Problem, target: str, k: int, degree: int, coefs: FloatArray,
+                 intercepts: FloatArray) -> tuple[FloatArray, int]:
+    """Summed errors per alpha of fold ``k``'s rows (N or mm) predicted by the ridge path
+    ``coefs`` (a x p x t), ``intercepts`` (a x t), and how many rows they are over.
+
+    The predictions are laid out (t a) x m, a row per output and alpha: the force clipped at
+    0 against the true force over the force range; the contact projected on the skin (eq.
+    3.9/3.10, as ``geometry.project_to_surface``) and its distance to the true contact.
+    Every error sum runs along a contiguous row.
+    """
     r = prob.rows(k)
+    x = prob.x[r]
+    a, p, t = coefs.shape
+    b = coefs.transpose(2, 0, 1).reshape(t * a, p)  # row j a + i: output j at alpha i
+    y: FloatArray | None = None
+    # (t a x p) @ (p x m) on runs of consecutive columns of x (views, no copy of x)
+    for lo, hi, at in _runs(model_columns(target, degree, prob.degree)):
+        part = b[:, at:at + hi - lo] @ x[:, lo:hi].T
+        y = part if y is None else y + part
+    assert y is not None
+    y += intercepts.T.reshape(t * a, 1)
     if target == "force":
         rf = prob.force_rows[r]
-        return np.abs(pred[:, rf] - prob.force[r][rf]).sum(axis=1), int(rf.sum())
-    d = np.linalg.norm(pred - prob.contact[r][None], axis=-1)
+        e = np.maximum(y[:, rf], 0.0)
+        e -= prob.force[r][rf]
+        np.abs(e, out=e)
+        return e.sum(axis=1), int(rf.sum())
+    px, py, pz = y[:a], y[a:2 * a], y[2 * a:]
+    truth = prob.contact[r].T
+    sphere = px >= 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # |p| on the sphere, |(y, z)| on the cylinder; a point the projection cannot place
+        # comes out NaN, and its distance too
+        r2 = py * py
+        r2 += pz * pz
+        scale = np.sqrt(np.where(sphere, px * px + r2, r2))
+        np.divide(prob.radius_mm, scale, out=scale)
+        dx = np.where(sphere, px * scale, px)
+        dx -= truth[0]
+        dy = py * scale
+        dy -= truth[1]
+        dz = pz * scale
+        dz -= truth[2]
+        d = dx * dx
+        d += dy * dy
+        d += dz * dz
+        np.sqrt(d, out=d)
     return np.nansum(d, axis=1), int(r.stop - r.start)
 
 
@@ -243,8 +296,7 @@ def _choose(prob: _Problem, train: frozenset[int], degrees: tuple[int, ...],
         for g in sorted(train):
             for i, d in enumerate(degrees):
                 coefs, icpt = prob.path(target, train - {g}, d, alphas)
-                pred = _predict(prob, target, g, d, coefs, icpt)
-                s, n = _fold_errors(prob, target, g, pred)
+                s, n = _fold_errors(prob, target, g, d, coefs, icpt)
                 err[i] += s
             count += n
         cv[target] = err / max(count, 1)
@@ -291,7 +343,8 @@ class CrossFit:
         fold: Press fold of every sample (-1: never held out).
         degrees, alphas: The grid.
         cv_force, cv_contact: The final choice's cross-validation errors, degrees x alphas
-            (mean absolute force error in N over the force range, mean contact error in mm).
+            (mean absolute force error in N over the force range, mean contact error in mm;
+            NaN without a final model).
         fold_choices: Per held-out fold ``(degree_force, alpha_force, degree_contact,
             alpha_contact)`` chosen on the other folds.
     """
@@ -328,7 +381,7 @@ def cross_fit(samples: ProbeSamples, options: LearnedOptions, *, folds: int | No
     s = options.seed if seed is None else seed
     degrees = tuple(sorted(options.degrees))
     alphas = np.asarray(sorted(options.ridge_alphas), np.float64)
-    prob, ok, fold_ok = _problem(samples, max_degree=max(degrees),
+    prob, ok, fold_ok = _problem(samples, degrees=degrees,
                                  max_force_n=options.max_force_n, folds=k, seed=s,
                                  max_fit_samples=options.max_fit_samples)
     m = len(samples)
@@ -351,17 +404,19 @@ def cross_fit(samples: ProbeSamples, options: LearnedOptions, *, folds: int | No
         contact_pred[rows] = project_to_surface(y[:, 1:], prob.radius_mm)
         fold_choices.append((choice.degree["force"], choice.alpha["force"],
                              choice.degree["contact"], choice.alpha["contact"]))
-    choice = _choose(prob, every, degrees, alphas)
     model = None
-    if final:
+    cv = dict.fromkeys(_TARGETS, np.full((len(degrees), alphas.size), np.nan))
+    if final:  # without a final model there is no final choice to make
+        choice = _choose(prob, every, degrees, alphas)
         coef = _coefficients(prob, every, choice, alphas)
         model = _model(prob, coef, choice, samples=samples, heldout=heldout_summary(
             force_pred, contact_pred, samples, max_force_n=options.max_force_n))
+        cv = choice.cv
     fold_all = np.full(m, -1, dtype=np.int64)
     fold_all[ok] = fold_ok
     return CrossFit(model=model, force_n=force_pred, contact_mm=contact_pred, fold=fold_all,
-                    degrees=degrees, alphas=alphas, cv_force=choice.cv["force"],
-                    cv_contact=choice.cv["contact"], fold_choices=tuple(fold_choices))
+                    degrees=degrees, alphas=alphas, cv_force=cv["force"],
+                    cv_contact=cv["contact"], fold_choices=tuple(fold_choices))
 
 
 def _model(prob: _Problem, coef: dict[str, tuple[FloatArray, FloatArray]], choice: _Choice, *,
