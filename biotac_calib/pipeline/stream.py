@@ -19,7 +19,7 @@ The calibration stage takes ``CalibrationStep`` callables as ``replay`` does and
 1 x k arrays, which is correct for any step but slow for the electrode calibration (its
 ``values`` rebuilds 19 polynomials per call: 2-4 ms for a polynomial section, 0.3-0.6 ms for
 the minimum method). ``sample_steps_from_sections`` gives the same steps with a per-sample fast
-path (``SampleStep.sample``, ~10 us) that ``step`` uses instead.
+path (``SampleStep.sample``, ~12 us) that ``step`` uses instead.
 """
 
 from __future__ import annotations
