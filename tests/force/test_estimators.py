@@ -1,0 +1,232 @@
+"""The runtime estimators: one sample at a time equals the array functions on every sample of a
+synthetic probe session (150 presses; sections fitted by fit_pdc, sweep_exponent and
+fit_learned), for both kinds and both contact methods; models of other degrees; samples without
+an estimate; missing and malformed sections."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from builders import pdc_probe
+
+from biotac_calib.calibration import Calibration
+from biotac_calib.errors import CalibrationFileError, OptionError
+from biotac_calib.estimators import ForceEstimator, IdwEstimator, LearnedEstimator
+from biotac_calib.fit.exponent import sweep_exponent
+from biotac_calib.fit.pdc import fit_pdc, pdc_section
+from biotac_calib.fit.samples import ProbeSamples, probe_samples
+from biotac_calib.fit.sweep import contact_section
+from biotac_calib.force import estimated_contact, normal_force_idw
+from biotac_calib.geometry import ELECTRODE_SURFACE_MM
+from biotac_calib.groundtruth import load_rig
+from biotac_calib.ingest import read_recording
+from biotac_calib.learned import LearnedModel, fit_learned, learned_section, n_features
+from biotac_calib.options import LearnedOptions
+
+SINGLE_TOL = 1e-9
+"""Single-sample path against the array path (N and mm). Measured: eq. 3.14 at eq. 3.8/3.11
+7e-16 N, 2e-15 mm (the float32 steps are the array path's; the projection's hypot may round
+the last bit differently); the learned models, whose sums are ordered differently, 2e-15 N,
+2e-14 mm."""
+
+
+@pytest.fixture(scope="module")
+def samples(tmp_path_factory: pytest.TempPathFactory) -> ProbeSamples:
+    rec_path, rig_path, _ = pdc_probe(tmp_path_factory.getbasetemp())
+    return probe_samples(read_recording([rec_path]), load_rig(rig_path), sensor_id="ff",
+                         min_force_n=0.1)
+
+
+@pytest.fixture(scope="module")
+def sections(samples: ProbeSamples) -> dict[str, Any]:
+    """A sensor's sections as the fit commands write them."""
+    sweep = sweep_exponent(samples.electrodes, samples.contact_mm, samples.press_id,
+                           radius_mm=samples.radius_mm)
+    return {"contact": contact_section(sweep), "pdc": pdc_section(fit_pdc(samples)),
+            "learned": learned_section(fit_learned(samples, LearnedOptions()))}
+
+
+def _single(est: ForceEstimator, electrodes: np.ndarray, pdc: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray]:
+    out = [est.estimate(electrodes[i], float(pdc[i])) for i in range(pdc.shape[0])]
+    return np.array([f for f, _ in out]), np.array([c for _, c in out])
+
+
+def _assert_single_equals_many(est: ForceEstimator, electrodes: np.ndarray, pdc: np.ndarray
+                               ) -> None:
+    force, contact = est.estimate_many(electrodes, pdc)
+    f1, c1 = _single(est, electrodes, pdc)
+    assert c1.shape == contact.shape == (pdc.shape[0], 3) and f1.shape == force.shape
+    np.testing.assert_array_equal(np.isnan(f1), np.isnan(force))
+    np.testing.assert_array_equal(np.isnan(c1), np.isnan(contact))
+    np.testing.assert_allclose(f1, force, rtol=0, atol=SINGLE_TOL)
+    np.testing.assert_allclose(c1, contact, rtol=0, atol=SINGLE_TOL)
+
+
+def test_idw_is_evaluates_estimated_contact_force(samples: ProbeSamples,
+                                                  sections: dict[str, Any]) -> None:
+    """The idw kind builds ``evaluate``'s idw_estimated_contact figure: eq. 3.8/3.11 on the
+    normalized electrodes, eq. 3.14 with the pdc section at that point."""
+    est = ForceEstimator.from_calibration(sections, kind="idw")
+    assert isinstance(est, IdwEstimator) and est.kind == "idw"
+    force, contact = est.estimate_many(samples.electrodes, samples.pdc)
+    ref_contact = estimated_contact(samples.electrodes, sections["contact"])
+    np.testing.assert_array_equal(contact, ref_contact)
+    np.testing.assert_array_equal(
+        force, normal_force_idw(samples.pdc, ref_contact, sections["pdc"]))
+    # a working estimate, not NaNs agreeing with NaNs
+    ok = np.isfinite(force)
+    assert ok.mean() > 0.95
+    small = ok & (samples.normal_force_n < 1.5)
+    assert np.median(np.abs(force[small] - samples.normal_force_n[small])) < 0.3
+
+
+@pytest.mark.parametrize("method", ["winner", "original", "improved"])
+def test_idw_single_sample_equals_the_array_path(samples: ProbeSamples,
+                                                 sections: dict[str, Any], method: str) -> None:
+    contact = dict(sections["contact"])
+    if method != "winner":
+        contact.update(method=method, exponent=contact["methods"][method]["exponent"])
+    est = ForceEstimator.from_calibration({**sections, "contact": contact}, kind="idw")
+    _assert_single_equals_many(est, samples.electrodes, samples.pdc)
+
+
+def test_learned_single_sample_equals_the_array_path(samples: ProbeSamples,
+                                                     sections: dict[str, Any]) -> None:
+    est = ForceEstimator.from_calibration(sections, kind="learned")
+    assert isinstance(est, LearnedEstimator) and est.kind == "learned"
+    force, contact = est.estimate_many(samples.electrodes, samples.pdc)
+    np.testing.assert_array_equal(force, est.model.predict_force(samples.electrodes, samples.pdc))
+    np.testing.assert_array_equal(contact,
+                                  est.model.predict_contact(samples.electrodes, samples.pdc))
+    _assert_single_equals_many(est, samples.electrodes, samples.pdc)
+    small = samples.normal_force_n < 1.5
+    assert np.median(np.abs(force[small] - samples.normal_force_n[small])) < 0.2
+
+
+def _random_model(degree: int, seed: int) -> LearnedModel:
+    rng = np.random.default_rng(seed)
+    p = n_features(degree)
+    return LearnedModel(
+        degree=degree, mean=rng.normal(0, 0.3, p), scale=rng.uniform(0.2, 2.0, p),
+        alpha_force=0.1, coef_force=rng.normal(0, 0.2, p), intercept_force=0.4,
+        alpha_contact=0.1, coef_contact=rng.normal(0, 1.0, (3, p)),
+        intercept_contact=np.array([-4.0, 0.0, -5.0]), degree_force=1, degree_contact=degree)
+
+
+@pytest.mark.parametrize("degree", [1, 2, 3, 4])
+def test_learned_models_of_every_degree(samples: ProbeSamples, degree: int) -> None:
+    """Models as the section holds them (through learned_section), coefficients drawn at
+    random: every power block and the products' quadratic form of the single-sample path."""
+    est = ForceEstimator.from_calibration({"learned": learned_section(_random_model(degree, 3))},
+                                          kind="learned")
+    rows = np.arange(0, len(samples), 7)
+    electrodes = np.vstack([samples.electrodes[rows], np.zeros((1, 19))])  # and |e| = 0
+    pdc = np.append(samples.pdc[rows], 0.0)
+    _assert_single_equals_many(est, electrodes, pdc)
+    force, _ = est.estimate_many(electrodes, pdc)
+    assert np.any(force == 0.0) and np.any(force > 0.1)  # the clip at 0 was exercised
+
+
+def _hand_sections(method: str = "improved") -> dict[str, Any]:
+    return {"contact": {"method": method, "exponent": 1.3, "radius_mm": 7.0},
+            "pdc": {"newtons_per_count": [0.01 * (i + 1) for i in range(19)],
+                    "intercept_newton": [0.02] * 19, "linear_max_newton": 2.5}}
+
+
+def test_samples_without_an_estimate_and_edge_cases() -> None:
+    est = ForceEstimator.from_calibration(_hand_sections(), kind="idw")
+    assert isinstance(est, IdwEstimator)
+    rng = np.random.default_rng(0)
+    e = np.vstack([
+        np.zeros(19),                      # nothing pressed: no contact, no force
+        np.abs(rng.normal(0, 30, 19)),     # only bulging electrodes: eq. 3.11 has none
+        -np.eye(19)[16] * 80.0,            # one electrode (E17): the contact on its location
+        rng.normal(0, 60, (5, 19)),
+        np.where(np.arange(19) == 5, np.nan, -np.eye(19)[9] * 50.0),  # a NaN electrode
+    ])
+    pdc = np.array([10.0, 50.0, 100.0, 80.0, 300.0, -20.0, 0.0, float("nan"), 40.0])
+    _assert_single_equals_many(est, e, pdc)
+    force, contact = est.estimate(e[0], 10.0)
+    assert math.isnan(force) and np.all(np.isnan(contact))
+    assert np.all(np.isnan(est.estimate(e[1], 50.0)[1]))
+    f17, c17 = est.estimate(e[2], 10.0)
+    np.testing.assert_allclose(c17, ELECTRODE_SURFACE_MM[16], atol=1e-6)
+    assert f17 == pytest.approx(0.17 * 10 + 0.02)  # E17's transfer alone (d_1 = 0)
+    assert math.isnan(est.estimate(e[3], float("nan"))[0])
+    # eq. 3.11 counts only pressed electrodes: a NaN one is not, eq. 3.8 has no estimate
+    np.testing.assert_allclose(est.estimate(e[-1], 40.0)[1], ELECTRODE_SURFACE_MM[9], atol=1e-6)
+    # a transfer clipped at linear_max_newton and at 0
+    assert est.force_at(1e4, ELECTRODE_SURFACE_MM[3]) == 2.5
+    assert est.force_at(-1e4, ELECTRODE_SURFACE_MM[3]) == 0.0
+    # the original method: bulging electrodes count, all-zero still has no estimate
+    orig = ForceEstimator.from_calibration(_hand_sections("original"), kind="idw")
+    _assert_single_equals_many(orig, e, pdc)
+    assert np.all(np.isfinite(orig.estimate(e[1], 50.0)[1]))
+    assert np.all(np.isnan(orig.estimate(e[-1], 40.0)[1]))
+    with pytest.raises(ValueError, match="19 values"):
+        est.estimate(np.zeros(18), 1.0)
+
+
+def test_missing_sections_name_the_command_that_writes_them(sections: dict[str, Any]) -> None:
+    for kind, present, missing, writer in (
+            ("idw", {"pdc": sections["pdc"]}, "contact", "sweep-exponent"),
+            ("idw", {"contact": sections["contact"]}, "pdc", "fit-pdc"),
+            ("learned", {"contact": sections["contact"], "pdc": sections["pdc"]}, "learned",
+             "fit-learned")):
+        with pytest.raises(CalibrationFileError) as info:
+            ForceEstimator.from_calibration(present, kind=kind,  # type: ignore[arg-type]
+                                            sensor_id="th")
+        msg = str(info.value)
+        assert f"no {missing} section for sensor th" in msg and f"biotac-calib {writer}" in msg
+        assert "\n" not in msg
+    cal = Calibration().with_section("ff", "pdc", sections["pdc"])
+    with pytest.raises(CalibrationFileError, match="no contact section for sensor ff; write it "
+                                                   "with biotac-calib sweep-exponent"):
+        ForceEstimator.for_sensor(cal, "ff", kind="idw")
+    cal = cal.with_section("ff", "contact", sections["contact"])
+    assert isinstance(ForceEstimator.for_sensor(cal, "ff", kind="idw"), IdwEstimator)
+    with pytest.raises(OptionError, match="`kind`"):
+        ForceEstimator.from_calibration(sections, kind="eq314")  # type: ignore[arg-type]
+
+
+def test_malformed_sections_are_refused(sections: dict[str, Any]) -> None:
+    contact = {k: v for k, v in sections["contact"].items() if k != "exponent"}
+    with pytest.raises(CalibrationFileError, match="exponent"):
+        ForceEstimator.from_calibration({**sections, "contact": contact}, kind="idw")
+    with pytest.raises(CalibrationFileError, match="exponent"):
+        ForceEstimator.from_calibration(
+            {**sections, "contact": {**sections["contact"], "exponent": -1.0}}, kind="idw")
+    with pytest.raises(CalibrationFileError, match="newtons_per_count"):
+        ForceEstimator.from_calibration(
+            {**sections, "pdc": {**sections["pdc"], "newtons_per_count": [1.0] * 3}},
+            kind="idw")
+    with pytest.raises(CalibrationFileError, match="coef_force"):
+        ForceEstimator.from_calibration(
+            {"learned": {k: v for k, v in sections["learned"].items() if k != "coef_force"}},
+            kind="learned")
+
+
+def test_sections_through_a_calibration_file(tmp_path: Path, sections: dict[str, Any],
+                                             samples: ProbeSamples) -> None:
+    """Sections read back from calibration.yaml (9 significant digits): the estimator of the
+    file estimates as the one of the sections it was written from, to those digits."""
+    from biotac_calib.calibration import load_calibration, save_calibration
+
+    cal = Calibration()
+    for name, sec in sections.items():
+        cal = cal.with_section("ff", name, sec)
+    save_calibration(cal, tmp_path / "calibration.yaml", provenance={})
+    loaded = load_calibration(tmp_path / "calibration.yaml")
+    rows = np.arange(0, len(samples), 11)
+    for kind in ("idw", "learned"):
+        a = ForceEstimator.from_calibration(sections, kind=kind)
+        b = ForceEstimator.for_sensor(loaded, "ff", kind=kind)
+        fa, ca = a.estimate_many(samples.electrodes[rows], samples.pdc[rows])
+        fb, cb = b.estimate_many(samples.electrodes[rows], samples.pdc[rows])
+        np.testing.assert_allclose(fb, fa, atol=1e-6)
+        np.testing.assert_allclose(cb, ca, atol=1e-5)
