@@ -2,9 +2,9 @@
 
 Figures are printed, not asserted: unit tests never time anything. Recordings are generated
 into a cache folder on first use (``$BIOTAC_CALIB_BENCH_DIR`` or ``reports/bench-cache``).
-``python bench/bench.py [ingest] [memory] [pipeline] [sweep] [force] [synth]`` runs some (default
-all); the last four live beside this script (``bench_pipeline.py``, ``bench_sweep.py``,
-``bench_force.py``, ``bench_synth.py``).
+``python bench/bench.py [ingest] [memory] [pipeline] [sweep] [force] [grasp] [synth]`` runs some
+(default all); the last five live beside this script (``bench_pipeline.py``, ``bench_sweep.py``,
+``bench_force.py``, ``bench_grasp.py``, ``bench_synth.py``).
 """
 
 from __future__ import annotations
@@ -151,6 +151,10 @@ def main() -> int:
 
         print_figures("force: fit-pdc + fit-electrodes + fit-learned + evaluate (5 folds), "
                       "~100,000 contact samples", bench_force)
+    if not which or "grasp" in which:
+        from bench_grasp import bench_grasp
+
+        print_figures("simulate-grasp: closed loop at 1 kHz, 10 s simulated", bench_grasp)
     if not which or "ingest" in which:
         bench_ingest()
     if not which or "memory" in which:

@@ -481,6 +481,10 @@ class SimulateGraspOptions:
             built-in samples' hand is seed 0).
         duration_s: Simulated time (s).
         close_at_s: When the gripper command goes from open (1) to closed (0) (s).
+        release_at_s: When it goes back to open (s; None: the grasp holds to the end). With a
+            release the verification also asks both sensors to be back at idle (contact() and
+            the normalization's state) within ``idle_within_s``.
+        idle_within_s: See ``release_at_s`` (s).
         tolerance_rel: Band around the target that counts as settled (fraction).
         max_displacement_mm: Object displacement that fails the verification (mm).
     """
@@ -494,6 +498,8 @@ class SimulateGraspOptions:
     hand_seed: int = 0
     duration_s: float = 5.0
     close_at_s: float = 0.5
+    release_at_s: float | None = None
+    idle_within_s: float = 3.0
     tolerance_rel: float = 0.10
     max_displacement_mm: float = 2.0
 
@@ -527,6 +533,14 @@ class SimulateGraspOptions:
                                             f"({param('duration_s')})")
         if self.tolerance_rel >= 1.0:
             raise OptionError("tolerance_rel", "must be below 1")
+        check_positive(idle_within_s=self.idle_within_s)
+        if self.release_at_s is not None and not (
+                isinstance(self.release_at_s, (int, float)) and math.isfinite(self.release_at_s)
+                and self.close_at_s + 1.0 <= self.release_at_s
+                <= self.duration_s - self.idle_within_s):
+            raise OptionError("release_at_s", f"must be at least 1 s after {param('close_at_s')} "
+                                              f"and {param('idle_within_s')} before the end "
+                                              f"({param('duration_s')})")
 
     @property
     def force_mode(self) -> bool:

@@ -87,6 +87,8 @@ class TactileController:
         self._integral = 0.0
         self._ref: float | None = None
         self.grip_command_n = 0.0
+        self._step = gains.slew_rad_s * dt_s
+        self._levers = tuple((1.0 if j.q_closed > j.q_open else -1.0, j.lever_m) for j in joints)
 
     def set_command(self, position: float) -> None:
         """The gripper command: 0 closed, 1 open (clipped)."""
@@ -95,10 +97,12 @@ class TactileController:
     def _position_effort(self, i: int, q: float, dq: float) -> float:
         j, g = self.joints[i], self.gains
         goal = j.q_closed + self.command * (j.q_open - j.q_closed)
-        step = g.slew_rad_s * self.dt_s
+        step = self._step
         ref = self._q_ref[i]
-        self._q_ref[i] = ref + max(-step, min(step, goal - ref))
-        return g.kp_position * (self._q_ref[i] - q) - g.kd_position * dq
+        move = goal - ref
+        ref += step if move > step else (-step if move < -step else move)
+        self._q_ref[i] = ref
+        return g.kp_position * (ref - q) - g.kd_position * dq
 
     def update(self, q: list[float], dq: list[float], contact: tuple[bool, bool],
                grip: float | None) -> list[float]:
@@ -109,10 +113,14 @@ class TactileController:
             contact: Each finger's contact() state.
             grip: The grip estimate in the target's unit (None: no estimate yet).
         """
-        efforts = [self._position_effort(i, q[i], dq[i]) for i in range(2)]
-        if contact[0] and contact[1]:
+        opening = self.command > 0.5
+        if contact[0] and contact[1] and not opening:
             return self._force_efforts(q, dq, grip)
+        efforts = [self._position_effort(0, q[0], dq[0]), self._position_effort(1, q[1], dq[1])]
         self._ref, self._integral = None, 0.0
+        if opening:
+            # an open command releases the object: position control whatever touches
+            return efforts
         for i in range(2):
             if contact[i]:
                 efforts[i] = 0.0
@@ -131,11 +139,8 @@ class TactileController:
         cmd = g.kp_force * err + g.ki_force * self._integral
         if 0.0 < cmd < g.max_grip_n or (cmd <= 0.0 < err) or (cmd >= g.max_grip_n > 0 > err):
             self._integral += err * dt  # no wind-up against the limits
-        self.grip_command_n = max(0.0, min(g.max_grip_n, cmd))
-        out = []
-        for i, j in enumerate(self.joints):
-            sign = 1.0 if j.q_closed > j.q_open else -1.0
-            out.append(sign * self.grip_command_n * j.lever_m - g.kd_force * dq[i])
-        for i in range(2):
-            self._q_ref[i] = q[i]
-        return out
+        grip_n = cmd if 0.0 < cmd < g.max_grip_n else (0.0 if cmd <= 0.0 else g.max_grip_n)
+        self.grip_command_n = grip_n
+        self._q_ref[0], self._q_ref[1] = q[0], q[1]
+        (s0, l0), (s1, l1) = self._levers
+        return [s0 * grip_n * l0 - g.kd_force * dq[0], s1 * grip_n * l1 - g.kd_force * dq[1]]

@@ -135,52 +135,59 @@ class Plant:
         self.forces_n = [0.0, 0.0]
         k_obj, k_skin = self.obj.stiffness_n_per_m, SKIN_STIFFNESS_N_PER_M
         self._k = k_obj * k_skin / (k_obj + k_skin)
+        # per joint, unpacked once: the loop runs 1000 times per simulated second
+        self._consts = tuple(
+            (1.0 if j.q_closed > j.q_open else -1.0, j.lever_m, j.q_open, j.gap_m,
+             float(j.side), j.effort_limit, j.friction, j.damping, j.inertia)
+            for j in self.joints)
+        o = self.obj
+        normal = o.mass_kg * GRAVITY
+        self._static = o.static_friction * normal
+        self._kinetic = o.kinetic_friction * normal
 
     def penetration_m(self, i: int) -> float:
         """How far fingertip ``i`` is into the object's face (m; negative: a gap)."""
-        j, s = self.joints[i], self.state
-        travel = j.lever_m * (s.q[i] - j.q_open) * (1 if j.q_closed > j.q_open else -1)
+        sign, lever, q_open, gap, side = self._consts[i][:5]
+        s = self.state
         # the object moving toward finger i (along -side) closes its gap
-        return travel - j.gap_m - j.side * s.x_obj
-
-    def _contact_force(self, i: int) -> float:
-        d = self.penetration_m(i)
-        if d <= 0.0:
-            return 0.0
-        j, s = self.joints[i], self.state
-        rate = j.lever_m * s.dq[i] * (1 if j.q_closed > j.q_open else -1) - j.side * s.v_obj
-        return max(0.0, self._k * d + self.obj.damping_n_s_per_m * rate)
+        return lever * (s.q[i] - q_open) * sign - gap - side * s.x_obj
 
     def step(self, efforts: tuple[float, float] | list[float]) -> None:
         """Advance one step with the joint efforts (N m in joint coordinates, as the hand's
         motors take them; clipped to each limit)."""
         s, dt = self.state, self.dt_s
-        f = [self._contact_force(0), self._contact_force(1)]
-        for i, j in enumerate(self.joints):
-            sign = 1.0 if j.q_closed > j.q_open else -1.0
-            tau = max(-j.effort_limit, min(j.effort_limit, efforts[i]))
+        q, dqs, x_obj, v_obj = s.q, s.dq, s.x_obj, s.v_obj
+        k, c_obj = self._k, self.obj.damping_n_s_per_m
+        f = [0.0, 0.0]
+        for i in (0, 1):
+            sign, lever, q_open, gap, side = self._consts[i][:5]
+            d = lever * (q[i] - q_open) * sign - gap - side * x_obj
+            if d > 0.0:
+                force = k * d + c_obj * (lever * dqs[i] * sign - side * v_obj)
+                f[i] = force if force > 0.0 else 0.0
+        for i in (0, 1):
+            sign, lever, _, _, _, limit, friction, damping, inertia = self._consts[i]
+            tau = efforts[i]
+            tau = limit if tau > limit else (-limit if tau < -limit else tau)
             # the contact pushes the fingertip back: torque = force x lever against closing
-            drive = tau - sign * f[i] * j.lever_m
-            if s.dq[i] == 0.0 and abs(drive) <= j.friction:
+            drive = tau - sign * f[i] * lever
+            dq = dqs[i]
+            if dq == 0.0 and -friction <= drive <= friction:
                 continue  # the drive's static friction holds the joint
-            direction = math.copysign(1.0, s.dq[i] if s.dq[i] != 0.0 else drive)
-            acc = (drive - j.damping * s.dq[i] - direction * j.friction) / j.inertia
-            dq = s.dq[i] + acc * dt
-            s.dq[i] = 0.0 if dq * direction < 0.0 else dq  # friction stops, never reverses
-            s.q[i] += s.dq[i] * dt
+            direction = math.copysign(1.0, dq if dq != 0.0 else drive)
+            dq += (drive - damping * dq - direction * friction) / inertia * dt
+            dq = 0.0 if dq * direction < 0.0 else dq  # friction stops, never reverses
+            dqs[i] = dq
+            q[i] += dq * dt
         # ff pushes the object along +x (its side), th along -x
-        net = sum(j.side * f[i] for i, j in enumerate(self.joints))
+        net = self._consts[0][4] * f[0] + self._consts[1][4] * f[1]
         o = self.obj
-        normal = o.mass_kg * GRAVITY
-        if s.v_obj == 0.0 and abs(net) <= o.static_friction * normal:
-            pass  # sticks
-        else:
-            direction = math.copysign(1.0, s.v_obj if s.v_obj != 0.0 else net)
-            acc = (net - direction * o.kinetic_friction * normal) / o.mass_kg
-            v = s.v_obj + acc * dt
+        if not (v_obj == 0.0 and -self._static <= net <= self._static):
+            direction = math.copysign(1.0, v_obj if v_obj != 0.0 else net)
+            v = v_obj + (net - direction * self._kinetic) / o.mass_kg * dt
             # friction stops the object; it does not push it back
             s.v_obj = 0.0 if v * direction < 0.0 else v
             s.x_obj += s.v_obj * dt
-        if min(f) > o.break_force_n:
+        if f[0] > o.break_force_n and f[1] > o.break_force_n:
             s.broken = True
         self.forces_n = f

@@ -134,7 +134,8 @@ def _events(states: BoolArray, t_s: FloatArray) -> tuple[list[float], list[float
 
 def _phase_track(contact: BoolArray, grip: FloatArray, band: float, hold_n: int) -> IntArray:
     """Phase index per sample from the contacts and the grip's steadiness."""
-    one, both = contact.any(axis=1), contact.all(axis=1)
+    one = np.asarray(contact.any(axis=1), dtype=bool)
+    both = np.asarray(contact.all(axis=1), dtype=bool)
     phase = np.where(both, 3, np.where(one, 2, 0)).astype(np.int64)
     if hold_n < grip.size:
         g = np.nan_to_num(grip, nan=0.0)
@@ -142,10 +143,10 @@ def _phase_track(contact: BoolArray, grip: FloatArray, band: float, hold_n: int)
         win = np.lib.stride_tricks.sliding_window_view(np.concatenate(
             [np.full(hold_n - 1, np.nan), g]), hold_n)
         with np.errstate(invalid="ignore"):
-            steady = (np.nanmax(np.abs(win - ref[:, None]), axis=1, initial=0.0)
-                      <= band * np.abs(ref)) & (np.abs(ref) > 0)
-        phase[both & steady & np.concatenate([np.zeros(hold_n, bool),
-                                              both[hold_n:] & both[:-hold_n]])] = 4
+            steady = np.asarray((np.nanmax(np.abs(win - ref[:, None]), axis=1, initial=0.0)
+                                 <= band * np.abs(ref)) & (np.abs(ref) > 0), dtype=bool)
+        held = np.concatenate([np.zeros(hold_n, bool), both[hold_n:] & both[:-hold_n]])
+        phase[np.flatnonzero(both & steady & held)] = 4
     return phase
 
 
@@ -245,7 +246,7 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
     opts = options if options is not None else ReplayGraspOptions()
     streams = [recording.sensor(f) for f in opts.fingers]
     t0 = int(recording.start_ns)
-    t_s = (np.asarray(streams[0].t_ns, dtype=np.int64) - t0) * 1e-9
+    t_s = ((np.asarray(streams[0].t_ns, dtype=np.int64) - t0) * 1e-9).astype(np.float64)
     m = t_s.size
     notes: list[str] = []
     cols: dict[str, FloatArray] = {k: np.full((m, 2), np.nan) for k in ("pdc", "force", "true")}
@@ -275,7 +276,8 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
             notes.append(f"{f}: no {' or '.join(missing)} section, so no force estimate (its "
                          "contacts and phases still are)")
         else:
-            est = ForceEstimator.from_calibration(sections, kind=opts.estimator)
+            est = ForceEstimator.from_calibration(
+                sections, kind="learned" if opts.estimator == "learned" else "idw")
             force, _ = est.estimate_many(np.asarray(r.normalized_electrodes)[idx], pdc)
             cols["force"][:, i] = np.where(contact[:, i], force, 0.0)
         onsets, releases = _events(contact[:, i], t_s)

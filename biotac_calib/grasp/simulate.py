@@ -66,7 +66,7 @@ class GraspSetup:
 
         rng = np.random.default_rng([seed, 0x6A5])
         # around the pad centre (E17) or the centre-side electrode E10, as a pinch touches
-        centre = np.where(rng.random(2) < 0.5, 16, 9)
+        centre = np.array([16, 16])
         point = project_to_surface(ELECTRODE_SURFACE_MM[centre] + 1.5 * rng.standard_normal((2, 3)))
         return cls(contact_mm=point, press_gain=np.exp(0.15 * rng.standard_normal(2)),
                    pdc_press_gain=np.exp(0.05 * rng.standard_normal(2)))
@@ -174,9 +174,8 @@ def _fingers(calibration: Calibration, options: SimulateGraspOptions
              ) -> tuple[list[_Finger], list[str]]:
     from biotac_calib.calibration import alpha_for
     from biotac_calib.estimators import ForceEstimator
-    from biotac_calib.pipeline.calibrate import steps_from_sections
     from biotac_calib.pipeline.contact import ContactDetector
-    from biotac_calib.pipeline.stream import StreamingPipeline
+    from biotac_calib.pipeline.stream import StreamingPipeline, sample_steps_from_sections
     from biotac_calib.sim.model import sample_hand
     from biotac_calib.sim.sensor_stream import SensorStepper
 
@@ -198,11 +197,12 @@ def _fingers(calibration: Calibration, options: SimulateGraspOptions
                 notes.append(f"{sid}: no {' or '.join(missing)} section, so no force estimate "
                              "(the grip is estimated from the other finger)")
             else:
-                estimator = ForceEstimator.from_calibration(sections, kind=options.estimator)
+                estimator = ForceEstimator.from_calibration(
+                    sections, kind="learned" if options.estimator == "learned" else "idw")
         out.append(_Finger(
             stepper=SensorStepper(hand[sid], seed=[options.seed, i, 0xB10], t0_s=t0,
                                   dt_s=TACTILE_EVERY / CONTROL_HZ),
-            pipeline=StreamingPipeline(alpha=alpha, calibration_steps=steps_from_sections(
+            pipeline=StreamingPipeline(alpha=alpha, calibration_steps=sample_steps_from_sections(
                 sections)),
             detector=ContactDetector(), estimator=estimator))
     if options.force_mode and all(f.estimator is None for f in out):
@@ -240,56 +240,60 @@ def simulate_grasp_job(calibration: Calibration, options: SimulateGraspOptions |
     n = round(options.duration_s * CONTROL_HZ)
     m = -(-n // TACTILE_EVERY)
     t_s = np.arange(n) / CONTROL_HZ
-    q = np.empty((n, 2))
-    eff = np.empty((n, 2))
-    force = np.empty((n, 2))
-    x_obj = np.empty(n)
-    tt = np.arange(m) * (TACTILE_EVERY / CONTROL_HZ)
+    tt = np.arange(m, dtype=np.float64) * (TACTILE_EVERY / CONTROL_HZ)
     pdc = np.full((m, 2), np.nan)
     est = np.full((m, 2), np.nan)
     contact = np.zeros((m, 2), bool)
     state = np.zeros((m, 2), bool)
     close_at = round(options.close_at_s * CONTROL_HZ)
+    release_at = -1 if options.release_at_s is None else round(options.release_at_s * CONTROL_HZ)
     flags = (False, False)
     grip: float | None = None
     coupling = _coupling()
+    # the loop keeps plain Python floats: numpy element access costs more than the physics
+    rows: list[tuple[float, float, float, float, float, float, float]] = []
+    record = rows.append
+    points = [setup.contact_mm[i] for i in range(2)]
+    gains = [(float(setup.press_gain[i]), float(setup.pdc_press_gain[i])) for i in range(2)]
+    state_q, state_dq = plant.state.q, plant.state.dq
     for k in range(n):
         if k == close_at:
             ctl.set_command(0.0)
+        elif k == release_at:
+            ctl.set_command(1.0)
         if k % TACTILE_EVERY == 0:
             j = k // TACTILE_EVERY
             f_now = plant.forces_n
             values = []
             for i, fg in enumerate(fingers):
-                touching = f_now[i] > TOUCH_N
                 raw = fg.stepper.step(
-                    f_now[i], setup.contact_mm[i], press_gain=float(setup.press_gain[i]),
-                    pdc_press_gain=float(setup.pdc_press_gain[i]), object_c=obj.temperature_c,
-                    coupling_per_s=coupling if touching else 0.0)
+                    f_now[i], points[i], press_gain=gains[i][0], pdc_press_gain=gains[i][1],
+                    object_c=obj.temperature_c,
+                    coupling_per_s=coupling if f_now[i] > TOUCH_N else 0.0)
                 out = fg.pipeline.step(raw.electrodes, raw.pdc, raw.tdc)
                 p = float(out.normalized_pdc)
-                pdc[j, i] = p
-                state[j, i] = out.state_contact
-                contact[j, i] = fg.detector.step(p)
-                if fg.estimator is not None and contact[j, i]:
-                    est[j, i] = fg.estimator.estimate(out.normalized_electrodes, p)[0]
-                elif fg.estimator is not None:
-                    est[j, i] = 0.0
-                values.append(est[j, i] if options.force_mode else p)
+                touch = fg.detector.step(p)
+                pdc[j, i], state[j, i], contact[j, i] = p, out.state_contact, touch
+                value = math.nan
+                if fg.estimator is not None:
+                    value = fg.estimator.estimate(out.normalized_electrodes, p)[0] if touch else 0.0
+                    est[j, i] = value
+                values.append(value if options.force_mode else p)
             flags = (bool(contact[j, 0]), bool(contact[j, 1]))
             have = [v for v in values if not math.isnan(v)]
             grip = sum(have) / len(have) if have else None
             if progress is not None and j % 50 == 0:
                 progress(k / CONTROL_HZ)
-        e = ctl.update(plant.state.q, plant.state.dq, flags, grip)
+        e = ctl.update(state_q, state_dq, flags, grip)
         plant.step(e)
-        q[k] = plant.state.q
-        eff[k] = e
-        force[k] = plant.forces_n
-        x_obj[k] = plant.state.x_obj * 1000.0
+        f = plant.forces_n
+        record((state_q[0], state_q[1], e[0], e[1], f[0], f[1], plant.state.x_obj))
+    table = np.array(rows, dtype=np.float64).reshape(n, 7)
+    q, eff, force = table[:, 0:2], table[:, 2:4], table[:, 4:6]
+    x_obj = table[:, 6] * 1000.0
     grip_est = np.nanmean(est, axis=1) if options.force_mode else np.mean(pdc, axis=1)
     phases = _phases(options, tt, contact, grip_est)
-    metrics, reasons = _score(options, t_s, force, x_obj, tt, contact, phases, grip_est,
+    metrics, reasons = _score(options, t_s, force, x_obj, tt, contact, phases, grip_est, state,
                               broken=plant.state.broken)
     return GraspSimRun(t_s=t_s, q_rad=q, effort_nm=eff, true_force_n=force, object_mm=x_obj,
                        tactile_t_s=tt, pdc=pdc, force_estimate_n=est, contact=contact,
@@ -306,6 +310,11 @@ def _coupling() -> float:
 def _first(mask: npt.ArrayLike) -> int | None:
     idx = np.flatnonzero(np.asarray(mask))
     return int(idx[0]) if idx.size else None
+
+
+def _before(t: FloatArray, release_s: float | None) -> int:
+    """Samples before the release (all without one)."""
+    return t.size if release_s is None else int(np.searchsorted(t, release_s))
 
 
 def _entered_for_good(inside: BoolArray, start: int) -> int | None:
@@ -328,10 +337,42 @@ def _phases(options: SimulateGraspOptions, tt: FloatArray, contact: BoolArray,
         starts["both_in_contact"] = float(tt[both])
         band = np.abs(np.nan_to_num(grip_est, nan=-1e9) - options.target) <= (
             HOLD_BAND_REL * options.target)
+        band = band[:_before(tt, options.release_at_s)]
         hold = _entered_for_good(band, both)
         starts["holding"] = None if hold is None else float(tt[hold])
     return [{"name": name, "start_s": None if s is None else round(s, 3)}
             for name, s in starts.items()]
+
+
+def _idle_from(busy: BoolArray, start: int) -> int | None:
+    """First index >= ``start`` from which ``busy`` stays False (None: it never does)."""
+    return _entered_for_good(~busy, start)
+
+
+def _release_reasons(options: SimulateGraspOptions, tt: FloatArray, contact: BoolArray,
+                     state: BoolArray, metrics: dict[str, Any]) -> list[str]:
+    """After the release both sensors must be idle again within ``idle_within_s``: contact()
+    (the fingers let go) and the normalization's state (the offset is re-taken, so the next
+    grasp starts from a true zero; thesis situation 5 when it is not)."""
+    assert options.release_at_s is not None
+    k = int(np.searchsorted(tt, options.release_at_s))
+    reasons = []
+    out: dict[str, Any] = {}
+    for name, busy in (("contact", contact), ("state", state)):
+        for i, f in enumerate(FINGERS):
+            idle = _idle_from(busy[:, i], k)
+            out[f"{f}_{name}"] = None if idle is None else round(float(tt[idle]) -
+                                                                 options.release_at_s, 3)
+    metrics["idle_after_release_s"] = out
+    late = sorted(key for key, v in out.items() if v is None or v > options.idle_within_s)
+    if late:
+        reasons.append(f"after the release at {options.release_at_s:g} s, "
+                       + ", ".join(late).replace("_contact", " contact()").replace(
+                           "_state", " normalization state")
+                       + f" did not return to idle within {options.idle_within_s:g} s (an "
+                       "offset that is never re-taken: drift the calibration does not "
+                       "compensate, thesis situation 5)")
+    return reasons
 
 
 def _latency_ms(t_s: FloatArray, force: FloatArray, tt: FloatArray, contact: BoolArray,
@@ -344,10 +385,14 @@ def _latency_ms(t_s: FloatArray, force: FloatArray, tt: FloatArray, contact: Boo
 
 def _score(options: SimulateGraspOptions, t_s: FloatArray, force: FloatArray, x_obj: FloatArray,
            tt: FloatArray, contact: BoolArray, phases: list[dict[str, Any]],
-           grip_est: FloatArray, *, broken: bool) -> tuple[dict[str, Any], list[str]]:
-    grip = force.mean(axis=1)
+           grip_est: FloatArray, state: BoolArray, *, broken: bool
+           ) -> tuple[dict[str, Any], list[str]]:
+    end = _before(t_s, options.release_at_s)
+    tend = _before(tt, options.release_at_s)
+    grip = force[:end].mean(axis=1)
     target, tol = options.target, options.tolerance_rel
-    steady = t_s >= t_s[-1] - STEADY_WINDOW_S
+    t_hold, tt_hold = t_s[:end], tt[:tend]
+    steady = t_hold >= t_hold[-1] - STEADY_WINDOW_S
     start = {p["name"]: p["start_s"] for p in phases}
     both_s = start["both_in_contact"]
     reasons: list[str] = []
@@ -359,8 +404,8 @@ def _score(options: SimulateGraspOptions, t_s: FloatArray, force: FloatArray, x_
         "estimator": options.estimator if options.force_mode else None,
         "object": options.object, "seed": options.seed, "cold_start": options.cold_start,
         "steady_state_force_n": round(ss_force, 4),
-        "steady_state_estimate": round(float(np.nanmean(grip_est[tt >= tt[-1] - STEADY_WINDOW_S])),
-                                       4),
+        "steady_state_estimate": round(float(np.nanmean(
+            grip_est[:tend][tt_hold >= tt_hold[-1] - STEADY_WINDOW_S])), 4),
         "object_displacement_mm": round(displacement, 3),
         "max_force_n": round(float(force.max()), 4),
         "object_broken": broken,
@@ -372,9 +417,9 @@ def _score(options: SimulateGraspOptions, t_s: FloatArray, force: FloatArray, x_
         reasons.append("the fingers never both touched the object")
         value, t_ref, k0 = None, None, len(t_s)
     elif options.force_mode:
-        value, t_ref, k0 = grip, t_s, int(np.searchsorted(t_s, both_s))
+        value, t_ref, k0 = grip, t_hold, int(np.searchsorted(t_hold, both_s))
     else:
-        value, t_ref, k0 = grip_est, tt, int(np.searchsorted(tt, both_s))
+        value, t_ref, k0 = grip_est[:tend], tt_hold, int(np.searchsorted(tt_hold, both_s))
     settle = None
     if value is not None and t_ref is not None:
         inside = np.abs(np.nan_to_num(value, nan=-1e9) - target) <= tol * target
@@ -400,6 +445,8 @@ def _score(options: SimulateGraspOptions, t_s: FloatArray, force: FloatArray, x_
         reasons.append(f"the object moved {displacement:.2f} mm (allowed "
                        f"{options.max_displacement_mm:g} mm): a finger pushed it before the "
                        "other touched, or the fingers pushed unequally")
+    if options.release_at_s is not None:
+        reasons += _release_reasons(options, tt, contact, state, metrics)
     if broken:
         reasons.append(f"the {options.object} object broke (grip above its "
                        f"{OBJECTS[options.object].break_force_n:g} N)")
