@@ -528,9 +528,11 @@ class SimulateGraspOptions:
         if self.duration_s > MAX_GRASP_DURATION_S:
             raise OptionError("duration_s", f"must be at most {MAX_GRASP_DURATION_S:g} s")
         if not (isinstance(self.close_at_s, (int, float)) and math.isfinite(self.close_at_s)
-                and 0.0 <= self.close_at_s < self.duration_s - 1.0):
-            raise OptionError("close_at_s", "must be >= 0 and at least 1 s before the end "
-                                            f"({param('duration_s')})")
+                and self.close_at_s >= 0.0):
+            raise OptionError("close_at_s", "must be a time >= 0 (s)")
+        if self.duration_s < self.close_at_s + 1.0:
+            raise OptionError("duration_s", f"must be at least {self.close_at_s + 1.0:g} s (1 s "
+                                            f"after the gripper closes at {self.close_at_s:g} s)")
         if self.tolerance_rel >= 1.0:
             raise OptionError("tolerance_rel", "must be below 1")
         check_positive(idle_within_s=self.idle_within_s)
@@ -538,8 +540,9 @@ class SimulateGraspOptions:
                 isinstance(self.release_at_s, (int, float)) and math.isfinite(self.release_at_s)
                 and self.close_at_s + 1.0 <= self.release_at_s
                 <= self.duration_s - self.idle_within_s):
-            raise OptionError("release_at_s", f"must be at least 1 s after {param('close_at_s')} "
-                                              f"and {param('idle_within_s')} before the end "
+            raise OptionError("release_at_s", f"must be at least 1 s after the gripper closes "
+                                              f"({self.close_at_s:g} s) and "
+                                              f"{self.idle_within_s:g} s before the end "
                                               f"({param('duration_s')})")
 
     @property

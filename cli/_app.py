@@ -29,7 +29,8 @@ PARAM_FLAGS = {
     "tag_size_m": "--tag-size", "camera_info_topic": "--camera-info", "family": "--tag-family",
     "calibration": "--calibration", "rig": "--rig", "max_force_n": "--max-force",
     "degrees": "--degree", "ridge_alphas": "--ridge-alpha",
-    "output": "-o", "export_lab": "--export-lab",
+    "output": "-o", "export_lab": "--export-lab", "target_force_n": "--target-force",
+    "duration_s": "--duration", "release_at_s": "--release-at",
 }
 """Library parameter names whose flag is not ``--`` + the name with dashes."""
 

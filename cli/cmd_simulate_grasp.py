@@ -42,6 +42,9 @@ SeedOpt = Annotated[int, typer.Option("--seed", help="Seed of the grasp (contact
                                       "noise).", metavar="INT", rich_help_panel=METHOD)]
 DurationOpt = Annotated[float, typer.Option("--duration", help="Simulated time (s).",
                                             metavar="S", rich_help_panel=METHOD)]
+ReleaseOpt = Annotated[float | None, typer.Option(
+    "--release-at", help="Open the gripper at this time and check that both sensors are idle "
+                         "again within 3 s (s).", metavar="S", rich_help_panel=METHOD)]
 OutputOpt = Annotated[Path, typer.Option("-o", "--output", help="Output folder.", metavar="DIR",
                                          rich_help_panel=OUTPUT)]
 
@@ -61,6 +64,7 @@ def simulate_grasp_cmd(
     cold_start: ColdOpt = SimulateGraspOptions.cold_start,
     seed: SeedOpt = SimulateGraspOptions.seed,
     duration: DurationOpt = SimulateGraspOptions.duration_s,
+    release_at: ReleaseOpt = None,
     output: OutputOpt = Path("reports/simulate-grasp"),
     json_out: JsonOpt = False,
 ) -> None:
@@ -73,7 +77,8 @@ def simulate_grasp_cmd(
     default_force = SimulateGraspOptions.target_force_n if target_pdc is None else None
     opts = options(SimulateGraspOptions, target_force_n=target_force if target_force is not None
                    else default_force, target_pdc=target_pdc, estimator=estimator,
-                   object=grasp_object, cold_start=cold_start, seed=seed, duration_s=duration)
+                   object=grasp_object, cold_start=cold_start, seed=seed, duration_s=duration,
+                   release_at_s=release_at)
     jobs.check_targets(("-o", output, None))
     if calibration is None:
         from biotac_calib.sample_calibration import sample_calibration
