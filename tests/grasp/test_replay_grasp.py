@@ -4,6 +4,7 @@ finger without a force calibration keeps its contacts, the run saves and reloads
 
 from __future__ import annotations
 
+import itertools
 import json
 from pathlib import Path
 
@@ -45,7 +46,7 @@ def test_phases_follow_algorithm_1(run: GraspReplayRun) -> None:
     assert names[0] == "open" and names[-1] == "open"
     assert "closing" not in names  # a tactile recording has no gripper command
     order = {name: i for i, name in enumerate(PHASES)}
-    for a, b in zip(names, names[1:], strict=False):
+    for a, b in itertools.pairwise(names):
         # from open only a first touch (or both at once); holding only after both touched
         if a == "open":
             assert b in ("first_contact", "both_in_contact"), (a, b)

@@ -151,7 +151,7 @@ def test_cli_json_and_verdict(cal: Calibration, tmp_path: Path,
     code, out, err = run_cli(["simulate-grasp", "-o", str(tmp_path / "ok"), "--json"], capsys)
     assert code == 0, err
     data = json.loads(out)
-    assert JSON_KEYS <= set(data) and set(data["contact_latency_ms"]) == {"ff", "th"}
+    assert set(data) >= JSON_KEYS and set(data["contact_latency_ms"]) == {"ff", "th"}
     assert "built-in sample calibration" in err
     assert {p.name for p in (tmp_path / "ok").iterdir()} >= {
         "metrics.json", "results.npz", "options.yaml", "grasp.png"}
