@@ -237,6 +237,7 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
         UnknownSensorError: A finger the recording does not have.
     """
     from biotac_calib.calibration import alpha_for
+    from biotac_calib.errors import UnknownSensorError, param
     from biotac_calib.estimators import ForceEstimator
     from biotac_calib.pipeline.calibrate import steps_from_sections
     from biotac_calib.pipeline.config import DEFAULT_CONFIG
@@ -244,6 +245,12 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
     from biotac_calib.pipeline.replay import replay
 
     opts = options if options is not None else ReplayGraspOptions()
+    missing = [f for f in opts.fingers if f not in recording.sensors]
+    if missing:
+        have = ", ".join(recording.sensors) or "none"
+        raise UnknownSensorError(f"no BioTac sensor {missing[0]!r} in the recording (sensors: "
+                                 f"{have}); name the first finger and the thumb with "
+                                 f"{param('fingers')}")
     streams = [recording.sensor(f) for f in opts.fingers]
     t0 = int(recording.start_ns)
     t_s = ((np.asarray(streams[0].t_ns, dtype=np.int64) - t0) * 1e-9).astype(np.float64)

@@ -126,8 +126,12 @@ def plot_grasp_replay(run: Any, folder: Path) -> dict[str, Path]:
     ax_ph.step(t, run.phase, where="post", color="k", lw=0.9)
     ax_ph.set_yticks(range(len(PHASES)), [p.replace("_", " ") for p in PHASES], fontsize=7)
     ax_ph.set_xlabel("time (s from the recording's first message)")
+    if not ax_f.lines:
+        ax_f.text(0.5, 0.5, "no force calibration for these fingers", transform=ax_f.transAxes,
+                  ha="center", va="center", fontsize=9, color="0.4")
     for ax in (ax_p, ax_f):
-        ax.legend(loc="upper right", fontsize=7, ncol=3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="upper right", fontsize=7, ncol=3)
         ax.grid(True, lw=0.3, alpha=0.5)
     fig.suptitle("Replayed grasp: contact(), force estimate and algorithm 1's phases (fig. 4.4)",
                  fontsize=10)

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from builders import assert_one_line_error, run_cli
+from conftest import PENN, needs_penn
 
 from biotac_calib.calibration import load_calibration
 from biotac_calib.grasp.controller import PHASES
@@ -108,3 +109,23 @@ def test_cli_json_and_the_calibration_rule(grasp_path: Path, tmp_path: Path,
     assert code == 2
     assert_one_line_error(err)
     assert "--calibration" in err and not (tmp_path / "b").exists()
+
+
+@needs_penn
+def test_a_real_recording_replays_with_its_own_finger_names(tmp_path: Path,
+                                                           capsys: pytest.CaptureFixture[str]
+                                                           ) -> None:
+    cal = sample_calibration()  # temperature of the Shadow fingers only: none for bt1, bt2
+    rec = str(PENN / "cork_01.bag")
+    code, out, err = run_cli(["replay-grasp", rec, "--calibration", str(cal), "--fingers",
+                              "bt1,bt2", "-o", str(tmp_path / "a"), "--json"], capsys)
+    assert code == 0, err
+    data = json.loads(out)
+    # the press at ~14-31 s and the one at ~38-43 s, on both sensors
+    for f in ("bt1", "bt2"):
+        onsets = data["fingers"][f]["contact_onsets_s"]
+        assert any(13.5 < t < 14.5 for t in onsets) and any(38.0 < t < 38.8 for t in onsets)
+    assert "bt1: no temperature section" in err and "no force estimate" in err
+    code, _, err = run_cli(["replay-grasp", rec, "--calibration", str(cal), "-o",
+                            str(tmp_path / "b")], capsys)
+    assert code == 2 and "--fingers" in err and "bt1, bt2" in err
