@@ -247,9 +247,9 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
     opts = options if options is not None else ReplayGraspOptions()
     missing = [f for f in opts.fingers if f not in recording.sensors]
     if missing:
-        have = ", ".join(recording.sensors) or "none"
+        ids = ", ".join(recording.sensors) or "none"
         raise UnknownSensorError(f"no BioTac sensor {missing[0]!r} in the recording (sensors: "
-                                 f"{have}); name the first finger and the thumb with "
+                                 f"{ids}); name the first finger and the thumb with "
                                  f"{param('fingers')}")
     streams = [recording.sensor(f) for f in opts.fingers]
     t0 = int(recording.start_ns)
