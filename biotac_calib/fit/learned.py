@@ -76,6 +76,19 @@ class _Stats:
                       self.sy)
 
 
+def _standardized(st: _Stats) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray,
+                                        FloatArray]:
+    """Means of the columns and targets, the columns' sds, their covariance and the right-hand
+    side on the columns standardized over the (weighted) rows of ``st``."""
+    n = st.n
+    mu, ybar = st.sx / n, st.sy / n
+    sd = np.sqrt(np.maximum(np.diag(st.gram) / n - mu * mu, 0.0))
+    sd = np.where(sd > 1e-12, sd, 1.0)  # a constant column: its covariance is 0, no weight
+    cov = (st.gram / n - np.outer(mu, mu)) / np.outer(sd, sd)
+    rhs = (st.sxy / n - np.outer(mu, ybar)) / sd[:, None]
+    return mu, ybar, sd, cov, rhs
+
+
 def _ridge_path(st: _Stats, alphas: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Ridge on columns standardized over the (weighted) rows of ``st``, every alpha at once.
 
@@ -84,17 +97,26 @@ def _ridge_path(st: _Stats, alphas: FloatArray) -> tuple[FloatArray, FloatArray]
     """
     from scipy.linalg import eigh
 
-    n = st.n
-    mu, ybar = st.sx / n, st.sy / n
-    sd = np.sqrt(np.maximum(np.diag(st.gram) / n - mu * mu, 0.0))
-    sd = np.where(sd > 1e-12, sd, 1.0)  # a constant column: its covariance is 0, no weight
-    cov = (st.gram / n - np.outer(mu, mu)) / np.outer(sd, sd)
-    rhs = (st.sxy / n - np.outer(mu, ybar)) / sd[:, None]
+    mu, ybar, sd, cov, rhs = _standardized(st)
     lam, vec = eigh(cov, driver="evd")  # divide and conquer: the fastest LAPACK driver here
     proj = vec.T @ rhs
     lam = np.maximum(lam, 0.0)
     coefs = np.stack([(vec @ (proj / (lam + a)[:, None])) / sd[:, None] for a in alphas])
     return coefs, ybar[None, :] - np.einsum("p,apt->at", mu, coefs)
+
+
+def _ridge_at(st: _Stats, alpha: float) -> tuple[FloatArray, FloatArray] | None:
+    """``_ridge_path`` at one alpha by a Cholesky solve (p x t, t), or None where the
+    penalised covariance is not numerically positive definite (the path clamps it)."""
+    from scipy.linalg import LinAlgError, solve
+
+    mu, ybar, sd, cov, rhs = _standardized(st)
+    cov[np.diag_indices_from(cov)] += alpha
+    try:
+        coef = solve(cov, rhs, assume_a="pos") / sd[:, None]
+    except LinAlgError:
+        return None
+    return coef, ybar - mu @ coef
 
 
 FORCE_WEIGHT_OFFSET_N = 0.1
@@ -126,28 +148,58 @@ class _Problem:
     stats: dict[tuple[str, int], _Stats] = field(default_factory=dict)
     paths: dict[tuple[str, frozenset[int], int], tuple[FloatArray, FloatArray]] = field(
         default_factory=dict)
+    scores: dict[tuple[str, int, frozenset[int], int], tuple[FloatArray, int]] = field(
+        default_factory=dict)
 
     def rows(self, k: int) -> slice:
         lo, hi = self.bounds.get(k, (0, 0))
         return slice(lo, hi)
+
+    def sums(self, target: str, train: frozenset[int], degree: int) -> _Stats:
+        """The sums of ``target``'s model of ``degree`` over the folds ``train`` (and the
+        always-fitted rows)."""
+        parts = [self.stats[(target, k)] for k in (*sorted(train), -1)
+                 if (target, k) in self.stats]
+        if not parts:
+            raise FitError("no sample to fit the learned force model on in a press fold; "
+                           f"record more presses or raise {param('max_force_n')}")
+        total = parts[0]
+        for st in parts[1:]:
+            total = total + st
+        cols = model_columns(target, degree, self.degree)
+        return total.cols(np.searchsorted(self.used[target], cols))
 
     def path(self, target: str, train: frozenset[int], degree: int, alphas: FloatArray
              ) -> tuple[FloatArray, FloatArray]:
         """The ridge path of ``target`` on the folds ``train`` (and the always-fitted rows)."""
         key = (target, train, degree)
         if key not in self.paths:
-            parts = [self.stats[(target, k)] for k in (*sorted(train), -1)
-                     if (target, k) in self.stats]
-            if not parts:
-                raise FitError("no sample to fit the learned force model on in a press fold; "
-                               f"record more presses or raise {param('max_force_n')}")
-            total = parts[0]
-            for st in parts[1:]:
-                total = total + st
-            cols = model_columns(target, degree, self.degree)
-            self.paths[key] = _ridge_path(
-                total.cols(np.searchsorted(self.used[target], cols)), alphas)
+            self.paths[key] = _ridge_path(self.sums(target, train, degree), alphas)
         return self.paths[key]
+
+    def score(self, target: str, k: int, degree: int, trains: list[frozenset[int]],
+              alphas: FloatArray) -> list[tuple[FloatArray, int]]:
+        """Fold ``k``'s summed errors per alpha (and their count) under the path of each
+        training set of ``trains``; those not scored yet are scored together."""
+        todo = [tr for tr in dict.fromkeys(trains) if (target, degree, tr, k) not in self.scores]
+        if todo:
+            sums, count = _fold_errors(self, target, k, degree,
+                                       [self.path(target, tr, degree, alphas) for tr in todo])
+            for tr, row in zip(todo, sums, strict=True):
+                self.scores[(target, degree, tr, k)] = (row, count)
+        return [self.scores[(target, degree, tr, k)] for tr in trains]
+
+    def fit_at(self, target: str, train: frozenset[int], degree: int, alphas: FloatArray,
+               alpha: float) -> tuple[FloatArray, FloatArray]:
+        """``path`` at one alpha (p x t, t), by one solve (the path where it fails). Always
+        solved, whether the path is at hand or not: a fold's model comes out the same bits
+        with or without the final model's fit."""
+        one = _ridge_at(self.sums(target, train, degree), alpha)
+        if one is not None:
+            return one
+        coefs, icpt = self.path(target, train, degree, alphas)
+        j = int(np.flatnonzero(alphas == alpha)[0])
+        return coefs[j], icpt[j]
 
 
 def _problem(samples: ProbeSamples, *, degrees: tuple[int, ...], max_force_n: float,
@@ -224,34 +276,40 @@ def _runs(cols: IntArray) -> list[tuple[int, int, int]]:
                                                                          strict=True)]
 
 
-def _fold_errors(prob: _Problem, target: str, k: int, degree: int, coefs: FloatArray,
-                 intercepts: FloatArray) -> tuple[FloatArray, int]:
-    """Summed errors per alpha of fold ``k``'s rows (N or mm) predicted by the ridge path
-    ``coefs`` (a x p x t), ``intercepts`` (a x t), and how many rows they are over.
+def _fold_errors(prob: _Problem, target: str, k: int, degree: int,
+                 paths: list[tuple[FloatArray, FloatArray]]) -> tuple[FloatArray, int]:
+    """Summed errors per alpha of fold ``k``'s rows (N or mm) predicted by each of the ridge
+    ``paths`` (coefficients a x p x t, intercepts a x t): n x a, and how many rows they are
+    over.
 
-    The predictions are laid out (t a) x m, a row per output and alpha: the force clipped at
-    0 against the true force over the force range; the contact projected on the skin (eq.
-    3.9/3.10, as ``geometry.project_to_surface``) and its distance to the true contact.
-    Every error sum runs along a contiguous row.
+    One product serves every path (a wide matrix multiplies at BLAS' full speed, a thin one
+    at a third of it): the predictions are laid out (n t a) x m, a row per path, output and
+    alpha. The force is clipped at 0 and scored against the true force over the force range;
+    the contact is projected on the skin (eq. 3.9/3.10, as ``geometry.project_to_surface``)
+    and scored by its distance to the true contact. Every error sum runs along a contiguous
+    row.
     """
     r = prob.rows(k)
     x = prob.x[r]
-    a, p, t = coefs.shape
-    b = coefs.transpose(2, 0, 1).reshape(t * a, p)  # row j a + i: output j at alpha i
+    a, p, t = paths[0][0].shape
+    n = len(paths)
+    # row (i t + j) a + l: path i, output j, alpha l
+    b = np.concatenate([c.transpose(2, 0, 1).reshape(t * a, p) for c, _ in paths])
     y: FloatArray | None = None
-    # (t a x p) @ (p x m) on runs of consecutive columns of x (views, no copy of x)
+    # (n t a x p) @ (p x m) on runs of consecutive columns of x (views, no copy of x)
     for lo, hi, at in _runs(model_columns(target, degree, prob.degree)):
         part = b[:, at:at + hi - lo] @ x[:, lo:hi].T
         y = part if y is None else y + part
     assert y is not None
-    y += intercepts.T.reshape(t * a, 1)
+    y += np.concatenate([i.T.reshape(t * a) for _, i in paths])[:, None]
     if target == "force":
         rf = prob.force_rows[r]
         e = np.maximum(y[:, rf], 0.0)
         e -= prob.force[r][rf]
         np.abs(e, out=e)
-        return e.sum(axis=1), int(rf.sum())
-    px, py, pz = y[:a], y[a:2 * a], y[2 * a:]
+        return e.sum(axis=1).reshape(n, a), int(rf.sum())
+    yy = y.reshape(n, t, a, -1)
+    px, py, pz = yy[:, 0], yy[:, 1], yy[:, 2]
     truth = prob.contact[r].T
     sphere = px >= 0
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -271,7 +329,7 @@ def _fold_errors(prob: _Problem, target: str, k: int, degree: int, coefs: FloatA
         d += dy * dy
         d += dz * dz
         np.sqrt(d, out=d)
-    return np.nansum(d, axis=1), int(r.stop - r.start)
+    return np.nansum(d, axis=-1), int(r.stop - r.start)
 
 
 @dataclass(frozen=True)
@@ -295,8 +353,7 @@ def _choose(prob: _Problem, train: frozenset[int], degrees: tuple[int, ...],
         count = 0
         for g in sorted(train):
             for i, d in enumerate(degrees):
-                coefs, icpt = prob.path(target, train - {g}, d, alphas)
-                s, n = _fold_errors(prob, target, g, d, coefs, icpt)
+                ((s, n),) = prob.score(target, g, d, [train - {g}], alphas)
                 err[i] += s
             count += n
         cv[target] = err / max(count, 1)
@@ -309,16 +366,15 @@ def _coefficients(prob: _Problem, train: frozenset[int], choice: _Choice,
                   alphas: FloatArray) -> dict[str, tuple[FloatArray, FloatArray]]:
     """Each target's coefficients on the columns of ``features(.., degree)`` (p x t, zero on
     the columns it does not use), degree the higher of the two, and its intercepts (t),
-    fitted on the folds ``train``."""
+    fitted on the folds ``train`` at the chosen alpha."""
     degree = max(choice.degree.values())
     out: dict[str, tuple[FloatArray, FloatArray]] = {}
     for target in _TARGETS:
         d = choice.degree[target]
-        coefs, icpt = prob.path(target, train, d, alphas)
-        j = int(np.flatnonzero(alphas == choice.alpha[target])[0])
-        b = np.zeros((n_features(degree), coefs.shape[2]))
-        b[model_columns(target, d, degree)] = coefs[j]
-        out[target] = (b, icpt[j])
+        coef, icpt = prob.fit_at(target, train, d, alphas, choice.alpha[target])
+        b = np.zeros((n_features(degree), coef.shape[1]))
+        b[model_columns(target, d, degree)] = coef
+        out[target] = (b, icpt)
     return out
 
 
@@ -388,6 +444,13 @@ def cross_fit(samples: ProbeSamples, options: LearnedOptions, *, folds: int | No
     force_pred = np.full(m, np.nan)
     contact_pred = np.full((m, 3), np.nan)
     every = frozenset(range(prob.n_folds))
+    for g in sorted(every):
+        # every training set fold g is ever predicted by: the other folds less one (each
+        # held-out fold's choice) and, for the final choice, all the other folds
+        trains = [every - {f, g} for f in sorted(every - {g})] + ([every - {g}] if final else [])
+        for target in _TARGETS:
+            for d in degrees:
+                prob.score(target, g, d, trains, alphas)
     fold_choices: list[tuple[int, float, int, float]] = []
     for f in sorted(every):
         train = every - {f}
