@@ -142,20 +142,24 @@ def nearest_electrodes(
     """
     p = np.atleast_2d(np.asarray(points_mm, dtype=np.float64))
     ref = ELECTRODE_SURFACE_MM if on_surface else ELECTRODE_POSITIONS_MM
-    # per coordinate on n x 19 arrays (no n x 19 x 3 temporary), summed in the order
+    # 19 x n per coordinate (long inner loops, no n x 19 x 3 temporary), summed in the order
     # np.linalg.norm sums them, so the distances are its own bit for bit
-    d = p[:, 0:1] - ref[:, 0]
+    pt = p.T
+    d = ref[:, 0:1] - pt[0]
     d *= d
-    t = p[:, 1:2] - ref[:, 1]
+    t = ref[:, 1:2] - pt[1]
     t *= t
     d += t
-    np.subtract(p[:, 2:3], ref[:, 2], out=t)
+    np.subtract(ref[:, 2:3], pt[2], out=t)
     t *= t
     d += t
     np.sqrt(d, out=d)
-    # for one, argmin: the first of equal distances, as the stable sort takes it
-    idx = d.argmin(axis=1)[:, None] if k == 1 else np.argsort(d, axis=1, kind="stable")[:, :k]
-    return idx.astype(np.int64), np.take_along_axis(d, idx, axis=1)
+    if k == 1:  # argmin: the first of equal distances, as the stable sort takes it
+        idx = d.argmin(axis=0)[:, None]
+        return idx.astype(np.int64), np.take_along_axis(d.T, idx, axis=1)
+    dm = np.ascontiguousarray(d.T)
+    idx = np.argsort(dm, axis=1, kind="stable")[:, :k]
+    return idx.astype(np.int64), np.take_along_axis(dm, idx, axis=1)
 
 
 def region_of_electrode(electrode: int) -> str:

@@ -119,12 +119,14 @@ def electrode_minima(electrodes_norm: ProbeSamples | npt.ArrayLike, *, min_sampl
         coef=np.full((N_ELECTRODES, degree + 1), np.nan), minima=minima)
 
 
-def fit_targets(samples: ProbeSamples, *, method: str) -> FloatArray:
+def fit_targets(samples: ProbeSamples, *, method: str,
+                assigned: IntArray | None = None) -> FloatArray:
     """The force each sample's assigned electrode is fitted to (m, N): the measured normal
-    force (absolute) or that electrode's partial force of eq. 3.12 (partial)."""
+    force (absolute) or that electrode's partial force of eq. 3.12 (partial). ``assigned``:
+    the samples' ``assign_electrodes``, if the caller has them."""
     if method == "absolute":
         return np.asarray(samples.normal_force_n, dtype=np.float64)
-    idx = assign_electrodes(samples.contact_mm)
+    idx = assign_electrodes(samples.contact_mm) if assigned is None else assigned
     part = partial_forces(samples.electrodes, samples.normal_force_n)
     return part[np.arange(idx.size), idx]
 
@@ -158,8 +160,8 @@ def fit_electrodes(
         return electrode_minima(samples if minima_from is None else minima_from,
                                 min_samples=min_samples, degree=degree)
     e = _electrodes_of(samples)
-    target = fit_targets(samples, method=method)
     idx = assign_electrodes(samples.contact_mm)
+    target = fit_targets(samples, method=method, assigned=idx)
     counts = np.zeros(N_ELECTRODES, dtype=np.int64)
     calibrated = np.zeros(N_ELECTRODES, dtype=bool)
     residual = np.full(N_ELECTRODES, np.nan)

@@ -186,7 +186,8 @@ def _empty_samples() -> dict[str, Any]:
 
 def _sample_arrays(samples: ProbeSamples, method: str) -> dict[str, Any]:
     idx = assign_electrodes(samples.contact_mm)
-    target = fit_targets(samples, method="absolute" if method == "minimum" else method)
+    target = fit_targets(samples, method="absolute" if method == "minimum" else method,
+                         assigned=idx)
     return {"assigned": idx, "assigned_value": samples.electrodes[np.arange(idx.size), idx],
             "target_force_n": target,
             "normal_force_n": np.asarray(samples.normal_force_n, np.float64),
