@@ -2,10 +2,12 @@
 on held-out presses.
 
 Ridge: minimise ``sum w (y - z b - c)^2 / sum w + alpha |b|^2`` over feature columns ``z``
-standardized on the fitting rows, in closed form through ``scipy.linalg.eigh`` of their
-covariance (every alpha of the grid from one decomposition). The sums behind it (``sum w x x'``
-...) are taken once per press fold (``fit.exponent.press_folds``), so the fit of any union of
-folds is a sum of them, and each union's decomposition is made once.
+standardized on the fitting rows, in closed form: for the cross validation through
+``scipy.linalg.eigh`` of their covariance (every alpha of the grid from one decomposition), for
+a model at its chosen alpha by one Cholesky solve. The sums behind it (``sum w x x'`` ...) are
+taken once per press fold (``fit.exponent.press_folds``), so the fit of any union of folds is a
+sum of them, and each union's decomposition is made once; each fold is scored once under every
+union that predicts it.
 
 Each model chooses its degree and alpha from the grid by cross validation over press folds
 (force: least mean absolute error over the fitted force range; contact: least mean distance on
