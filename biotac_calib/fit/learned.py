@@ -470,7 +470,7 @@ def cross_fit(samples: ProbeSamples, options: LearnedOptions, *, folds: int | No
         fold_choices.append((choice.degree["force"], choice.alpha["force"],
                              choice.degree["contact"], choice.alpha["contact"]))
     model = None
-    cv = dict.fromkeys(_TARGETS, np.full((len(degrees), alphas.size), np.nan))
+    cv = {t: np.full((len(degrees), alphas.size), np.nan) for t in _TARGETS}
     if final:  # without a final model there is no final choice to make
         choice = _choose(prob, every, degrees, alphas)
         coef = _coefficients(prob, every, choice, alphas)
