@@ -16,6 +16,7 @@ from biotac_calib.ingest.containers import Source
 from biotac_calib.ingest.decode import Columns, decode_batch
 from biotac_calib.ingest.recording import (
     FINGERS,
+    ReadStats,
     Recording,
     SensorStream,
     TagPoses,
@@ -32,6 +33,11 @@ TIME_SOURCES = ("header", "log")
 
 UNPLUGGED_PDC = -9784
 UNPLUGGED_TAC = 32518
+COUNT_MAX = 4095
+"""BioTac channels are 12-bit counts: 0..COUNT_MAX; anything else is a corrupt sample."""
+MOST_LOST = 0.5
+"""A topic whose messages (or a sensor whose samples) are lost beyond this fraction is an error,
+not a warning: the recording is not what it claims to be (or its definition is wrong)."""
 
 _TAG_FRAME = re.compile(r"(?:^|[_:/.\-])(?:tag)?(\d+)$", re.IGNORECASE)
 
@@ -49,6 +55,52 @@ def tag_id_of_frame(frame: str) -> int | None:
 
 def _topic_list(topics: Sequence[TopicInfo]) -> str:
     return ", ".join(f"{t.name} [{t.msgtype}]" for t in topics) or "none"
+
+
+class _Tally:
+    """What a reading found besides the data: warnings, counts, the time source per topic."""
+
+    def __init__(self, names: str) -> None:
+        self.names = names
+        self.warnings: list[str] = []
+        self.read = 0
+        self.skipped: dict[str, int] = {}
+        self.left_out: dict[str, dict[str, int]] = {}
+        self.time_sources: dict[str, str] = {}
+
+    def undecodable(self, topic: str, total: int, bad: int, first_error: str) -> None:
+        """Count ``bad`` of ``total`` messages of ``topic`` that cannot be deserialized."""
+        self.read += total
+        if not bad:
+            return
+        if bad > MOST_LOST * total:
+            raise RecordingError(
+                f"{self.names}: {topic}: {bad} of {total} messages cannot be deserialized "
+                f"(first: {first_error}); the recording is corrupt or the message definition "
+                f"wrong (see {param('msg_dirs')})"
+            )
+        self.skipped["undecodable"] = self.skipped.get("undecodable", 0) + bad
+        self.warnings.append(
+            f"{self.names}: {topic}: {bad} of {total} messages cannot be deserialized and are "
+            f"left out (first: {first_error})"
+        )
+
+    def left_out_samples(self, sensor: str, topic: str, total: int, reasons: dict[str, int]) -> None:
+        """Count a sensor's samples left out, by reason."""
+        reasons = {k: v for k, v in reasons.items() if v}
+        if not reasons:
+            return
+        self.left_out[sensor] = reasons
+        for reason, count in sorted(reasons.items()):
+            why = (f"counts outside 0..{COUNT_MAX}" if reason == "corrupt"
+                   else "the unplugged pattern (pdc -9784, tac 32518)")
+            self.warnings.append(
+                f"{self.names}: sensor {sensor} ({topic}): {count} of {total} samples have {why} "
+                f"({reason}); left out"
+            )
+
+    def stats(self) -> ReadStats:
+        return ReadStats(read=self.read, skipped=dict(self.skipped), left_out=dict(self.left_out))
 
 
 def _pick_topics(
@@ -97,8 +149,13 @@ def _tactile_kind(src: Source, info: TopicInfo) -> str:
 
 
 def _stamps(cols: Columns, log_ns: np.ndarray, *, time_source: str, topic: str,
-            warnings: list[str]) -> np.ndarray:
-    """Header stamps (or log times) as int64 ns; zero stamps fall back to log time."""
+            tally: _Tally) -> np.ndarray:
+    """Header stamps (or log times) as int64 ns; zero stamps fall back to log time.
+
+    ``log_ns`` holds the decoded rows' receive times. Messages that share a stamp with the one
+    before are kept in recording order and counted in a warning.
+    """
+    used = "log"
     if time_source == "log" or not cols.has("header.stamp.sec"):
         t = log_ns.astype(np.int64)
     else:
@@ -106,25 +163,36 @@ def _stamps(cols: Columns, log_ns: np.ndarray, *, time_source: str, topic: str,
         nsec = cols.get("header.stamp.nanosec").astype(np.int64)
         t = sec * 1_000_000_000 + nsec
         zero = t == 0
+        used = "header"
         # A recorder that never filled the header leaves every stamp zero; a stray zero
         # stamp among real ones is data, and shows up below as time going backwards.
         if zero.mean() > 0.5:
-            warnings.append(
+            tally.warnings.append(
                 f"{topic}: {int(zero.sum())} of {t.size} header stamps are zero; "
                 "using the bag receive time for this topic"
             )
             t = log_ns.astype(np.int64)
-    _check_monotonic(t, topic, time_source)
+            used = "log"
+    tally.time_sources[topic] = used
+    _check_monotonic(t, topic, used, cols.index, tally.names)
+    same = int(np.count_nonzero(t[1:] == t[:-1]))
+    if same:
+        what = "header stamp" if used == "header" else "receive time"
+        tally.warnings.append(
+            f"{topic}: {same} of {t.size} messages have the same {what} as the message before "
+            "(duplicate stamps); kept in recording order"
+        )
     return t
 
 
-def _check_monotonic(t: np.ndarray, topic: str, time_source: str) -> None:
+def _check_monotonic(t: np.ndarray, topic: str, time_source: str, index: np.ndarray,
+                     names: str) -> None:
     back = np.flatnonzero(np.diff(t) < 0)
     if back.size:
         i = int(back[0]) + 1
         other = "log" if time_source == "header" else "header"
         raise RecordingError(
-            f"{topic}: {time_source} timestamps go backwards at message {i} "
+            f"{names}: {topic}: {time_source} timestamps go backwards at message {int(index[i])} "
             f"({t[i - 1] / 1e9:.6f} s -> {t[i] / 1e9:.6f} s, {back.size} times); "
             f"try {param('time_source')} {other}"
         )
@@ -132,6 +200,14 @@ def _check_monotonic(t: np.ndarray, topic: str, time_source: str) -> None:
 
 def _int16(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a.astype(np.int16, copy=False))
+
+
+def _out_of_range(a: np.ndarray) -> np.ndarray:
+    """Where counts lie outside 0..COUNT_MAX, judged on the values of their declared type
+    (a uint16 40000 is out of range, not the int16 -25536 it would wrap to)."""
+    if a.dtype.kind in "iu" and a.dtype.itemsize == 2:
+        return (a.view(np.uint16) & np.uint16(0xFFFF ^ COUNT_MAX)) != 0  # any bit above 12
+    return (a < 0) | (a > COUNT_MAX)
 
 
 def _electrodes(cols: Columns, path: str, sensor: str, topic: str) -> np.ndarray:
@@ -149,76 +225,124 @@ def _electrodes(cols: Columns, path: str, sensor: str, topic: str) -> np.ndarray
             f"{topic}: sensor {sensor} has {e.shape[1]} electrodes per sample; expected 19 "
             "(BioTac) or 24 (BioTac SP)"
         )
-    return _int16(e)
+    return e
 
 
 def _pac(cols: Columns, path: str | None, fallback: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """A sensor's pac samples (declared type) and per-row counts."""
     if path is not None and cols.has(path):
         values, counts = cols.values_and_counts(path)
     else:
         values = np.stack(fallback, axis=1).reshape(-1)
         counts = np.full(cols.n, len(fallback), np.int64)
-    offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-    return _int16(values), offsets
+    return values, counts.astype(np.int64)
 
 
-def _is_unplugged(pdc: np.ndarray, tac: np.ndarray, electrodes: np.ndarray) -> bool:
-    if pdc.size == 0:
-        return False
-    dead = (pdc == UNPLUGGED_PDC) & (tac == UNPLUGGED_TAC) & ~electrodes.any(axis=1)
-    return bool(dead.mean() > 0.5)
+def _sensor_stream(tally: _Tally, sid: str, topic: str, msgtype: str, t_ns: np.ndarray, *,
+                   electrodes: np.ndarray, pdc: np.ndarray, tdc: np.ndarray, tac: np.ndarray,
+                   pac0: np.ndarray, pac1: np.ndarray, pac: tuple[np.ndarray, np.ndarray],
+                   other_sensor: np.ndarray | None = None,
+                   serial: str | None = None) -> SensorStream | None:
+    """One sensor's stream from its columns (declared types), or None when it reads as unplugged.
+
+    Samples with a count outside 0..COUNT_MAX (or, in a BioTacHand, a slot that names another
+    sensor: ``other_sensor``) are corrupt and left out, and so are samples with the unplugged
+    pattern in a stream that is otherwise plugged; each is counted in the tally.
+    """
+    n = t_ns.shape[0]
+    pac_values, pac_counts = pac
+    dead = ((_int16(pdc) == UNPLUGGED_PDC) & (_int16(tac) == UNPLUGGED_TAC)
+            & ~electrodes.any(axis=1))
+    if n and dead.mean() > 0.5:
+        return None
+    bad: np.ndarray = np.asarray(_out_of_range(electrodes).any(axis=1))
+    for channel in (pdc, tdc, tac, pac0, pac1):
+        bad |= _out_of_range(channel)
+    bad_values = _out_of_range(pac_values)
+    if bad_values.any():
+        bad[np.repeat(np.arange(n), pac_counts)[bad_values]] = True
+    if other_sensor is not None:
+        bad |= other_sensor
+    bad &= ~dead
+    if int(bad.sum()) > MOST_LOST * n:
+        raise RecordingError(
+            f"{tally.names}: sensor {sid} ({topic}): {int(bad.sum())} of {n} samples have counts "
+            f"outside 0..{COUNT_MAX}: these are not raw BioTac counts, or the recording is corrupt"
+        )
+    tally.left_out_samples(sid, topic, n, {"corrupt": int(bad.sum()), "unplugged": int(dead.sum())})
+    lost = bad | dead
+    if lost.any():
+        keep = ~lost
+        t_ns, electrodes, pdc, tdc, tac, pac0, pac1 = (
+            a[keep] for a in (t_ns, electrodes, pdc, tdc, tac, pac0, pac1))
+        pac_values = pac_values[np.repeat(keep, pac_counts)]
+        pac_counts = pac_counts[keep]
+    return SensorStream(
+        id=sid, topic=topic, msgtype=msgtype, t_ns=t_ns.copy(), electrodes=_int16(electrodes),
+        pdc=_int16(pdc), tdc=_int16(tdc), tac=_int16(tac), pac0=_int16(pac0), pac1=_int16(pac1),
+        pac_values=_int16(pac_values),
+        pac_offsets=np.concatenate([[0], np.cumsum(pac_counts)]).astype(np.int64),
+        serial=serial,
+    )
 
 
 def _biotac_all_streams(cols: Columns, t_ns: np.ndarray, topic: str, msgtype: str,
-                        prefix: str) -> tuple[list[SensorStream], list[str]]:
+                        prefix: str, tally: _Tally) -> tuple[list[SensorStream], list[str]]:
     streams, unplugged = [], []
     for i, finger in enumerate(FINGERS):
         base = f"tactiles.{i}."
         if not cols.has(base + "pdc"):
             continue
         sid = f"{prefix}{finger}"
-        electrodes = _electrodes(cols, base + "electrodes", sid, topic)
-        pdc, tac, tdc = (_int16(cols.get(base + k)) for k in ("pdc", "tac", "tdc"))
-        pac0, pac1 = _int16(cols.get(base + "pac0")), _int16(cols.get(base + "pac1"))
-        if _is_unplugged(pdc, tac, electrodes):
+        pac0, pac1 = cols.get(base + "pac0"), cols.get(base + "pac1")
+        stream = _sensor_stream(
+            tally, sid, topic, msgtype, t_ns, electrodes=_electrodes(cols, base + "electrodes", sid, topic),
+            pdc=cols.get(base + "pdc"), tdc=cols.get(base + "tdc"), tac=cols.get(base + "tac"),
+            pac0=pac0, pac1=pac1, pac=_pac(cols, base + "pac", [pac0, pac1]))
+        if stream is None:
             unplugged.append(sid)
-            continue
-        pac_values, pac_offsets = _pac(cols, base + "pac", [pac0, pac1])
-        streams.append(SensorStream(
-            id=sid, topic=topic, msgtype=msgtype, t_ns=t_ns.copy(), electrodes=electrodes,
-            pdc=pdc, tdc=tdc, tac=tac, pac0=pac0, pac1=pac1, pac_values=pac_values,
-            pac_offsets=pac_offsets,
-        ))
+        else:
+            streams.append(stream)
     return streams, unplugged
 
 
+def _slot_position(positions: np.ndarray, topic: str, j: int) -> tuple[int, np.ndarray]:
+    """The sensor position of BioTacHand slot ``j`` and the rows that name another one.
+
+    A few such rows (at most 1 %, or one) are damaged bytes: corrupt samples. More are sensors
+    that really change places, which cannot be told apart: an error.
+    """
+    values, counts = np.unique(positions, return_counts=True)
+    position = int(values[np.argmax(counts)])
+    other = positions != position
+    if int(other.sum()) > max(1, positions.size // 100):
+        raise RecordingError(
+            f"{topic}: bt_data[{j}] changes bt_position between messages "
+            f"({', '.join(map(str, values[:4]))}); cannot tell the sensors apart"
+        )
+    return position, other
+
+
 def _biotac_hand_streams(cols: Columns, t_ns: np.ndarray, topic: str, msgtype: str,
-                         serials: list[str]) -> tuple[list[SensorStream], list[str]]:
+                         serials: list[str], tally: _Tally) -> tuple[list[SensorStream], list[str]]:
     streams, unplugged = [], []
     j = 0
     while cols.has(f"bt_data.{j}.pdc_data"):
         base = f"bt_data.{j}."
-        positions = np.unique(cols.get(base + "bt_position"))
-        if positions.size != 1:
-            raise RecordingError(
-                f"{topic}: bt_data[{j}] changes bt_position between messages "
-                f"({', '.join(map(str, positions[:4]))}); cannot tell the sensors apart"
-            )
-        sid = f"bt{int(positions[0])}"
-        electrodes = _electrodes(cols, base + "electrode_data", sid, topic)
-        pdc, tac, tdc = (_int16(cols.get(base + k)) for k in ("pdc_data", "tac_data", "tdc_data"))
+        position, other = _slot_position(cols.get(base + "bt_position"), topic, j)
+        sid = f"bt{position}"
         pac_all = cols.get(base + "pac_data")
-        if _is_unplugged(pdc, tac, electrodes):
+        stream = _sensor_stream(
+            tally, sid, topic, msgtype, t_ns,
+            electrodes=_electrodes(cols, base + "electrode_data", sid, topic),
+            pdc=cols.get(base + "pdc_data"), tdc=cols.get(base + "tdc_data"),
+            tac=cols.get(base + "tac_data"), pac0=pac_all[:, 0], pac1=pac_all[:, 1],
+            pac=_pac(cols, base + "pac_data", []), other_sensor=other,
+            serial=serials[j] if j < len(serials) else None)
+        if stream is None:
             unplugged.append(sid)
-            j += 1
-            continue
-        pac_values, pac_offsets = _pac(cols, base + "pac_data", [])
-        streams.append(SensorStream(
-            id=sid, topic=topic, msgtype=msgtype, t_ns=t_ns.copy(), electrodes=electrodes,
-            pdc=pdc, tdc=tdc, tac=tac, pac0=_int16(pac_all[:, 0]), pac1=_int16(pac_all[:, 1]),
-            pac_values=pac_values, pac_offsets=pac_offsets,
-            serial=serials[j] if j < len(serials) else None,
-        ))
+        else:
+            streams.append(stream)
         j += 1
     return streams, unplugged
 
@@ -231,8 +355,10 @@ def _decode(src: Source, topic: str, msgtype: str, batch: RawBatch) -> Columns:
     )
 
 
-def _first_message(src: Source, msgtype: str, batch: RawBatch) -> Any:
-    raw = batch.data[batch.starts[0] : batch.starts[0] + batch.lengths[0]].tobytes()
+def _first_message(src: Source, msgtype: str, batch: RawBatch, cols: Columns) -> Any:
+    """The first message that deserializes (its strings: serials, frame ids)."""
+    k = int(cols.index[0])
+    raw = batch.data[batch.starts[k] : batch.starts[k] + batch.lengths[k]].tobytes()
     return src.deserialize(raw, msgtype)
 
 
@@ -240,7 +366,7 @@ def _stamp_ns(stamp: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def _read_tags(src: Source, info: TopicInfo, time_source: str, warnings: list[str], *,
+def _read_tags(src: Source, info: TopicInfo, time_source: str, tally: _Tally, *,
                required: bool = False) -> dict[int, TagPoses]:
     """Tag poses from an AprilTag detection array topic or /tf (low rate: generic decoding).
 
@@ -253,10 +379,17 @@ def _read_tags(src: Source, info: TopicInfo, time_source: str, warnings: list[st
     src.require_definition(info.name, info.msgtype)
     rows: dict[int, list[tuple[int, str, tuple[float, ...]]]] = {}
     tf = info.msgtype == T.TF_MESSAGE
-    zero_stamps = 0
+    zero_stamps = detections = 0
+    undecodable: list[int] = []
+    first_error = ""
     for k in range(len(batch)):
         raw = batch.data[batch.starts[k] : batch.starts[k] + batch.lengths[k]].tobytes()
-        msg = src.deserialize(raw, info.msgtype)
+        try:
+            msg = src.deserialize(raw, info.msgtype)
+        except Exception as exc:  # damaged: left out and counted, as the bulk path does
+            first_error = first_error or f"message {k} of type {info.msgtype}: {exc}"
+            undecodable.append(k)
+            continue
         log_t = int(batch.log_ns[k])
         found: list[tuple[int, Any, Any]] = []  # tag id, header, pose
         if tf:
@@ -277,6 +410,7 @@ def _read_tags(src: Source, info: TopicInfo, time_source: str, warnings: list[st
                 found.append((int(ids[0]), header, (pose.position, pose.orientation)))
         for tag_id, header, (p, q) in found:
             t = _stamp_ns(header.stamp)
+            detections += 1
             if time_source == "log" or t == 0:
                 zero_stamps += time_source != "log"
                 t = log_t
@@ -284,10 +418,14 @@ def _read_tags(src: Source, info: TopicInfo, time_source: str, warnings: list[st
             rows.setdefault(tag_id, []).append(
                 (t, frame, (p.x, p.y, p.z, q.x, q.y, q.z, q.w))
             )
+    tally.undecodable(info.name, len(batch), len(undecodable), first_error)
     if zero_stamps:
-        warnings.append(f"{info.name}: {zero_stamps} tag stamps are zero; used the receive time")
+        tally.warnings.append(f"{info.name}: {zero_stamps} tag stamps are zero; used the receive time")
+    tally.time_sources[info.name] = (
+        "log" if time_source == "log" or (detections and zero_stamps == detections)
+        else "mixed" if zero_stamps else "header")
     if tf:
-        rows = _under_camera(rows, info.name, warnings, required=required)
+        rows = _under_camera(rows, info.name, tally.warnings, required=required)
     tags: dict[int, TagPoses] = {}
     for tag_id in sorted(rows):
         entries = sorted(rows[tag_id], key=lambda r: r[0])
@@ -331,8 +469,14 @@ def read_recording(
     time_source: str = "header",
     msg_dirs: Sequence[Path] = (),
     require_tactile: bool = True,
+    strict: bool = False,
 ) -> Recording:
     """Read BioTac, wrench and AprilTag data from one recording (or split ROS1 bags).
+
+    Damaged messages are left out and counted (``Recording.counts``, with a warning naming
+    the file): messages rosbags cannot deserialize, and samples of a sensor with a count
+    outside its 12-bit range 0..4095. More than half of a topic's messages (or a sensor's
+    samples) lost is an error.
 
     Args:
         paths: ``.bag`` file(s), a ROS2 bag folder, or a ``.mcap`` / ``.db3`` file.
@@ -346,22 +490,52 @@ def read_recording(
             warning) or ``log`` (bag receive time).
         msg_dirs: Folders of extra ``.msg`` definitions.
         require_tactile: Raise when there is no BioTac topic.
+        strict: Raise instead of leaving out any message or sample.
 
     Returns:
         The recording; unplugged sensors are listed in ``unplugged``, not in ``sensors``.
 
     Raises:
-        RecordingError: Unreadable, empty, corrupt or inconsistent input.
+        RecordingError: Unreadable, empty, corrupt or inconsistent input (the message names
+            the file); with ``strict``, any message or sample left out.
         TopicError: A requested topic is missing or of the wrong type, or a requested /tf
             topic has no tag frames.
         MessageDefinitionError: A needed message type has no definition.
     """
     if time_source not in TIME_SOURCES:
         raise OptionError("time_source", f"must be header or log, not {time_source!r}")
-    warnings: list[str] = []
+    names = ", ".join(str(p) for p in paths)
+    try:
+        rec = _read(paths, names, tactile_topics=tactile_topics, wrench_topic=wrench_topic,
+                    tag_topic=tag_topic, time_source=time_source, msg_dirs=msg_dirs,
+                    require_tactile=require_tactile)
+    except RecordingError as exc:
+        # Every data error names the file it comes from, whichever layer raised it.
+        if any(str(p) in str(exc) for p in paths):
+            raise
+        raise type(exc)(f"{names}: {exc}") from None
+    if strict and rec.counts.lost:
+        raise RecordingError(
+            f"{names}: {rec.counts.line()}; {param('strict')} refuses a recording that loses "
+            "messages or samples"
+        )
+    return rec
+
+
+def _read(
+    paths: Sequence[Path | str],
+    names: str,
+    *,
+    tactile_topics: Sequence[str] | None,
+    wrench_topic: str | None,
+    tag_topic: str | None,
+    time_source: str,
+    msg_dirs: Sequence[Path],
+    require_tactile: bool,
+) -> Recording:
+    tally = _Tally(names)
     with Source([Path(p) for p in paths], msg_dirs=msg_dirs) as src:
         topics = src.topics()
-        names = ", ".join(str(p) for p in paths)
         if sum(t.count for t in topics) == 0:
             raise RecordingError(f"{names} holds no messages (empty recording)")
         tactile = _pick_topics(topics, tactile_topics, None, "BioTac", "tactile_topics") \
@@ -381,17 +555,19 @@ def read_recording(
             kind = _tactile_kind(src, info)
             batch = src.raw(info.name)
             cols = _decode(src, info.name, info.msgtype, batch)
-            fast += cols.n - cols.generic_rows
-            generic += cols.generic_rows
-            t_ns = _stamps(cols, batch.log_ns, time_source=time_source, topic=info.name,
-                           warnings=warnings)
+            tally.undecodable(info.name, len(batch), int(cols.undecodable.size), cols.first_error)
+            fast += len(batch) - cols.generic_rows
+            generic += cols.generic_rows - int(cols.undecodable.size)
+            t_ns = _stamps(cols, batch.log_ns[cols.index], time_source=time_source,
+                           topic=info.name, tally=tally)
             if kind == "all":
                 prefix = "lh_" if info.name.startswith("/lh") else ""
-                found, dead = _biotac_all_streams(cols, t_ns, info.name, info.msgtype, prefix)
+                found, dead = _biotac_all_streams(cols, t_ns, info.name, info.msgtype, prefix, tally)
             else:
-                first = _first_message(src, info.msgtype, batch)
+                first = _first_message(src, info.msgtype, batch, cols)
                 serials = [d.bt_serial for d in first.bt_data]
-                found, dead = _biotac_hand_streams(cols, t_ns, info.name, info.msgtype, serials)
+                found, dead = _biotac_hand_streams(cols, t_ns, info.name, info.msgtype, serials,
+                                                   tally)
             for stream in found:
                 if stream.id in sensors:
                     raise RecordingError(
@@ -401,22 +577,23 @@ def read_recording(
                 sensors[stream.id] = stream
             unplugged += dead
             if dead:
-                warnings.append(f"unplugged sensor(s) left out: {', '.join(dead)}")
+                tally.warnings.append(f"unplugged sensor(s) left out: {', '.join(dead)}")
 
-        wrench = _read_wrench(src, topics, wrench_topic, time_source, warnings)
+        wrench = _read_wrench(src, topics, wrench_topic, time_source, tally)
         tags: dict[int, TagPoses] = {}
         tag_info = _pick_tag_topic(topics, tag_topic)
         if tag_info is not None:
-            tags = _read_tags(src, tag_info, time_source, warnings, required=bool(tag_topic))
+            tags = _read_tags(src, tag_info, time_source, tally, required=bool(tag_topic))
         return Recording(
             sources=src.sources(), topics=topics, sensors=sensors, unplugged=tuple(unplugged),
-            wrench=wrench, tags=tags, time_source=time_source, warnings=tuple(warnings),
-            decoded_fast=fast, decoded_generic=generic,
+            wrench=wrench, tags=tags, time_source=time_source, warnings=tuple(tally.warnings),
+            decoded_fast=fast, decoded_generic=generic, time_sources=dict(tally.time_sources),
+            counts=tally.stats(),
         )
 
 
 def _read_wrench(src: Source, topics: Sequence[TopicInfo], wrench_topic: str | None,
-                 time_source: str, warnings: list[str]) -> Wrench | None:
+                 time_source: str, tally: _Tally) -> Wrench | None:
     candidates = _pick_topics(topics, [wrench_topic] if wrench_topic else None,
                               (T.WRENCH_STAMPED,), "wrench", "wrench_topic")
     if not candidates:
@@ -424,7 +601,7 @@ def _read_wrench(src: Source, topics: Sequence[TopicInfo], wrench_topic: str | N
     if len(candidates) > 1:
         preferred = [c for c in candidates if c.name == DEFAULT_WRENCH_TOPIC]
         if not preferred:
-            warnings.append(
+            tally.warnings.append(
                 f"several wrench topics ({', '.join(c.name for c in candidates)}); using "
                 f"{candidates[0].name}, pick another with {param('wrench_topic')}"
             )
@@ -434,10 +611,12 @@ def _read_wrench(src: Source, topics: Sequence[TopicInfo], wrench_topic: str | N
         return None
     batch = src.raw(info.name)
     cols = _decode(src, info.name, info.msgtype, batch)
-    t_ns = _stamps(cols, batch.log_ns, time_source=time_source, topic=info.name, warnings=warnings)
+    tally.undecodable(info.name, len(batch), int(cols.undecodable.size), cols.first_error)
+    t_ns = _stamps(cols, batch.log_ns[cols.index], time_source=time_source, topic=info.name,
+                   tally=tally)
     force = np.stack([cols.get(f"wrench.force.{a}") for a in "xyz"], axis=1).astype(np.float64)
     torque = np.stack([cols.get(f"wrench.torque.{a}") for a in "xyz"], axis=1).astype(np.float64)
-    frame = _first_message(src, info.msgtype, batch).header.frame_id
+    frame = _first_message(src, info.msgtype, batch, cols).header.frame_id
     return Wrench(topic=info.name, frame_id=frame, t_ns=t_ns, force_n=force, torque_nm=torque)
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -180,6 +181,63 @@ class SourceFile:
 
 
 @dataclass(frozen=True)
+class ReadStats:
+    """How many messages one reading read, used and skipped, and why.
+
+    Attributes:
+        read: Messages read: every message of the topics decoded (BioTac, wrench, tags).
+        skipped: Messages left out whole, by reason: ``undecodable`` (rosbags cannot
+            deserialize them either).
+        left_out: Samples left out of a sensor's stream (the message is used for the other
+            sensors), by sensor id, then reason: ``corrupt`` (a count outside the 12-bit range
+            0..4095, or a BioTacHand slot naming another sensor), ``unplugged`` (the unplugged
+            pattern in a stream that is otherwise plugged).
+    """
+
+    read: int = 0
+    skipped: dict[str, int] = field(default_factory=dict)
+    left_out: dict[str, dict[str, int]] = field(default_factory=dict)
+
+    @property
+    def used(self) -> int:
+        """Messages used (read and not skipped)."""
+        return self.read - self.skipped_total
+
+    @property
+    def skipped_total(self) -> int:
+        """Messages skipped, every reason."""
+        return sum(self.skipped.values())
+
+    @property
+    def left_out_total(self) -> int:
+        """Samples left out, every sensor and reason."""
+        return sum(sum(reasons.values()) for reasons in self.left_out.values())
+
+    @property
+    def lost(self) -> bool:
+        """Whether anything was skipped or left out (``strict`` refuses that)."""
+        return bool(self.skipped_total or self.left_out_total)
+
+    def line(self) -> str:
+        """One line: ``read 4927 messages, used 4927, skipped 0`` and what was left out, why."""
+        text = f"read {self.read} messages, used {self.used}, skipped {self.skipped_total}"
+        if self.skipped_total:
+            text += " (" + ", ".join(f"{k} {v}" for k, v in sorted(self.skipped.items())) + ")"
+        if self.left_out_total:
+            parts = [f"{sid} {reason} {count}" for sid, reasons in sorted(self.left_out.items())
+                     for reason, count in sorted(reasons.items())]
+            text += f"; left out {self.left_out_total} samples ({', '.join(parts)})"
+        return text
+
+    def as_dict(self) -> dict[str, Any]:
+        """The counts as JSON-ready data (the ``messages`` entry of a command's ``--json``)."""
+        return {"read": self.read, "used": self.used, "skipped": self.skipped_total,
+                "skipped_by_reason": dict(sorted(self.skipped.items())),
+                "samples_left_out": {sid: dict(sorted(r.items()))
+                                     for sid, r in sorted(self.left_out.items())}}
+
+
+@dataclass(frozen=True)
 class Recording:
     """Everything ingest extracted from one or several (split) recordings.
 
@@ -191,10 +249,13 @@ class Recording:
             electrodes) and were therefore left out of ``sensors``.
         wrench: The selected wrench stream, if any.
         tags: Tag poses by tag id.
-        time_source: ``header`` or ``log``.
+        time_source: ``header`` or ``log``: the time source asked for.
         warnings: Things the user should know (time fallback, skipped messages).
         decoded_fast: Messages decoded by the bulk decoder.
         decoded_generic: Messages decoded by the generic deserializer.
+        time_sources: The time source each decoded topic's times come from: ``log`` where
+            the header stamps were zero and the receive time stood in.
+        counts: Messages read, used and skipped (``ReadStats``).
     """
 
     sources: tuple[SourceFile, ...]
@@ -207,6 +268,17 @@ class Recording:
     warnings: tuple[str, ...] = ()
     decoded_fast: int = 0
     decoded_generic: int = 0
+    time_sources: dict[str, str] = field(default_factory=dict)
+    counts: ReadStats = field(default_factory=ReadStats)
+
+    @property
+    def time_source_used(self) -> str:
+        """The time source the times come from: ``header``, ``log``, or ``mixed`` when some
+        topics fell back to the receive time and others did not."""
+        used = set(self.time_sources.values())
+        if not used:
+            return self.time_source
+        return used.pop() if len(used) == 1 else "mixed"
 
     @property
     def start_ns(self) -> int:

@@ -107,9 +107,9 @@ def test_big_endian_fixed_layout_goes_generic(tmp_path: Path) -> None:
         np.testing.assert_array_equal(cols.get("x"), 0.25 * np.arange(6))
 
 
-def test_row_that_cannot_be_laid_out_goes_generic_and_fails_there(tmp_path: Path) -> None:
+def test_row_that_cannot_be_laid_out_goes_generic_and_is_left_out_there(tmp_path: Path) -> None:
     """A row the template walk cannot lay out goes to rosbags; if rosbags cannot read it either,
-    the error names the message."""
+    it is left out and listed (with rosbags' message), and the reader counts it."""
     from biotac_calib.ingest.writers import RecordingWriter
 
     path = tmp_path / "odd.bag"
@@ -120,6 +120,32 @@ def test_row_that_cannot_be_laid_out_goes_generic_and_fails_there(tmp_path: Path
             if i == 3:
                 raw += b"\x00" * 3  # longer than its layout
             w.write_raw("/rh/tactile", T0 + i * 10_000_000, raw)
-    with Source([path]) as src, pytest.raises(RecordingError,
-                                              match="message 3 of type .*BiotacAll cannot be deserialized"):
-        _decode(src, "/rh/tactile", BIOTAC_ALL)
+    with Source([path]) as src:
+        cols = _decode(src, "/rh/tactile", BIOTAC_ALL)
+    assert (cols.n, cols.generic_rows) == (4, 1)
+    assert cols.undecodable.tolist() == [3] and cols.index.tolist() == [0, 1, 2, 4]
+    assert cols.first_error.startswith("message 3 of type sr_robot_msgs/msg/BiotacAll: ")
+    assert cols.get("tactiles.0.pdc").shape == (4,)
+    rec = read_recording([path])
+    np.testing.assert_array_equal(rec.sensors["ff"].t_ns, T0 + np.array([0, 1, 2, 4]) * 10_000_000)
+    assert (rec.counts.read, rec.counts.used, rec.counts.skipped) == (5, 4, {"undecodable": 1})
+    assert any(w.startswith(f"{path}: /rh/tactile: 1 of 5 messages cannot be deserialized")
+               for w in rec.warnings)
+    with pytest.raises(RecordingError, match=rf"^{path}: read 5 messages, used 4, skipped 1 "
+                                             r"\(undecodable 1\); `strict` refuses"):
+        read_recording([path], strict=True)
+
+
+def test_most_messages_undecodable_is_an_error_naming_the_file(tmp_path: Path) -> None:
+    """More than half of a topic lost is not damage but a wrong definition (or a broken file)."""
+    from biotac_calib.ingest.writers import RecordingWriter
+
+    path = tmp_path / "bad.bag"
+    with RecordingWriter(path, fmt="bag") as w:
+        w.add_topic("/rh/tactile", BIOTAC_ALL)
+        for i in range(5):
+            raw = bytes(w.typestore.serialize_ros1(_biotac_all(w, i), BIOTAC_ALL))
+            w.write_raw("/rh/tactile", T0 + i * 10_000_000, raw + (b"\x00" if i != 2 else b""))
+    with pytest.raises(RecordingError, match=rf"^{path}: /rh/tactile: 4 of 5 messages cannot be "
+                                             r"deserialized \(first: message 0 of type"):
+        read_recording([path])
