@@ -260,40 +260,53 @@ class Source:
     def raw(self, topic: str) -> RawBatch:
         """All messages of ``topic`` as one batch, in log-time order (split bags merged)."""
         conns = self.connections(topic)
+        names = ", ".join(str(p) for p in self.paths)
         if not conns:
-            raise RecordingError(f"no topic {topic} in the recording")
+            raise RecordingError(f"no topic {topic} in {names}")
         try:
             batch = self._dispatch(topic, conns)
         except RecordingError:
             raise
         except Exception as exc:  # a damaged chunk or table: say so in one line
+            text = " ".join(str(exc).split())
             raise RecordingError(
-                f"{topic}: the recording is truncated or corrupt ({type(exc).__name__}: {exc})"
+                f"{names}: {topic}: the recording is truncated or corrupt ({type(exc).__name__}: {text})"
             ) from None
         expected = sum(c.msgcount for c in conns)
         if len(batch) != expected:
             raise RecordingError(
-                f"{topic}: the index lists {expected} messages but {len(batch)} could be read: "
-                "the recording is truncated or corrupt"
+                f"{names}: {topic}: the index lists {expected} messages but {len(batch)} could be "
+                "read: the recording is truncated or corrupt"
             )
         if len(batch) and np.any(np.diff(batch.log_ns) < 0):
             batch = batch.take(np.argsort(batch.log_ns, kind="stable"))
         return batch
 
     def _dispatch(self, topic: str, conns: Sequence[Connection]) -> RawBatch:
-        """The storage module's batch; the generic path where it gives up (returns None)."""
+        """The storage module's batch; the generic path where it gives up (returns None) or
+        finds another number of messages than the index lists (a damaged message index: the
+        generic path reads the records themselves, as rosbags does)."""
+        expected = sum(c.msgcount for c in conns)
+        fast = self._fast(topic, conns)
+        if fast is not None and len(fast) == expected:
+            return fast
         if not self.is2:
-            batch = ros1_storage.raw_ros1(conns)
-            return batch if batch is not None else generic_storage.raw_from_paths(self.paths, topic)
+            return generic_storage.raw_from_paths(self.paths, topic)
         assert self._anyreader is not None
+        return generic_storage.raw_from_reader(self._anyreader, conns)
+
+    def _fast(self, topic: str, conns: Sequence[Connection]) -> RawBatch | None:
+        """The storage module's batch, or None where only the generic path can read it."""
+        if not self.is2:
+            return ros1_storage.raw_ros1(conns)
         found = storage_files(self.paths[0], self.containers[0])
         if found is None:
-            return generic_storage.raw_from_reader(self._anyreader, conns)
+            return None
         files, kind = found
         batches = [raw_mcap(f, topic) if kind == "mcap" else raw_sqlite3(f, topic) for f in files]
         real = [b for b in batches if b is not None]
         if len(real) != len(batches):
-            return generic_storage.raw_from_reader(self._anyreader, conns)
+            return None
         if len(real) == 1:
             return real[0]
         return RawBatch.from_chunks(

@@ -167,11 +167,53 @@ def time_span(conns: Sequence[Connection]) -> tuple[int, int]:
     return min(s[0] for s in spans), max(s[1] for s in spans)
 
 
+def _header_layout(head: bytes) -> dict[str, tuple[int, int]] | None:
+    """Where a message record header's ``op``, ``conn`` and ``time`` values lie (offset, size),
+    or None when the header is not exactly those three fields."""
+    fields: dict[str, tuple[int, int]] = {}
+    pos = 0
+    while pos + 4 <= len(head):
+        (size,) = struct.unpack_from("<I", head, pos)
+        name, eq, _ = head[pos + 4 : pos + 4 + size].partition(b"=")
+        if not eq or pos + 4 + size > len(head):
+            return None
+        start = pos + 4 + len(name) + 1
+        fields[name.decode("latin-1")] = (start, pos + 4 + size - start)
+        pos += 4 + size
+    expected = {"op": 1, "conn": 4, "time": 8}
+    if pos != len(head) or {k: v[1] for k, v in fields.items()} != expected:
+        return None
+    return fields
+
+
+def _headers_agree(buf: U8Array, offsets: IntArray, conn_id: int, times: IntArray) -> bool:
+    """Whether every record at ``offsets`` has the first one's header layout, is a message
+    (op 2) of connection ``conn_id`` and carries its index time: what rosbags asserts of each
+    record it reads (it refuses the bag otherwise, so then the bag goes to rosbags)."""
+    head_len = MSG_HEADER_LEN
+    first = int(offsets[0]) + 4
+    layout = _header_layout(buf[first : first + head_len].tobytes())
+    if layout is None:
+        return False
+    heads = buf[(offsets + 4)[:, None] + np.arange(head_len)]
+    values = np.zeros(head_len, bool)
+    for start, size in layout.values():
+        values[start : start + size] = True
+    if not np.all(heads[:, ~values] == heads[0, ~values]):
+        return False
+    op_at, conn_at, time_at = layout["op"][0], layout["conn"][0], layout["time"][0]
+    conn = np.ascontiguousarray(heads[:, conn_at : conn_at + 4]).view("<u4")[:, 0]
+    secs = np.ascontiguousarray(heads[:, time_at : time_at + 8]).view("<u4").astype(np.int64)
+    return bool(np.all(heads[:, op_at] == 2) and np.all(conn == conn_id)
+                and np.array_equal(secs[:, 0] * 1_000_000_000 + secs[:, 1], times))
+
+
 def raw_ros1(conns: Sequence[Connection]) -> RawBatch | None:
     """Messages of ``conns`` (one topic, maybe over split bags), in index order.
 
     Returns:
-        The batch, or None when a record has an unusual header (rosbags then walks them).
+        The batch, or None when a record has an unusual header or one that disagrees with the
+        index (rosbags then walks them, and refuses what it refuses).
 
     Raises:
         RecordingError: A chunk is truncated.
@@ -193,7 +235,7 @@ def raw_ros1(conns: Sequence[Connection]) -> RawBatch | None:
             if int(offsets.max()) + 8 > buf.size:
                 raise RecordingError(f"{owner.path}: chunk at {chunk_pos} is truncated")
             header_len = u32_at(buf, offsets)
-            if np.any(header_len != MSG_HEADER_LEN):
+            if np.any(header_len != MSG_HEADER_LEN) or not _headers_agree(buf, offsets, conn.id, sel[:, 0]):
                 return None
             data_len = u32_at(buf, offsets + 4 + header_len)
             starts = offsets + 8 + header_len
