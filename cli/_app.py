@@ -17,7 +17,7 @@ app = typer.Typer(
     rich_markup_mode="rich",
 )
 
-STATE: dict[str, Any] = {"debug": False, "argv": []}
+STATE: dict[str, Any] = {"debug": False, "strict": False, "argv": []}
 
 INPUT, METHOD, OUTPUT = "Input", "Method", "Output"
 """Help panels of the options."""
@@ -83,6 +83,9 @@ def version_callback(value: bool) -> None:
 @app.callback()
 def _root(
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks on errors.", metavar="")] = False,
+    strict: Annotated[bool, typer.Option(
+        "--strict", help="Fail (exit 1) instead of skipping any damaged message or sample.",
+        metavar="")] = False,
     version: Annotated[
         bool,
         typer.Option("--version", callback=version_callback, is_eager=True,
@@ -91,6 +94,7 @@ def _root(
 ) -> None:
     """Calibrate SynTouch BioTac tactile sensors from ROS recordings."""
     STATE["debug"] = debug
+    STATE["strict"] = strict
 
 
 TactileTopicOpt = Annotated[
@@ -219,17 +223,29 @@ def read(
     default: str | None = None,
     require_tactile: bool = True,
 ) -> Any:
-    """Read the recording(s) a command was given, or the built-in sample ``default``."""
+    """Read the recording(s) a command was given, or the built-in sample ``default``.
+
+    The warnings go to stderr, then one line with the messages read, used and skipped; with
+    ``--strict`` anything skipped is an error instead.
+    """
     from biotac_calib.ingest import read_recording
 
     paths = recording_paths(recordings, default=default)
     rec = read_recording(
         paths, tactile_topics=tactile_topic, wrench_topic=wrench_topic, tag_topic=tag_topic,
         time_source=time_source, msg_dirs=tuple(msg_dir or ()), require_tactile=require_tactile,
+        strict=bool(STATE["strict"]),
     )
     for warning in rec.warnings:
         info(f"warning: {flags_in(warning)}")
+    info(rec.counts.line())
     return rec
+
+
+def message_counts(rec: Any) -> dict[str, Any]:
+    """The ``messages`` entry of a command's ``--json``: read, used, skipped (by reason) and
+    samples left out (by sensor and reason)."""
+    return dict(rec.counts.as_dict())
 
 
 class Steps:

@@ -19,6 +19,7 @@ from biotac_calib_cli._app import (
     app,
     examples,
     info,
+    message_counts,
     read,
 )
 
@@ -49,7 +50,11 @@ def inspect_cmd(
         return
     for src in summary["sources"]:
         print(f"recording: {src['path']} ({src['container']}, {src['size_bytes'] / 1e6:.1f} MB)")
-    print(f"duration: {summary['duration_s']:.2f} s   time source: {summary['time_source']}")
+    fallback = sorted(t for t, used in summary["time_sources"].items()
+                      if used != summary["time_source_requested"])
+    # zero header stamps fall back to the receive time: say where, not only what was asked for
+    why = f" (header stamps zero, receive time on {', '.join(fallback)})" if fallback else ""
+    print(f"duration: {summary['duration_s']:.2f} s   time source: {summary['time_source']}{why}")
     print("topics:")
     for t in summary["topics"]:
         print(f"  {t['name']:<28} {t['type']:<44} {t['count']:>8} msgs {t['rate_hz']:>8.1f} Hz")
@@ -85,6 +90,7 @@ def export_cmd(
                                          metavar="FILE", rich_help_panel="Output")],
     units: Annotated[bool, typer.Option("--units", help="Add physical-unit columns.", metavar="",
                                         rich_help_panel="Output")] = False,
+    json_out: JsonOpt = False,
     msg_dir: MsgDirOpt = None,
     time_source: TimeSourceOpt = "header",
     tactile_topic: TactileTopicOpt = None,
@@ -98,3 +104,6 @@ def export_cmd(
     rec = read(recordings, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic)
     rows = export_table(rec, output, units=units, fmt=fmt)
     info(f"wrote {output} ({rows} rows, {len(rec.sensors)} sensors)")
+    if json_out:
+        print(json.dumps({"output": str(output), "rows": rows, "sensors": list(rec.sensors),
+                          "messages": message_counts(rec)}, indent=2, sort_keys=True))

@@ -30,7 +30,9 @@ def find_gaps(t_ns: np.ndarray, *, factor: float = GAP_FACTOR) -> list[tuple[int
 
 
 def summarize(rec: Recording) -> dict[str, Any]:
-    """Summary of ``rec`` for ``inspect``: sources, topics, sensors, wrench, tags, gaps."""
+    """Summary of ``rec`` for ``inspect``: sources, topics, sensors, wrench, tags, gaps, the
+    time source each topic's times come from (``time_source``: the one used, ``mixed`` when
+    topics differ) and the messages read, used and skipped."""
     start = rec.start_ns
     ends = [int(s.t_ns[-1]) for s in rec.sensors.values() if len(s)]
     ends += [t.last_ns for t in rec.topics if t.count]
@@ -48,7 +50,9 @@ def summarize(rec: Recording) -> dict[str, Any]:
         "sources": [{"path": str(s.path), "container": s.container, "size_bytes": s.size}
                     for s in rec.sources],
         "duration_s": round(duration, 6),
-        "time_source": rec.time_source,
+        "time_source": rec.time_source_used,
+        "time_source_requested": rec.time_source,
+        "time_sources": dict(sorted(rec.time_sources.items())),
         "topics": [{"name": t.name, "type": t.msgtype, "count": t.count, "rate_hz": round(t.rate_hz, 3)}
                    for t in rec.topics],
         "sensors": [{"id": s.id, "topic": s.topic, "count": len(s), "rate_hz": _rate(s.t_ns),
@@ -63,4 +67,5 @@ def summarize(rec: Recording) -> dict[str, Any]:
         "gaps": gaps,
         "warnings": list(rec.warnings),
         "decoded": {"bulk": rec.decoded_fast, "generic": rec.decoded_generic},
+        "messages": rec.counts.as_dict(),
     }
