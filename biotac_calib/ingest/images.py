@@ -125,10 +125,18 @@ def _frames(paths: Sequence[Path | str], camera: Camera, time_source: str,
         msgtype = next(t.msgtype for t in src.topics() if t.name == camera.image_topic)
         src.require_definition(camera.image_topic, msgtype)
         batch = src.raw(camera.image_topic)
+        names = ", ".join(str(p) for p in paths)
         for k in range(len(batch)):
             raw = batch.data[batch.starts[k] : batch.starts[k] + batch.lengths[k]].tobytes()
-            msg = src.deserialize(raw, msgtype)
+            try:
+                msg = src.deserialize(raw, msgtype)
+                image = decode_image(msg, msgtype)
+            except Exception as exc:  # a damaged frame: one line naming the file and the frame
+                text = " ".join(str(exc).split()) or type(exc).__name__
+                raise RecordingError(
+                    f"{names}: {camera.image_topic}: image {k} cannot be decoded ({text}); the "
+                    "recording is corrupt"
+                ) from None
             st = msg.header.stamp
             t = int(st.sec) * 1_000_000_000 + int(st.nanosec)
-            yield (int(batch.log_ns[k]) if time_source == "log" or t == 0 else t,
-                   decode_image(msg, msgtype))
+            yield (int(batch.log_ns[k]) if time_source == "log" or t == 0 else t, image)
