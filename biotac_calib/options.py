@@ -16,6 +16,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
+from biotac_calib.checks import MAX_EXPONENTS as MAX_EXPONENTS
+from biotac_calib.checks import (
+    MAX_FOLDS,
+    check_exponent_count,
+    check_grid_size,
+    check_int_at_least,
+    exponent_count,
+)
+from biotac_calib.checks import check_positive as check_positive
 from biotac_calib.errors import OptionError, UsageError, param
 
 if TYPE_CHECKING:
@@ -26,26 +35,8 @@ if TYPE_CHECKING:
 
 OptionsT = TypeVar("OptionsT")
 
-MAX_EXPONENTS = 5000
-"""Most exponents a sweep scores (each costs a pass over the samples)."""
-
 STAGES = ("raw", "temperature", "filtered", "normalized", "calibrated")
 """Stages ``replay`` can export, in pipeline order."""
-
-
-def check_positive(**values: float) -> None:
-    """``OptionError`` for a value that is NaN, infinite or <= 0 (named by its parameter)."""
-    for name, x in values.items():
-        if isinstance(x, bool) or not isinstance(x, (int, float)):
-            raise OptionError(name, f"must be a finite number > 0, not {x!r}")
-        if not math.isfinite(x) or x <= 0:
-            raise OptionError(name, f"must be a finite number > 0, not {x:g}")
-
-
-def check_int_at_least(name: str, value: int, low: int) -> None:
-    """``OptionError`` unless ``value`` is an integer >= ``low``."""
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise OptionError(name, f"must be an integer >= {low}, not {value}")
 
 
 def options_dict(options: Any) -> dict[str, Any]:
@@ -82,20 +73,6 @@ def options_from_dict(cls: type[OptionsT], data: Mapping[str, Any]) -> OptionsT:
     return cls(**kwargs)
 
 
-def exponent_count(n_min: float, n_max: float, n_step: float) -> int:
-    """How many exponents ``exponent_grid`` gives (without building it)."""
-    return math.floor((n_max - n_min) / n_step + 1e-9) + 1
-
-
-def check_exponent_count(n_min: float, n_max: float, n_step: float) -> None:
-    """``OptionError`` for a grid of more than ``MAX_EXPONENTS`` values."""
-    count = exponent_count(n_min, n_max, n_step)
-    if count > MAX_EXPONENTS:
-        raise OptionError("n_step", f"{n_step:g} gives {count:.3g} exponents from {n_min:g} to "
-                                    f"{n_max:g}; at most {MAX_EXPONENTS} are scored, take a "
-                                    "larger step or a narrower range")
-
-
 @dataclass(frozen=True)
 class TemperatureOptions:
     """Options of ``fit_temperature_job`` (``biotac-calib fit-temperature``).
@@ -112,6 +89,8 @@ class TemperatureOptions:
 
     def __post_init__(self) -> None:
         check_positive(min_tdc_range=self.min_tdc_range)
+        if self.min_tdc_range > 4095:  # no 12-bit range is larger
+            raise OptionError("min_tdc_range", f"must be at most 4095, not {self.min_tdc_range:g}")
         if self.guard_samples is not None:
             check_int_at_least("guard_samples", self.guard_samples, 0)
         if self.sensors is not None:
@@ -145,7 +124,8 @@ class SweepOptions:
     def __post_init__(self) -> None:
         check_positive(n_min=self.n_min, n_max=self.n_max, n_step=self.n_step,
                        min_force_n=self.min_force_n, max_offset_mm=self.max_offset_mm)
-        check_int_at_least("folds", self.folds, 2)
+        check_int_at_least("folds", self.folds, 2, MAX_FOLDS)
+        check_int_at_least("seed", self.seed, 0)
         if self.n_max < self.n_min:
             raise OptionError("n_max", f"{self.n_max:g} is below n_min {self.n_min:g}")
         check_exponent_count(self.n_min, self.n_max, self.n_step)
@@ -186,10 +166,15 @@ class ReplayOptions:
             raise UsageError(f"unknown {param('stages')} {', '.join(bad) or '(none)'}; choose "
                              f"from {', '.join(STAGES)}")
         object.__setattr__(self, "stages", stages)
-        bad_times = [s for s in self.reset_at_s if not math.isfinite(s)]
+        # 1e9 s (32 years) keeps t0 + s in int64 nanoseconds
+        bad_times = [s for s in self.reset_at_s if not (math.isfinite(s) and abs(s) <= 1e9)]
         if bad_times:
             raise OptionError("reset_at_s", f"{bad_times[0]:g}: give a time in seconds from "
                                             "the recording start")
+        # the normalization's cost grows with history * samples (1e9 never ends; 1000 is ~10 s
+        # a sensor-hour at skip 1)
+        check_int_at_least("skip", self.skip, 1, 100_000)
+        check_int_at_least("history", self.history, 1, 1000)
         object.__setattr__(self, "reset_at_s", tuple(float(s) for s in self.reset_at_s))
         if self.sensors is not None:
             object.__setattr__(self, "sensors", tuple(str(s) for s in self.sensors))
@@ -222,6 +207,7 @@ class ReportOptions:
 
     def __post_init__(self) -> None:
         check_positive(min_tdc_range=self.min_tdc_range, min_force_n=self.min_force_n)
+        self.temperature()  # its bounds, before any work
 
     def temperature(self) -> TemperatureOptions:
         """The temperature fit's options (every sensor of the cold start)."""
@@ -299,11 +285,8 @@ class PdcOptions:
         if self.knee_min_n <= self.min_force_n:
             raise OptionError("knee_min_n", f"{self.knee_min_n:g} must be above min_force_n "
                                             f"{self.min_force_n:g} (the knee ends the linear range)")
-        count = exponent_count(self.knee_min_n, self.knee_max_n, self.knee_step_n)
-        if count > MAX_EXPONENTS:
-            raise OptionError("knee_step_n", f"{self.knee_step_n:g} gives {count:.3g} knees from "
-                                             f"{self.knee_min_n:g} to {self.knee_max_n:g} N; at "
-                                             f"most {MAX_EXPONENTS}, take a larger step")
+        check_grid_size("knee_step_n", self.knee_min_n, self.knee_max_n, self.knee_step_n,
+                        "knees (N)")
         if self.linear_fraction > 1.0:
             raise OptionError("linear_fraction", f"must be in (0, 1], not {self.linear_fraction:g}")
 
@@ -343,7 +326,8 @@ class EvaluateOptions:
         # The learned estimators choose their degree and penalty on the other folds' own folds:
         # the bounds of LearnedOptions, so a bad value fails here and not after the analytic work.
         check_int_at_least("folds", self.folds, 3)
-        check_int_at_least("traces", self.traces, 1)
+        check_int_at_least("traces", self.traces, 1, 100)
+        check_int_at_least("seed", self.seed, 0)
         if self.folds > 20:
             raise OptionError("folds", f"must be at most 20, not {self.folds}")
         if self.contact_min_force_n < self.min_force_n:
