@@ -31,7 +31,7 @@ import numpy.typing as npt
 
 from biotac_calib.errors import CalibrationFileError
 from biotac_calib.ingest.recording import FINGERS
-from biotac_calib.yamlio import dump_yaml, to_plain
+from biotac_calib.yamlio import dump_yaml, to_plain, yaml_error_text
 
 FORMAT = "biotac-calib/1"
 """The only format this version reads and writes."""
@@ -159,9 +159,7 @@ def load_calibration(path: str | Path) -> Calibration:
     except (OSError, UnicodeDecodeError) as exc:
         raise CalibrationFileError(f"cannot read calibration file {p}: {exc}") from None
     except yaml.YAMLError as exc:
-        line = getattr(getattr(exc, "problem_mark", None), "line", None)
-        at = f" (line {line + 1})" if line is not None else ""
-        raise CalibrationFileError(f"calibration file {p} is not valid YAML{at}") from None
+        raise CalibrationFileError(f"calibration file {p}{yaml_error_text(exc)}") from None
     try:
         return _validate(data, p)
     except CalibrationFileError as exc:

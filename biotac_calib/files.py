@@ -10,7 +10,7 @@ import contextlib
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from types import TracebackType
 
@@ -83,10 +83,63 @@ def check_folder_target(target: Path, *, option: str) -> Path:
     return _existing_anchor(target, option=option)
 
 
-def check_targets(*targets: tuple[str, Path | None, str | None]) -> None:
+InputPaths = Path | Sequence[Path] | None
+"""What a command read: a path, several (split bags, cold starts), or nothing (a built-in
+sample)."""
+
+
+def _flat(inputs: Iterable[InputPaths]) -> list[Path]:
+    out: list[Path] = []
+    for item in inputs:
+        if item is None:
+            continue
+        out.extend([Path(item)] if isinstance(item, (str, os.PathLike)) else map(Path, item))
+    return out
+
+
+def _overlap(output: Path, source: Path) -> str | None:
+    """How ``output`` would write over ``source``: ``is`` (the same file or folder, links
+    included), ``inside`` (in an input folder, a ROS2 bag), or None."""
+    try:
+        out, src = output.resolve(), source.resolve()
+        if out == src or (out.exists() and src.exists() and os.path.samefile(out, src)):
+            return "is"
+    except OSError:
+        return None
+    return "inside" if src.is_dir() and out.is_relative_to(src) else None
+
+
+def check_not_inputs(outputs: Iterable[tuple[str, Path | None]],
+                     inputs: Iterable[InputPaths]) -> None:
+    """Refuse (UsageError) an output that is one of the command's inputs (a recording, a bag
+    folder, a rig file) or lies inside an input folder, before anything is read: a command
+    never writes over what it reads.
+
+    Args:
+        outputs: (name in the messages, path or None to skip) of each output.
+        inputs: The input paths (see ``InputPaths``).
+    """
+    sources = _flat(inputs)
+    for name, path in outputs:
+        if path is None:
+            continue
+        for src in sources:
+            how = _overlap(path, src)
+            if how == "is":
+                raise UsageError(f"{name} {path} is the input {src}: an output never replaces "
+                                 "an input; choose another path")
+            if how == "inside":
+                raise UsageError(f"{name} {path} is inside the input folder {src}: outputs "
+                                 "never go into an input; choose a path outside it")
+
+
+def check_targets(*targets: tuple[str, Path | None, str | None],
+                  inputs: Iterable[InputPaths] = ()) -> None:
     """Check output targets in order, before the slow part of a command: each is (name in the
     messages, path or None to skip, example file name for a file target or None for a
-    folder), see ``check_file_target`` / ``check_folder_target``."""
+    folder), see ``check_file_target`` / ``check_folder_target``; none may be one of
+    ``inputs`` (``check_not_inputs``)."""
+    check_not_inputs([(name, path) for name, path, _ in targets], inputs)
     for name, path, example in targets:
         if path is None:
             continue

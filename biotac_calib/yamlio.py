@@ -99,3 +99,24 @@ def json_floats(values: Any, digits: int = 9) -> list[float | None]:
     """JSON-safe floats (NaN and infinities -> null) with ``digits`` significant digits."""
     return [None if not math.isfinite(float(v)) else float(f"{float(v):.{digits}g}")
             for v in values]
+
+
+def yaml_error_text(exc: Exception, *, way_out: str | None = None) -> str:
+    """Why PyYAML's safe loader refused a text: the end of a one-line message that starts with
+    the file's name (``f"rig file {path}{yaml_error_text(exc)}"``).
+
+    A tag the safe loader does not construct (``!!python/object/apply:...``: never run) is
+    named as such; anything else is invalid YAML (then ``way_out``, if given). Both with the
+    line, when PyYAML knows it.
+    """
+    import yaml
+
+    mark = getattr(exc, "problem_mark", None)
+    line = f" (line {mark.line + 1})" if mark is not None else ""
+    problem = str(getattr(exc, "problem", "") or "")
+    if isinstance(exc, yaml.constructor.ConstructorError) and "for the tag " in problem:
+        tag = problem.rsplit("for the tag ", 1)[1].strip().strip("'")
+        tag = tag.replace("tag:yaml.org,2002:", "!!", 1)
+        return (f": YAML tag {tag} is not allowed{line}; the file holds plain data (mappings, "
+                "lists, numbers, strings) and nothing in it is constructed or run")
+    return f" is not valid YAML{line}" + (f"; {way_out}" if way_out else "")

@@ -77,7 +77,7 @@ def evaluate_cmd(
 
     opts = options(EvaluateOptions, sensor=sensor, folds=folds, seed=seed,
                    compare_electrode_methods=compare_electrode_methods)
-    jobs.check_targets(("-o", output, None))
+    jobs.check_targets(("-o", output, None), inputs=[recordings, rig, calibration])
     cal = None if calibration is None else load_calibration(calibration)
     paths = recording_paths(recordings, default="probe")
     rig_obj, _, notes = jobs.rig_for(rig, paths[0])

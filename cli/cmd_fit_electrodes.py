@@ -96,6 +96,8 @@ def fit_electrodes_cmd(
 
     opts = options(ElectrodeOptions, method=method, sensor=sensor, degree=degree,
                    min_samples=min_samples, min_force_n=min_force, max_offset_mm=max_offset)
+    jobs.check_targets(("-o", output, "calibration.yaml"), ("--plot", plot, None),
+                       inputs=[recordings, rig])
     jobs.check_calibration_target(output, folder=plot, names=("-o", "--plot"))
     rec, inputs = read_probe(recordings, rig=rig, sensor=sensor, calibration=calibration,
                              rig_needed=method != "minimum", msg_dir=msg_dir,

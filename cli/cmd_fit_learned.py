@@ -99,7 +99,8 @@ def fit_learned_cmd(
                    max_force_n=max_force, max_offset_mm=max_offset,
                    degrees=tuple(degree or LearnedOptions.degrees),
                    ridge_alphas=tuple(ridge_alpha or LearnedOptions.ridge_alphas))
-    jobs.check_targets(("--plot", plot, None))
+    jobs.check_targets(("-o", output, "calibration.yaml"), ("--plot", plot, None),
+                       inputs=[recordings, rig])
     jobs.check_calibration_target(output, names=("-o", "-o"))
     rec, inputs = read_probe(recordings, rig=rig, sensor=sensor, calibration=calibration,
                              msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,

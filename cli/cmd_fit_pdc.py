@@ -102,7 +102,8 @@ def fit_pdc_cmd(
     opts = options(PdcOptions, sensor=sensor, min_force_n=min_force, max_offset_mm=max_offset,
                    min_samples=min_samples, knee_min_n=knee_min_n, knee_max_n=knee_max_n,
                    knee_step_n=knee_step_n)
-    jobs.check_targets(("--export-lab", export_lab, None), ("--plot", plot, None))
+    jobs.check_targets(("-o", output, "calibration.yaml"), ("--export-lab", export_lab, None),
+                       ("--plot", plot, None), inputs=[recordings, rig])
     jobs.check_calibration_target(output, names=("-o", "-o"))
     rec, inputs = read_probe(recordings, rig=rig, sensor=sensor, calibration=calibration,
                              msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,

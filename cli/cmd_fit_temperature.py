@@ -96,7 +96,7 @@ def fit_temperature_cmd(
     opts = options(TemperatureOptions, sensors=tuple(sensor) if sensor else None,
                    min_tdc_range=min_tdc_range)
     check_targets(("-o", output, "calibration.yaml"), ("--export-lab", export_lab, None),
-                  ("--plot", plot, None))
+                  ("--plot", plot, None), inputs=[recordings])
     base = load_calibration(output) if output.exists() else Calibration()
     rec = read(recordings, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
                default="coldstart")

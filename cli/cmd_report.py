@@ -88,7 +88,7 @@ def report_cmd(
 
     opts = options(ReportOptions, sensor=sensor, min_tdc_range=min_tdc_range,
                    min_force_n=min_force)
-    check_targets(("-o", output, None))  # before the slow part: a bad -o costs nothing
+    check_targets(("-o", output, None), inputs=[coldstart, probe, rig])  # before the slow part
     given_rig = load_rig(rig) if rig is not None else None  # a bad rig fails before reading
     topics = {"tactile_topic": tactile_topic, "msg_dir": msg_dir, "time_source": time_source}
     with Steps(total=5, description="report") as steps:

@@ -125,6 +125,8 @@ def sweep_exponent_cmd(
         jobs.CameraTagOptions, camera_info_topic=camera_info, image_topic=image_topic,
         tag_size_m=tag_size, family=tag_family)
     cal_path = calibration_out or output / "calibration.yaml"
+    jobs.check_targets(("-o", output, None), ("--calibration-out", cal_path, "calibration.yaml"),
+                       inputs=[recordings, rig])
     jobs.check_calibration_target(cal_path, folder=output, names=("--calibration-out", "-o"))
     rec, inputs = read_probe(recordings, rig=rig, sensor=sensor, calibration=calibration,
                              camera=camera, msg_dir=msg_dir, time_source=time_source,

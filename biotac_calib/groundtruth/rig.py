@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.errors import RigError, param
-from biotac_calib.yamlio import format_float
+from biotac_calib.yamlio import format_float, yaml_error_text
 
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
@@ -240,9 +240,7 @@ def load_rig(path: str | Path) -> Rig:
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        line = getattr(getattr(exc, "problem_mark", None), "line", None)
-        at = f" at line {line + 1}" if line is not None else ""
-        raise RigError(f"rig file {p} is not valid YAML{at}; fix the syntax") from None
+        raise RigError(f"rig file {p}{yaml_error_text(exc, way_out='fix the syntax')}") from None
     return rig_from_dict(data, source=p)
 
 
