@@ -60,9 +60,11 @@ def _index_entries(f: BinaryIO, offset: int) -> IntArray | None:
     return np.frombuffer(blob, "<u8").reshape(-1, 2).astype(np.int64)
 
 
-def _locate(buf: U8Array, offsets: IntArray, cid: int) -> tuple[IntArray, IntArray] | None:
+def _locate(buf: U8Array, offsets: IntArray, cid: int, log_ns: IntArray
+            ) -> tuple[IntArray, IntArray] | None:
     """Starts and lengths of the messages whose records lie at ``offsets`` of a chunk, or None
-    when an entry does not point at a whole message record of channel ``cid``."""
+    when an entry does not point at a whole message record of channel ``cid`` with the log
+    time ``log_ns`` the index gives it."""
     if int(offsets.min()) < 0 or int(offsets.max()) + 9 + 22 > buf.size:
         return None
     if np.any(buf[offsets] != _OP_MESSAGE):
@@ -72,6 +74,10 @@ def _locate(buf: U8Array, offsets: IntArray, cid: int) -> tuple[IntArray, IntArr
     lengths = rec_len - 22  # channel u16, sequence u32, log/publish time u64
     starts = offsets + 9 + 22
     if np.any(channel != cid) or np.any(lengths < 0) or np.any(starts + lengths > buf.size):
+        return None
+    # rosbags takes a record's own log time (and drops records outside their chunk's span):
+    # where it disagrees with the index, rosbags' reading is the one to give
+    if not np.array_equal(u64_at(buf, offsets + 9 + 6), log_ns):
         return None
     return starts, lengths
 
@@ -131,7 +137,7 @@ def raw_mcap(path: Path, topic: str) -> RawBatch | None:
                     return None
                 if not entries.size:
                     continue
-                located = _locate(buf, entries[:, 1], cid)
+                located = _locate(buf, entries[:, 1], cid, entries[:, 0])
                 if located is None:
                     return None
                 pieces.append(compact(buf, *located))

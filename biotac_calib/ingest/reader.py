@@ -39,6 +39,9 @@ MOST_LOST = 0.5
 """A topic whose messages (or a sensor whose samples) are lost beyond this fraction is an error,
 not a warning: the recording is not what it claims to be (or its definition is wrong)."""
 
+_MAX_ERROR = 400
+"""Characters of an error message at most (a damaged definition quoted whole is kilobytes)."""
+
 _TAG_FRAME = re.compile(r"(?:^|[_:/.\-])(?:tag)?(\d+)$", re.IGNORECASE)
 
 
@@ -510,10 +513,16 @@ def read_recording(
                     tag_topic=tag_topic, time_source=time_source, msg_dirs=msg_dirs,
                     require_tactile=require_tactile)
     except RecordingError as exc:
-        # Every data error names the file it comes from, whichever layer raised it.
-        if any(str(p) in str(exc) for p in paths):
+        # Every data error is one line and names the file it comes from, whichever layer (or
+        # library quoting a damaged definition) raised it.
+        text = " ".join(str(exc).split())
+        if len(text) > _MAX_ERROR:
+            text = text[: _MAX_ERROR - 3] + "..."
+        if not any(str(p) in text for p in paths):
+            text = f"{names}: {text}"
+        if text == str(exc):
             raise
-        raise type(exc)(f"{names}: {exc}") from None
+        raise type(exc)(text) from None
     if strict and rec.counts.lost:
         raise RecordingError(
             f"{names}: {rec.counts.line()}; {param('strict')} refuses a recording that loses "

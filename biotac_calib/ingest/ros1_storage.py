@@ -147,9 +147,12 @@ def embedded_fielddefs(connections: Sequence[Connection]) -> dict[str, Any]:
             try:
                 fielddefs.update(get_types_from_msg(conn.msgdef.data, conn.msgtype))
             except Exception as exc:
+                # the parser quotes the whole (multi-line) definition: its first words suffice
+                text = " ".join(str(exc).split())
                 raise RecordingError(
                     f"{conn.topic}: the embedded definition of {conn.msgtype} does not "
-                    f"parse ({exc}); give one with {param('msg_dirs')}"
+                    f"parse ({text[:120]}{'...' if len(text) > 120 else ''}); give one with "
+                    f"{param('msg_dirs')}"
                 ) from None
     return fielddefs
 
