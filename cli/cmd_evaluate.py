@@ -74,6 +74,7 @@ def evaluate_cmd(
     from biotac_calib.calibration import load_calibration
     from biotac_calib.evaluate import evaluate_job, write_evaluate_outputs
     from biotac_calib.evaluate_stats import fitted_on
+    from biotac_calib.quality import quality_notes
 
     opts = options(EvaluateOptions, sensor=sensor, folds=folds, seed=seed,
                    compare_electrode_methods=compare_electrode_methods)
@@ -87,6 +88,7 @@ def evaluate_cmd(
     run = evaluate_job(rec, rig_obj, cal, opts, fitted_here=here)
     if sensor is None:
         notes.append(f"probed sensor found from the data: {run.sensor}")
+    notes += quality_notes(rec, [run.sensor])
     print_notes(notes + ([f"{calibration} was fitted on this recording: every figure is held "
                           "out per press fold"] if cal is not None and here else []))
     with jobs.StagedOutputs() as staged:

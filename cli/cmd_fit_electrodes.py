@@ -93,6 +93,7 @@ def fit_electrodes_cmd(
     from biotac_calib import jobs
     from biotac_calib.fit.electrodes_job import fit_electrodes_job
     from biotac_calib.fit.electrodes_outputs import write_electrode_outputs
+    from biotac_calib.quality import quality_notes
 
     opts = options(ElectrodeOptions, method=method, sensor=sensor, degree=degree,
                    min_samples=min_samples, min_force_n=min_force, max_offset_mm=max_offset)
@@ -104,7 +105,7 @@ def fit_electrodes_cmd(
                              time_source=time_source, tactile_topic=tactile_topic,
                              wrench_topic=wrench_topic, tag_topic=tag_topic)
     run = fit_electrodes_job(rec, inputs.rig, opts, alpha=inputs.alpha)
-    print_notes(inputs.notes + run.notes())
+    print_notes(inputs.notes + run.notes() + quality_notes(rec, [sensor], wrench=method != "minimum"))
     with jobs.StagedOutputs() as staged:
         folder = staged.folder_or_none(plot, option="--plot")
         written = write_electrode_outputs(

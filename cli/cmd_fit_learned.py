@@ -94,6 +94,7 @@ def fit_learned_cmd(
     from biotac_calib import jobs
     from biotac_calib.fit.learned_job import fit_learned_job
     from biotac_calib.fit.learned_outputs import write_learned_outputs
+    from biotac_calib.quality import quality_notes
 
     opts = options(LearnedOptions, sensor=sensor, folds=folds, seed=seed, min_force_n=min_force,
                    max_force_n=max_force, max_offset_mm=max_offset,
@@ -106,7 +107,7 @@ def fit_learned_cmd(
                              msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
                              wrench_topic=wrench_topic, tag_topic=tag_topic)
     run = fit_learned_job(rec, inputs.rig, opts, alpha=inputs.alpha)
-    print_notes(inputs.notes + run.notes())
+    print_notes(inputs.notes + run.notes() + quality_notes(rec, [sensor]))
     with jobs.StagedOutputs() as staged:
         plots = staged.folder_or_none(plot, option="--plot")
         written = write_learned_outputs(

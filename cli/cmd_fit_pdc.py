@@ -98,6 +98,7 @@ def fit_pdc_cmd(
     from biotac_calib import jobs
     from biotac_calib.fit.pdc_job import fit_pdc_job
     from biotac_calib.fit.pdc_outputs import write_pdc_outputs
+    from biotac_calib.quality import quality_notes
 
     opts = options(PdcOptions, sensor=sensor, min_force_n=min_force, max_offset_mm=max_offset,
                    min_samples=min_samples, knee_min_n=knee_min_n, knee_max_n=knee_max_n,
@@ -110,7 +111,7 @@ def fit_pdc_cmd(
                              wrench_topic=wrench_topic, tag_topic=tag_topic)
     contact = None if inputs.base is None else inputs.base.section(sensor, "contact")
     run = fit_pdc_job(rec, inputs.rig, opts, alpha=inputs.alpha, contact=contact)
-    print_notes(inputs.notes + run.notes())
+    print_notes(inputs.notes + run.notes() + quality_notes(rec, [sensor]))
     with jobs.StagedOutputs() as staged:
         plots = staged.folder_or_none(plot, option="--plot")
         written = write_pdc_outputs(

@@ -92,6 +92,7 @@ def fit_temperature_cmd(
     from biotac_calib.fit.temperature import fit_temperature_job
     from biotac_calib.options import options_dict
     from biotac_calib.outputs import write_temperature_outputs
+    from biotac_calib.quality import quality_notes
 
     opts = options(TemperatureOptions, sensors=tuple(sensor) if sensor else None,
                    min_tdc_range=min_tdc_range)
@@ -101,6 +102,7 @@ def fit_temperature_cmd(
     rec = read(recordings, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
                default="coldstart")
     fit = fit_temperature_job(rec, opts)
+    print_notes(quality_notes(rec, opts.sensors, wrench=False))
     prov = make_provenance(command_line=command_line(), inputs=[s.path for s in rec.sources],
                            time_window_ns=fit.time_window_ns, options={
                                **options_dict(opts), "input": reading_options(

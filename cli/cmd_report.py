@@ -84,10 +84,10 @@ def report_cmd(
     from biotac_calib.files import StagedOutputs, check_targets
     from biotac_calib.groundtruth import load_rig
     from biotac_calib.inputs import resolve_rig
+    from biotac_calib.quality import quality_notes
     from biotac_calib.report import report_job, write_report_outputs
 
-    opts = options(ReportOptions, sensor=sensor, min_tdc_range=min_tdc_range,
-                   min_force_n=min_force)
+    opts = options(ReportOptions, sensor=sensor, min_tdc_range=min_tdc_range, min_force_n=min_force)
     check_targets(("-o", output, None), inputs=[coldstart, probe, rig])  # before the slow part
     given_rig = load_rig(rig) if rig is not None else None  # a bad rig fails before reading
     topics = {"tactile_topic": tactile_topic, "msg_dir": msg_dir, "time_source": time_source}
@@ -100,7 +100,7 @@ def report_cmd(
         rig_obj = given_rig or load_rig(rig_path)
         probe_rec = read(probe_paths, wrench_topic=wrench_topic, tag_topic=tag_topic, **topics)
         probe_rec.sensor(sensor)  # an unknown --sensor is a usage error, before the fits
-        print_notes(notes)
+        print_notes(notes + quality_notes(cold, wrench=False) + quality_notes(probe_rec, [sensor]))
         inputs = [s.path for s in cold.sources] + [*probe_paths, rig_path]
         prov = make_provenance(command_line=command_line(), inputs=inputs,
                                options={**opts.resolved(), "input": reading_options(

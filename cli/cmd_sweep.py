@@ -118,6 +118,7 @@ def sweep_exponent_cmd(
     """Score the contact estimates (eq. 3.8, 3.11) over exponents n against the rig's truth;
     write OUTDIR/sweep.csv, presses.csv, results.npz, figs. 3.18-3.20 and the calibration."""
     from biotac_calib import jobs
+    from biotac_calib.quality import quality_notes
 
     opts = options(jobs.SweepOptions, sensor=sensor, n_min=n_min, n_max=n_max, n_step=n_step,
                    min_force_n=min_force, max_offset_mm=max_offset, folds=folds, seed=seed)
@@ -133,7 +134,7 @@ def sweep_exponent_cmd(
                              tactile_topic=tactile_topic, wrench_topic=wrench_topic,
                              tag_topic=tag_topic)
     run = jobs.sweep_job(rec, inputs.rig, opts, alpha=inputs.alpha, tags=inputs.tags)
-    print_notes(inputs.notes + run.notes())
+    print_notes(inputs.notes + run.notes() + quality_notes(rec, [sensor]))
     with jobs.StagedOutputs() as staged:
         cal_file = staged.file(cal_path, option="--calibration-out", example="calibration.yaml",
                                copy_existing=True)

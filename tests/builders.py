@@ -576,3 +576,68 @@ def pdc_samples(*, presses: int = 95, seed: int = 0, knee_n: float = 2.2,
     return ProbeSamples(sensor_id="ff", t_ns=T0 + np.arange(m, dtype=np.int64) * 10_000_000,
                         electrodes=electrodes, pdc=pdc, contact_mm=contact, normal_force_n=force,
                         press_id=press, radius_mm=7.0, counts=counts)
+
+
+# --- damaged recordings (tests/robustness): a synthesis with NaN/inf wrench samples or
+# saturated counts put in where a test wants them
+
+
+def press_centres_s(syn: Any) -> np.ndarray:
+    """Seconds from the first tactile stamp to the middle of each probe press's hold."""
+    plan = syn.plan
+    return np.asarray(plan.start + plan.rise + plan.hold / 2.0)
+
+
+def damage_synthesis(syn: Any, *, nan_at_s: float | None = None, nan_count: int = 0,
+                     inf_at_s: float | None = None, inf_count: int = 0,
+                     saturate_at_s: float | None = None, saturate_count: int = 0,
+                     sensor: str = "ff", channels: tuple[str, ...] = ("e5",),
+                     level: int = 4095) -> Any:
+    """A copy of a ``Synthesis`` with ``nan_count`` F/T samples (all three force components)
+    NaN and ``inf_count`` infinite (+inf x), each run centred at its time (s from the first
+    tactile stamp), and ``saturate_count`` tactile samples of ``sensor`` from
+    ``saturate_at_s`` with ``channels`` (``e<i>``, ``pdc``) at ``level``."""
+    import dataclasses
+
+    t0 = int(syn.stamps_ns[0])
+    wrench = syn.wrench
+    if wrench is not None and (nan_count or inf_count):
+        force = wrench.force_n.copy()
+        t_s = (wrench.stamps_ns - t0) / 1e9
+        for at, count, value in ((nan_at_s, nan_count, np.nan), (inf_at_s, inf_count, np.inf)):
+            if at is None or count == 0:
+                continue
+            first = int(np.searchsorted(t_s, at)) - count // 2
+            if value is np.nan:
+                force[first:first + count] = np.nan
+            else:
+                force[first:first + count, 0] = np.inf
+        wrench = dataclasses.replace(wrench, force_n=force)
+    counts = dict(syn.counts)
+    if saturate_at_s is not None and saturate_count:
+        c = counts[sensor]
+        e, pdc = c.electrodes.copy(), c.pdc.copy()
+        first = int(np.searchsorted((syn.stamps_ns - t0) / 1e9, saturate_at_s))
+        rows = slice(first, first + saturate_count)
+        for ch in channels:
+            if ch == "pdc":
+                pdc[rows] = level
+            else:
+                e[rows, int(ch[1:]) - 1] = level
+        counts[sensor] = dataclasses.replace(c, electrodes=e, pdc=pdc)
+    return dataclasses.replace(syn, wrench=wrench, counts=counts)
+
+
+def write_damaged(path: Path, scenario: str = "probe", *, fmt: str = "bag", seed: int = 3,
+                  presses: int = 12, minutes: float = 6.0, **damage: Any) -> Any:
+    """Write a probe (``presses``) or cold start (``minutes``) synthesis damaged as
+    ``damage_synthesis`` says, with its rig and truth files; returns the undamaged
+    ``Synthesis`` (its plan, counts and wrench as generated)."""
+    from biotac_calib.sim.coldstart import build_coldstart
+    from biotac_calib.sim.probe import build_probe
+    from biotac_calib.sim.streams import write_synthesis
+
+    syn = (build_probe(None, presses=presses, seed=seed) if scenario == "probe"
+           else build_coldstart(None, minutes=minutes, seed=seed))
+    write_synthesis(damage_synthesis(syn, **damage), path, fmt=fmt)
+    return syn

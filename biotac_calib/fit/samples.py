@@ -40,7 +40,8 @@ class ProbeSamples:
         normal_force_n: True normal force, m (N).
         press_id: Press of each sample, m.
         radius_mm: Skin radius of the rig.
-        counts: The ground truth's sample counts.
+        counts: The ground truth's sample counts (``saturated``: samples left out for a
+            saturated count, ``biotac_calib.quality``).
         truth: The whole ground truth (in memory only).
         replay: The pipeline replay the samples come from (in memory only).
     """
@@ -122,6 +123,9 @@ def probe_samples(
 ) -> ProbeSamples:
     """Ground truth and pipeline replay of the probed sensor, joined on its valid samples.
 
+    Samples with a saturated electrode or pdc (at 0 or 4095, ``quality.saturated_samples``)
+    are never valid: they are left out and counted (``counts["saturated"]``).
+
     Args:
         recording: The probe session.
         rig: Its rig.
@@ -137,6 +141,7 @@ def probe_samples(
     """
     from biotac_calib.groundtruth import RigStreams, ground_truth
     from biotac_calib.pipeline import replay
+    from biotac_calib.quality import saturated_samples
 
     stream = recording.sensor(sensor_id)
     if tags is None:
@@ -147,14 +152,15 @@ def probe_samples(
     else:
         source = RigStreams(stream.t_ns, tags, recording.wrench, f"{stream.topic} ({sensor_id})")
     truth = ground_truth(source, rig, sensor_id=sensor_id, min_force_n=min_force_n,
-                         max_offset_mm=max_offset_mm)
+                         max_offset_mm=max_offset_mm, exclude=saturated_samples(stream))
     if truth.counts["valid"] == 0:
         c = truth.counts
+        saturated = f", {c['saturated']} saturated" if c["saturated"] else ""
         raise FitError(
             f"no valid ground-truth sample for {sensor_id}: {c['samples']} samples, "
             f"{c['aligned']} aligned, {c['in_press']} in presses, {c['below_force']} below "
             f"{min_force_n:g} N, {c['off_surface']} with the tip > {max_offset_mm:g} mm off the "
-            f"skin; check the rig file and {param('min_force_n')}"
+            f"skin{saturated}; check the rig file and {param('min_force_n')}"
         )
     res = replay(stream, alpha=None if alpha is None else np.asarray(alpha, dtype=np.float64))
     _check_pressed(recording, truth, sensor_id, np.asarray(res.contact, dtype=bool))

@@ -37,6 +37,7 @@ from biotac_calib.ingest.recording import Recording, SensorStream
 from biotac_calib.options import TemperatureOptions, options_from_dict
 from biotac_calib.pipeline.config import DEFAULT_CONFIG, PipelineConfig
 from biotac_calib.pipeline.replay import contact_intervals, replay
+from biotac_calib.quality import saturated_samples
 from biotac_calib.runs import FIGURE_POINTS, SavedRun, prefixed, sub_arrays, thin
 
 FloatArray = npt.NDArray[np.float64]
@@ -61,6 +62,8 @@ class SensorTemperatureFit:
         n_idle: Idle samples used for the fit.
         tdc_range_counts: Largest idle tdc range (max - min) of one input stream.
         idle_masks: Per input stream, the idle samples used.
+        n_saturated: Samples left out for a saturated electrode or pdc (at 0 or 4095,
+            ``biotac_calib.quality``); never idle.
     """
 
     sensor_id: str
@@ -73,6 +76,7 @@ class SensorTemperatureFit:
     n_idle: int
     tdc_range_counts: float
     idle_masks: tuple[BoolArray, ...]
+    n_saturated: int = 0
 
 
 @dataclass(frozen=True)
@@ -130,7 +134,8 @@ class TemperatureFit(SavedRun):
         for sid, f in self.sensors.items():
             arrays.update(prefixed({k: getattr(f, k) for k in _FIT_ARRAYS}, f"fit/{sid}"))
             meta["sensors"][sid] = {"n_samples": f.n_samples, "n_idle": f.n_idle,
-                                    "tdc_range_counts": f.tdc_range_counts}
+                                    "tdc_range_counts": f.tdc_range_counts,
+                                    "n_saturated": f.n_saturated}
         for sid, tr in self.traces.items():
             arrays.update(prefixed({"t_s": tr.t_s, "tdc": tr.tdc, "electrodes": tr.electrodes,
                                     "idle": tr.idle}, f"trace/{sid}"))
@@ -149,7 +154,8 @@ class TemperatureFit(SavedRun):
             sensors[sid] = SensorTemperatureFit(
                 sensor_id=sid, **{k: np.asarray(a[k], np.float64) for k in _FIT_ARRAYS},
                 n_samples=int(m["n_samples"]), n_idle=int(m["n_idle"]),
-                tdc_range_counts=float(m["tdc_range_counts"]), idle_masks=())
+                tdc_range_counts=float(m["tdc_range_counts"]), idle_masks=(),
+                n_saturated=int(m.get("n_saturated", 0)))
             t = sub_arrays(arrays, f"trace/{sid}")
             if t:
                 traces[sid] = CompensationTrace(t_s=t["t_s"], tdc=t["tdc"],
@@ -169,7 +175,8 @@ class TemperatureFit(SavedRun):
                 f"{(r2.min() if r2.size else float('nan')):.4f}, drift "
                 f"{np.median(f.drift_before_counts):.1f} -> {np.median(f.drift_after_counts):.2f}"
                 f" counts (median), idle {f.n_idle}/{f.n_samples} samples, tdc range "
-                f"{f.tdc_range_counts:.0f}")
+                f"{f.tdc_range_counts:.0f}"
+                + (f", {f.n_saturated} saturated samples left out" if f.n_saturated else ""))
         return lines
 
 
@@ -287,6 +294,8 @@ def fit_temperature(
 
     Streams with the same sensor id (several recordings of one hand) are fitted together,
     with one intercept per stream. See the module docstring for criterion and idle detection.
+    Samples with a saturated electrode or pdc (``quality.saturated_samples``) are never idle:
+    they are left out, counted in ``n_saturated``.
 
     Args:
         streams: Sensor streams, or a recording (all its sensors).
@@ -327,10 +336,16 @@ def fit_temperature(
                 f"sensor {sid}: only {n_samples} sample(s); a temperature fit needs the "
                 "warm-up of a cold start (minutes of idle data)"
             )
-        masks = [idle_mask(s, config=config, guard_samples=guard_samples) for s in group]
+        usable = [~saturated_samples(s) for s in group]
+        if not any(u.any() for u in usable):
+            raise FitError(f"sensor {sid}: every sample has an electrode or pdc at 0 or 4095 "
+                           "(saturated), nothing to fit; check the sensor, or leave it out "
+                           f"with {param('sensors')}")
+        masks = [idle_mask(s, config=config, guard_samples=guard_samples) & u
+                 for s, u in zip(group, usable, strict=True)]
         alpha, *_ = _least_squares(sid, group, masks, min_tdc_range)
-        masks = [idle_mask(s, alpha=alpha, config=config, guard_samples=guard_samples)
-                 for s in group]
+        masks = [idle_mask(s, alpha=alpha, config=config, guard_samples=guard_samples) & u
+                 for s, u in zip(group, usable, strict=True)]
         alpha, residual, r2, n_idle, tdc_range = _least_squares(sid, group, masks, min_tdc_range)
         before = np.zeros(alpha.shape[0])
         after = np.zeros(alpha.shape[0])
@@ -345,6 +360,7 @@ def fit_temperature(
             sensor_id=sid, alpha=alpha, residual_counts=residual, r2=r2,
             drift_before_counts=before, drift_after_counts=after, n_samples=n_samples,
             n_idle=n_idle, tdc_range_counts=tdc_range, idle_masks=tuple(masks),
+            n_saturated=sum(int((~u).sum()) for u in usable),
         )
         t_first += [int(s.t_ns[0]) for s in group if len(s)]
         t_last += [int(s.t_ns[-1]) for s in group if len(s)]

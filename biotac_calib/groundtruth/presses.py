@@ -44,14 +44,16 @@ class Press:
 
 def segment_presses(
     t_ns: npt.ArrayLike, force_n: npt.ArrayLike, *, on_n: float, off_n: float | None = None,
-    min_duration_s: float = 0.1, max_unknown_s: float = 0.5,
+    min_duration_s: float = 0.1, max_unknown_s: float = 0.5, bridge: npt.ArrayLike | None = None,
 ) -> IntArray:
     """Press id per sample by force threshold with hysteresis (-1 outside presses).
 
     A press starts where the force exceeds ``on_n`` and lasts until it drops below ``off_n``
     (default ``on_n / 2``). Unknown force (NaN: a gap in the wrench) keeps the state for runs
-    up to ``max_unknown_s`` and ends a press after longer ones. Presses shorter than
-    ``min_duration_s`` are discarded. Ids count 0.. in time order.
+    up to ``max_unknown_s`` and ends a press after longer ones, unless every sample of the run
+    is in ``bridge`` (the F/T kept publishing, its values were unusable): such a run keeps the
+    state whatever its length, so a press is segmented around it, not split by it. Presses
+    shorter than ``min_duration_s`` are discarded. Ids count 0.. in time order.
 
     Args:
         t_ns: n stamps.
@@ -60,6 +62,8 @@ def segment_presses(
         off_n: Release threshold (<= ``on_n``).
         min_duration_s: Shortest press kept.
         max_unknown_s: Longest run of unknown force that does not end a press.
+        bridge: n flags: unknown force of samples whose F/T messages were there but dropped
+            (non-finite values), see above.
     """
     t = np.asarray(t_ns, dtype=np.int64)
     f = np.asarray(force_n, dtype=np.float64)
@@ -75,8 +79,11 @@ def segment_presses(
         u0, u1 = np.flatnonzero(edges_u == 1), np.flatnonzero(edges_u == -1) - 1
         before = t[np.maximum(u0 - 1, 0)]
         after = t[np.minimum(u1 + 1, t.size - 1)]
-        for a, b in zip(u0[(after - before) > max_unknown_s * 1e9],
-                        u1[(after - before) > max_unknown_s * 1e9], strict=True):
+        long = (after - before) > max_unknown_s * 1e9
+        if bridge is not None:  # runs whose every sample is bridged keep the state
+            inside = np.r_[0, np.cumsum(np.asarray(bridge, dtype=np.int64))]
+            long &= (inside[u1 + 1] - inside[u0]) < (u1 - u0 + 1)
+        for a, b in zip(u0[long], u1[long], strict=True):
             lo[a : b + 1] = True
     event = np.where(hi, 1, np.where(lo, 0, -1))
     marks = np.where(event >= 0, np.arange(f.size), -1)

@@ -93,7 +93,10 @@ class Truth:
         presses: The presses.
         wrench_bias_n: F/T bias subtracted (F/T frame), zeros when not tared.
         counts: Sample counts: ``samples``, ``outside_overlap``, ``tag_gap``, ``wrench_gap``,
-            ``aligned``, ``in_press``, ``below_force``, ``off_surface``, ``valid``.
+            ``aligned``, ``in_press``, ``below_force``, ``off_surface``, ``saturated`` (left
+            out by ``exclude``), ``valid``, ``presses``; and the stream samples dropped before
+            the alignment, ``nonfinite_wrench`` (NaN or infinite force) and ``nonfinite_tags``
+            (NaN, infinite or zero quaternion poses).
         min_force_n: Force threshold used.
         max_offset_mm: Offset limit used.
     """
@@ -145,6 +148,17 @@ class Truth:
         }
 
 
+def _finite_poses(tag: TagPoses) -> tuple[TagPoses, int]:
+    """The poses with finite positions and finite, non-zero quaternions; how many were not."""
+    q = np.asarray(tag.quaternion_xyzw)
+    ok = (np.isfinite(tag.translation_m).all(axis=1) & np.isfinite(q).all(axis=1)
+          & (np.abs(q).sum(axis=1) > 0))
+    if ok.all():
+        return tag, 0
+    return TagPoses(tag.tag_id, tag.frame_id, tag.t_ns[ok], tag.translation_m[ok], q[ok]), int(
+        (~ok).sum())
+
+
 def _span(t: npt.ArrayLike) -> tuple[int, int]:
     a = np.asarray(t, dtype=np.int64)
     return int(a.min()), int(a.max())
@@ -176,6 +190,7 @@ def ground_truth(
     release_fraction: float = 0.5,
     min_press_s: float = 0.1,
     tare_wrench: bool = True,
+    exclude: npt.ArrayLike | None = None,
 ) -> Truth:
     """Contact point and force per tactile sample from the rig (thesis 3.3).
 
@@ -192,6 +207,12 @@ def ground_truth(
         min_press_s: Shorter presses are discarded.
         tare_wrench: Subtract the F/T bias (``wrench_bias`` with the release threshold as the
             idle limit) before anything else.
+        exclude: n flags of tactile samples that are never valid (saturated counts, see
+            ``biotac_calib.quality``), counted as ``saturated``.
+
+    F/T samples with a NaN or infinite force, and tag poses that are not finite, are dropped
+    before the alignment (counted): the tactile samples in the gaps they leave have no truth,
+    and a press is segmented around such a gap, not split by it.
 
     Returns:
         The ``Truth``.
@@ -208,25 +229,32 @@ def ground_truth(
     streams = source if isinstance(source, RigStreams) else RigStreams.from_recording(
         source, sensor_id)
     rig.check_tags(streams.tags)
-    bt, pr, wr = streams.tags[rig.biotac_tag_id], streams.tags[rig.probe_tag_id], streams.wrench
+    (bt, bt_bad), (pr, pr_bad) = (_finite_poses(streams.tags[rig.biotac_tag_id]),
+                                  _finite_poses(streams.tags[rig.probe_tag_id]))
+    wr = streams.wrench
+    w_ok = np.isfinite(np.asarray(wr.force_n)).all(axis=1)
+    w_t, w_f = np.asarray(wr.t_ns)[w_ok], np.asarray(wr.force_n)[w_ok]
     t = np.asarray(streams.t_ns, dtype=np.int64)
     n = t.size
-    if n == 0 or len(bt) == 0 or len(pr) == 0 or len(wr) == 0:
+    if n == 0 or len(bt) == 0 or len(pr) == 0 or w_t.size == 0:
         empty = [name for name, k in ((streams.tactile_name, n), (f"tag {rig.biotac_tag_id}",
-                 len(bt)), (f"tag {rig.probe_tag_id}", len(pr)), (wr.topic, len(wr))) if k == 0]
-        raise RecordingError(f"no samples in {', '.join(empty)}; the ground truth needs all "
-                             "four streams")
+                 len(bt)), (f"tag {rig.probe_tag_id}", len(pr)), (wr.topic, w_t.size)) if k == 0]
+        raise RecordingError(f"no (finite) samples in {', '.join(empty)}; the ground truth "
+                             "needs all four streams")
     _check_overlap({streams.tactile_name: _span(t), f"tag {rig.biotac_tag_id}": _span(bt.t_ns),
-                    f"tag {rig.probe_tag_id}": _span(pr.t_ns), wr.topic or "wrench": _span(wr.t_ns)})
+                    f"tag {rig.probe_tag_id}": _span(pr.t_ns), wr.topic or "wrench": _span(w_t)})
 
     b_pos, b_q = interpolate_poses(bt.t_ns, bt.translation_m, bt.quaternion_xyzw, t,
                                    max_gap_periods=max_gap_periods)
     p_pos, p_q = interpolate_poses(pr.t_ns, pr.translation_m, pr.quaternion_xyzw, t,
                                    max_gap_periods=max_gap_periods)
-    bias = (wrench_bias(wr.force_n, idle_n=release_fraction * min_force_n) if tare_wrench
-            else None)
-    f_ft = np.asarray(wr.force_n) - (bias if bias is not None else 0.0)
-    force = interpolate_vectors(wr.t_ns, f_ft, t, max_gap_periods=max_gap_periods)
+    bias = wrench_bias(w_f, idle_n=release_fraction * min_force_n) if tare_wrench else None
+    f_ft = w_f - (bias if bias is not None else 0.0)
+    force = interpolate_vectors(w_t, f_ft, t, max_gap_periods=max_gap_periods)
+    # Gaps that only the dropped samples open: the F/T was there, a press goes on across them.
+    bridge = (interpolate_vectors(wr.t_ns, np.zeros((len(wr), 1)), t,
+                                  max_gap_periods=max_gap_periods).ok & ~force.ok
+              if not w_ok.all() else None)
     inside = b_pos.inside & p_pos.inside & force.inside
     tags_ok = b_pos.ok & p_pos.ok
     aligned = inside & tags_ok & force.ok
@@ -254,12 +282,17 @@ def ground_truth(
     magnitude = np.where(force.ok, np.linalg.norm(np.nan_to_num(force.values), axis=1), np.nan)
 
     press = segment_presses(t, magnitude, on_n=min_force_n,
-                            off_n=release_fraction * min_force_n, min_duration_s=min_press_s)
+                            off_n=release_fraction * min_force_n, min_duration_s=min_press_s,
+                            bridge=bridge)
     in_press = press >= 0
     with np.errstate(invalid="ignore"):
         strong = in_press & (magnitude >= min_force_n)
         near = np.abs(offset) <= max_offset_mm
-    valid = strong & aligned & near & np.all(np.isfinite(contact), axis=1)
+    fit = strong & aligned & near & np.all(np.isfinite(contact), axis=1)
+    left_out = np.zeros(n, dtype=bool) if exclude is None else np.asarray(exclude, dtype=bool)
+    if left_out.shape != (n,):
+        raise ValueError(f"exclude has {left_out.size} flags for {n} tactile samples")
+    valid = fit & ~left_out
 
     presses = []
     n_press = int(press.max()) + 1 if n else 0
@@ -291,8 +324,11 @@ def ground_truth(
         "in_press": int(in_press.sum()),
         "below_force": int((in_press & aligned & ~strong).sum()),
         "off_surface": int((strong & aligned & ~near).sum()),
+        "saturated": int((fit & left_out).sum()),
         "valid": int(valid.sum()),
         "presses": n_press,
+        "nonfinite_wrench": int((~w_ok).sum()),
+        "nonfinite_tags": bt_bad + pr_bad,
     }
     for arr in (contact, tip_mm, offset, force_bt, normal_force, magnitude, press, valid):
         arr.setflags(write=False)
