@@ -128,6 +128,8 @@ class SweepOptions:
         check_int_at_least("seed", self.seed, 0)
         if self.n_max < self.n_min:
             raise OptionError("n_max", f"{self.n_max:g} is below n_min {self.n_min:g}")
+        if self.n_max > 1000:  # past it |e|^n weighs the largest electrode alone
+            raise OptionError("n_max", f"must be at most 1000, not {self.n_max:g}")
         check_exponent_count(self.n_min, self.n_max, self.n_step)
 
     def grid(self) -> npt.NDArray[np.float64]:
