@@ -137,7 +137,8 @@ def embedded_fielddefs(connections: Sequence[Connection]) -> dict[str, Any]:
     """Definitions embedded in the bags' connection headers, plus the ROS1 builtins.
 
     Raises:
-        RecordingError: An embedded definition does not parse.
+        RecordingError: An embedded definition does not parse, or does not match the md5sum
+            its connection carries (rosbags refuses such a bag as well).
     """
     from rosbags.typesys import get_types_from_msg
 
@@ -154,7 +155,29 @@ def embedded_fielddefs(connections: Sequence[Connection]) -> dict[str, Any]:
                     f"parse ({text[:120]}{'...' if len(text) > 120 else ''}); give one with "
                     f"{param('msg_dirs')}"
                 ) from None
+    _check_digests(connections, fielddefs)
     return fielddefs
+
+
+def _check_digests(connections: Sequence[Connection], fielddefs: dict[str, Any]) -> None:
+    """Each connection's md5sum against its definition, as rosbags' reader checks it."""
+    from rosbags.typesys import Stores, get_typestore
+
+    with_digest = [c for c in connections if c.msgdef.data and c.digest]
+    if not with_digest:
+        return
+    store = get_typestore(Stores.EMPTY)
+    store.register(fielddefs)
+    for conn in with_digest:
+        try:
+            have = store.generate_msgdef(conn.msgtype)[1]
+        except Exception:  # a nested type is missing: require_definition says which, later
+            continue
+        if have != conn.digest:
+            raise RecordingError(
+                f"{conn.topic}: the embedded definition of {conn.msgtype} does not match its "
+                f"md5sum ({have} != {conn.digest}): the bag is corrupt"
+            )
 
 
 def time_span(conns: Sequence[Connection]) -> tuple[int, int]:

@@ -7,7 +7,9 @@ strings; mcap BiotacAll and BioTacHand; sqlite3) get random byte flips and trunc
 - exit 0 with exactly what rosbags' own message loop gives for the rows both accept: the
   messages rosbags refuses are the ones skipped (same count), the samples with a count outside
   0..4095 are the ones left out (same count, per sensor), everything else equal, and the stderr
-  counts line and warnings say so;
+  counts line and warnings say so. Where rosbags itself yields fewer messages than its index
+  lists, without an error (a damaged mcap channel record, say), there is no reference: the
+  result must then be the undamaged recording's, exactly;
 - a one-line error, exit 1 naming the damaged file (or 2), and no output file.
 
 Never a traceback, a hang or a changed input (sha256 before and after).
@@ -30,7 +32,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from builders import write_biotac_all, write_biotac_hand
+from builders import T0, write_biotac_all, write_biotac_hand
 
 from biotac_calib.errors import BiotacCalibError
 from biotac_calib.ingest import read_recording
@@ -40,6 +42,7 @@ from biotac_calib_cli.app import main
 hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, event, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
+from hypothesis.control import currently_in_test_context  # noqa: E402
 
 HANG_S = 30
 """A case that takes this long is a hang (the recordings are a few kB)."""
@@ -72,6 +75,7 @@ class Reference:
     """What rosbags' own message loop gives, judged by the documented rules."""
 
     readable: bool = True
+    silent_loss: bool = False  # rosbags yields fewer messages than its index lists, no error
     read: int = 0
     refused: int = 0
     topic_lost: bool = False  # more than half a topic refused: an error
@@ -134,6 +138,7 @@ def rosbags_reference(path: Path) -> Reference:
             reader.open()
         try:
             conns = [c for c in reader.connections if c.msgtype in (*TACTILE, WRENCH)]
+            listed = sum(c.msgcount for c in conns)
             for conn, t, raw in reader.messages(connections=conns):
                 ref.read += 1
                 try:
@@ -146,6 +151,7 @@ def rosbags_reference(path: Path) -> Reference:
     except Exception:
         ref.readable = False
         return ref
+    ref.silent_loss = ref.read < listed
     for entries in by_topic.values():
         msgs = [m for _, m in entries if m is not None]
         refused = len(entries) - len(msgs)
@@ -174,8 +180,18 @@ def rosbags_reference(path: Path) -> Reference:
     return ref
 
 
+def assert_same_recording(rec: Recording, other: Recording) -> None:
+    assert rec.counts == other.counts and sorted(rec.sensors) == sorted(other.sensors)
+    for sid, stream in rec.sensors.items():
+        for name in ("t_ns", "electrodes", "pdc", "tdc", "tac", "pac0", "pac1", "pac_values"):
+            np.testing.assert_array_equal(getattr(stream, name), getattr(other.sensors[sid], name))
+    assert (rec.wrench is None) == (other.wrench is None)
+    if rec.wrench is not None and other.wrench is not None:
+        np.testing.assert_array_equal(rec.wrench.force_n, other.wrench.force_n)
+
+
 def assert_equals_reference(rec: Recording, ref: Reference) -> None:
-    assert ref.readable and not ref.topic_lost and not ref.error_expected
+    assert ref.readable and not ref.topic_lost and not ref.error_expected and not ref.silent_loss
     assert (rec.counts.read, rec.counts.skipped_total) == (ref.read, ref.refused)
     assert {sid: sum(r.values()) for sid, r in rec.counts.left_out.items()} == \
         {sid: n for sid, n in ref.left_out.items() if n}
@@ -190,6 +206,12 @@ def assert_equals_reference(rec: Recording, ref: Reference) -> None:
 
 
 # ---------------------------------------------------------------------------- running a case
+
+
+def _note(what: str) -> None:
+    """How a case ended, for ``--hypothesis-show-statistics`` (they must not all be errors)."""
+    if currently_in_test_context():
+        event(what)
 
 
 def _digest(path: Path) -> str:
@@ -244,8 +266,9 @@ def damaged_copy(base: Path, root: Path, *, kind: str, at: float, length: int, m
     return path
 
 
-def check_case(path: Path, command: str) -> None:
-    """The guarantees of one damaged recording through ``command`` (export or inspect)."""
+def check_case(path: Path, command: str, original: Path) -> None:
+    """The guarantees of one damaged copy of ``original`` through ``command`` (export or
+    inspect)."""
     before = _digest(path)
     out_file = path.parent / "out.csv"
     args = ["export", str(path), "-o", str(out_file)] if command == "export" else \
@@ -255,8 +278,7 @@ def check_case(path: Path, command: str) -> None:
     assert _digest(path) == before, "the input was modified"
     lines = [line for line in err.splitlines() if line.strip()]
     ref = rosbags_reference(path)
-    # `--hypothesis-show-statistics` shows how the cases ended (they must not all be errors)
-    event(f"exit {code}, rosbags {'reads' if ref.readable else 'refuses'} the container")
+    _note(f"exit {code}, rosbags {'reads' if ref.readable else 'refuses'} the container")
     if code != 0:
         assert code in (1, 2), err
         assert lines and lines[-1].startswith("error: ") and "\n" not in lines[-1]
@@ -266,8 +288,12 @@ def check_case(path: Path, command: str) -> None:
             assert str(path) in lines[-1], f"the error does not name the file: {lines[-1]}"
         return
     rec = read_recording([path])
-    event("something lost" if rec.counts.lost else "nothing lost")
-    assert_equals_reference(rec, ref)
+    _note("something lost" if rec.counts.lost else "nothing lost")
+    if ref.silent_loss:
+        _note("rosbags loses messages silently")
+        assert_same_recording(rec, read_recording([original]))
+    else:
+        assert_equals_reference(rec, ref)
     assert rec.counts.line() in lines
     lost = [line for line in lines if line.startswith("warning: ") and
             ("cannot be deserialized" in line or "samples have" in line)]
@@ -297,7 +323,7 @@ def test_damaged_recordings_give_rosbags_values_or_one_line(
         case: dict[str, Any], recordings: dict[str, Path], tmp_path: Path) -> None:
     path = damaged_copy(recordings[case["name"]], tmp_path, kind=case["kind"], at=case["at"],
                         length=case["length"], mask=case["mask"])
-    check_case(path, case["command"])
+    check_case(path, case["command"], recordings[case["name"]])
 
 
 def test_64_bytes_flipped_in_the_middle_of_a_plain_bag(tmp_path: Path) -> None:
@@ -315,7 +341,7 @@ def test_64_bytes_flipped_in_the_middle_of_a_plain_bag(tmp_path: Path) -> None:
     assert ref.readable and sum(ref.left_out.values()) + ref.refused > 0  # the flip shows
     assert_equals_reference(rec, ref)
     assert rec.counts.lost and any(str(path) in w for w in rec.warnings)
-    check_case(path, "export")
+    check_case(path, "export", tmp_path / "hand.bag")
 
 
 @pytest.mark.parametrize("name", ["plain.bag", "all.mcap", "sqlite3"])
@@ -348,3 +374,40 @@ def test_strict_turns_every_loss_into_one_line(recordings: dict[str, Path], tmp_
             assert not (path.parent / "s.csv").exists()
         seen.add(lost)
     assert seen == {True, False}  # both kinds of case were met
+
+
+STEPS = st.lists(st.sampled_from([10_000_000, 10_000_000, 10_000_000, 0, -5_000_000, 3_000_000_000]),
+                 min_size=5, max_size=30)
+"""Steps between header stamps: 100 Hz, a duplicate (0), a step back, a clock jump (3 s)."""
+
+
+@settings(max_examples=15, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(steps=STEPS)
+def test_duplicated_reversed_and_jumping_stamps(steps: list[int], tmp_path: Path) -> None:
+    """Stamps going backwards: one line naming the file and the other time source, exit 1;
+    otherwise exit 0, duplicates counted in a warning, a jump reported as a gap."""
+    stamps = T0 + np.concatenate([[0], np.cumsum(steps)]).astype(np.int64)
+    work = Path(tempfile.mkdtemp(dir=tmp_path))
+    path = work / "s.bag"
+    write_biotac_all(path, n=stamps.size, stamps_ns=stamps,
+                     log_ns=T0 + np.arange(stamps.size, dtype=np.int64) * 10_000_000)
+    code, out, err = run(["inspect", str(path), "--json"])
+    assert "Traceback" not in err
+    back = int(np.count_nonzero(np.diff(stamps) < 0))
+    if back:
+        assert code == 1 and err.splitlines() == [err.splitlines()[-1]]
+        assert err.startswith(f"error: {path}: /rh/tactile: header timestamps go backwards at message ")
+        assert f"{back} times); try --time-source log" in err
+        return
+    assert code == 0
+    data = json.loads(out)
+    same = int(np.count_nonzero(np.diff(stamps) == 0))
+    duplicates = [w for w in data["warnings"] if "duplicate stamps" in w]
+    assert duplicates == ([f"/rh/tactile: {same} of {stamps.size} messages have the same header stamp "
+                           "as the message before (duplicate stamps); kept in recording order"]
+                          if same else [])
+    jumps = int(np.count_nonzero(np.diff(stamps) == 3_000_000_000))
+    dt = np.diff(stamps)
+    if jumps and stamps.size >= 3 and np.median(dt) > 0:
+        assert len(data["gaps"]) == int(np.count_nonzero(dt > 3 * np.median(dt)))
