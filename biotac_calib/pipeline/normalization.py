@@ -17,17 +17,27 @@ Exact semantics (the runtime's, sample by sample; ``normalize_reference`` is tha
   A new history must be collected before the next automatic reset (HISTORY * SKIP samples).
 * Manual resets (the runtime's reset service, situation 5) apply at the first sample at or
   after each given time, after that sample's checkpoint work: offset re-taken, history cleared.
+* Automatic reset of a stuck offset (``auto_reset_pushes`` = K > 0; the thesis' situation 5,
+  which it leaves to a manual reset): at every push with a full history, a count goes up by one
+  when the pdc part of the check passes while the electrode part fails, and back to 0 when the
+  pdc part fails; every reset sets it to 0. When it reaches K, the offset is reset at that push
+  exactly like a manual reset (after the checkpoint work). A manual reset at the same sample
+  counts as the manual one. K = 0 is the runtime's machine.
 * State (``contact``, True = contact / not idle): the stream starts idle; a push whose check
-  fails (with a full or a partial history) switches to contact; an offset reset (automatic or
-  manual) switches to idle. Between pushes the state holds. So a contact is flagged at most
-  SKIP samples after it breaks the idle condition, and it ends with the reset that follows
-  the release (at least HISTORY pushes of idle-looking data).
+  fails (with a full or a partial history) switches to contact; an offset reset (automatic,
+  stuck-offset or manual) switches to idle. Between pushes the state holds. So a contact is
+  flagged at most SKIP samples after it breaks the idle condition, and it ends with the reset
+  that follows the release (at least HISTORY pushes of idle-looking data).
 
 The fast implementation (``normalize``) evaluates the machine only at the checkpoints: rolling
 history means and the electrode ranges are computed with numpy; the sequential part is a
 tight loop over offset resets. During a steady idle phase every reset is followed by another
 exactly HISTORY checkpoints later if a precomputed, vectorized condition holds, so each reset
 costs O(1); after a contact or manual reset the next reset is searched in growing windows.
+Before it, the stuck-offset reset is found the same way: until the thesis' next reset the
+electrode part fails wherever the pdc part passes, so the count is the run length of the pdc
+part, and the first run of K bounds the thesis' search (a reset both would make at one push is
+the thesis' own).
 """
 
 from __future__ import annotations
@@ -57,6 +67,8 @@ class NormalizationResult:
         reset_indices: Samples where the offset was re-taken after the initial one
             (automatic and manual), int64, increasing.
         manual_reset_indices: The samples of ``reset_indices`` caused by a manual reset.
+        auto_reset_indices: The samples of ``reset_indices`` caused by the automatic reset of a
+            stuck offset (``PipelineConfig.auto_reset_pushes``; never a manual one).
         offset_index: Per sample, the sample whose values are the offset in force, int64.
     """
 
@@ -65,6 +77,7 @@ class NormalizationResult:
     contact: BoolArray
     reset_indices: IntArray
     manual_reset_indices: IntArray
+    auto_reset_indices: IntArray
     offset_index: IntArray
 
 
@@ -112,8 +125,8 @@ def _find_resets(
     rm: FloatArray,
     manual: IntArray,
     config: PipelineConfig,
-) -> tuple[list[int], list[int], list[bool]]:
-    """The sequential part: offset reset samples, first push after each, manual flags.
+) -> tuple[list[int], list[int], list[bool], list[bool]]:
+    """The sequential part: offset reset samples, first push after each, manual and auto flags.
 
     ``pc``/``ec`` are pdc and electrodes at the checkpoints, ``rm`` the full-history means.
     """
@@ -151,17 +164,53 @@ def _find_resets(
             a, w = hi, w * 4
         return -1
 
+    k_auto = config.auto_reset_pushes
+
+    def stuck(a: int, b: int, o: int) -> int:
+        """First checkpoint j in [a + k_auto - 1, b) whose pdc part passes at all of
+        j - k_auto + 1 .. j with offset sample o (the automatic reset's count reaching
+        ``k_auto``; the electrode part fails there when no thesis reset comes first)."""
+        p_o, run = float(p[o]), 0
+        # Short scan in Python first, as in search: mostly a thesis reset comes within a few
+        # pushes and bounds the search, so the run rarely needs more.
+        for j in range(a, min(b, a + 32)):
+            run = run + 1 if rm_list[j] - p_o < thr_p else 0
+            if run >= k_auto:
+                return j
+        lo, w = min(b, a + 32), 256
+        while lo < b:
+            hi = min(b, lo + w)
+            first = max(a, lo - (k_auto - 1))  # a run may have begun in the last window
+            passed = (rm[first:hi] - p_o) < thr_p
+            if passed.size >= k_auto:
+                sums = np.concatenate([[0], np.cumsum(passed, dtype=np.int64)])
+                # runs[i]: passes among first + i .. first + i + k_auto - 1
+                runs = np.flatnonzero(sums[k_auto:] - sums[:-k_auto] == k_auto)
+                if runs.size:
+                    return first + k_auto - 1 + int(runs[0])
+            lo, w = hi, w * 4
+        return -1
+
     resets: list[int] = []
     starts: list[int] = []
     is_manual: list[bool] = []
+    is_auto: list[bool] = []
     o, js, last_auto, mi = 0, 0, -1, 0
     while True:
         m = manual_list[mi] if mi < len(manual_list) else n
         jlim = int(np.searchsorted(cp, m, side="right")) if m < n else ncp
         a = js + h - 1
-        found = -1
+        found, auto = -1, False
         if a < jlim:
-            found = a if last_auto >= 0 and chain_list[last_auto] else search(a, jlim, o)
+            if last_auto >= 0 and chain_list[last_auto]:
+                found = a
+            else:
+                # the stuck-offset reset bounds the thesis' search: one that comes first
+                # (or at the same push: then both checks pass) wins
+                j_stuck = stuck(a, jlim, o) if k_auto else -1
+                found = search(a, jlim if j_stuck < 0 else j_stuck + 1, o)
+                if found < 0 and j_stuck >= 0:
+                    found, auto = j_stuck, True
         if found >= 0:
             r = cp_list[found]
             coincide = r == m
@@ -170,6 +219,7 @@ def _find_resets(
             resets.append(r)
             starts.append(js)
             is_manual.append(coincide)
+            is_auto.append(auto and not coincide)
         elif m < n:
             mi += 1
             o, last_auto = m, -1
@@ -177,9 +227,10 @@ def _find_resets(
             resets.append(m)
             starts.append(js)
             is_manual.append(True)
+            is_auto.append(False)
         else:
             break
-    return resets, starts, is_manual
+    return resets, starts, is_manual, is_auto
 
 
 def _contact_state(
@@ -251,13 +302,14 @@ def normalize(
         raise ValueError(f"electrodes must be n x k with n = {n}, got shape {e.shape}")
     if n == 0:
         z = np.zeros(0, np.int64)
-        return NormalizationResult(e.copy(), p.copy(), np.zeros(0, bool), z, z.copy(), z.copy())
+        return NormalizationResult(e.copy(), p.copy(), np.zeros(0, bool), z, z.copy(), z.copy(),
+                                   z.copy())
     cp = checkpoints(n, config.skip)
     manual = manual_reset_samples(t_ns, config.manual_resets_ns, n)
     pc = p[config.skip - 1 :: config.skip].copy()
     ec = np.ascontiguousarray(e[config.skip - 1 :: config.skip])
     rm = _window_means(pc, config.history)
-    resets_l, starts_l, manual_l = _find_resets(p, e, cp, pc, ec, rm, manual, config)
+    resets_l, starts_l, manual_l, auto_l = _find_resets(p, e, cp, pc, ec, rm, manual, config)
     resets = np.asarray(resets_l, dtype=np.int64)
     seg_offset = np.concatenate([[0], resets]).astype(np.int64)
     seg_start = np.concatenate([[0], np.asarray(starts_l, dtype=np.int64)]).astype(np.int64)
@@ -275,6 +327,7 @@ def normalize(
         contact=contact,
         reset_indices=resets,
         manual_reset_indices=resets[np.asarray(manual_l, dtype=bool)] if resets.size else resets,
+        auto_reset_indices=resets[np.asarray(auto_l, dtype=bool)] if resets.size else resets,
         offset_index=offset_index,
     )
 
@@ -300,28 +353,39 @@ def normalize_reference(
     offset_index = np.zeros(n, dtype=np.int64)
     resets: list[int] = []
     manual_resets: list[int] = []
+    auto_resets: list[int] = []
     history: deque[float] = deque(maxlen=config.history)
     state_contact = False
     off = 0
+    stuck = 0  # pushes in a row, full history, pdc part passing, electrode part failing
     for i in range(n):
-        reset = False
+        reset = auto = False
         if (i + 1) % config.skip == 0:
             tared_e = e[i] - e[off]
             history.append(float(p[i] - p[off]))
-            ok = (sum(history) / len(history) < config.pdc_threshold
-                  and float(tared_e.max() - tared_e.min()) < config.electrode_threshold)
+            pdc_ok = sum(history) / len(history) < config.pdc_threshold
+            ok = pdc_ok and float(tared_e.max() - tared_e.min()) < config.electrode_threshold
+            full = len(history) == config.history
             if not ok:
                 state_contact = True
-            elif len(history) == config.history:
+            elif full:
                 reset = True
+            if full and config.auto_reset_pushes:
+                stuck = stuck + 1 if pdc_ok and not ok else 0
+                if stuck >= config.auto_reset_pushes:
+                    reset = auto = True
         if i in manual:
             reset = True
+            auto = False  # a manual reset at the same sample is the manual one
             manual_resets.append(i)
         if reset:
             off = i
             history.clear()
             state_contact = False
+            stuck = 0
             resets.append(i)
+            if auto:
+                auto_resets.append(i)
         out_e[i] = e[i] - e[off]
         out_p[i] = p[i] - p[off]
         contact[i] = state_contact
@@ -332,5 +396,6 @@ def normalize_reference(
         contact=contact,
         reset_indices=np.asarray(resets, dtype=np.int64),
         manual_reset_indices=np.asarray(manual_resets, dtype=np.int64),
+        auto_reset_indices=np.asarray(auto_resets, dtype=np.int64),
         offset_index=offset_index,
     )

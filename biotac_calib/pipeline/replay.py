@@ -46,6 +46,8 @@ class ReplayResult:
         offset_reset_indices: Samples where the offset was re-taken (after the initial one),
             int64.
         manual_reset_indices: Those of them caused by a manual reset, int64.
+        auto_reset_indices: Those of them caused by the automatic reset of a stuck offset
+            (``PipelineConfig.auto_reset_pushes``), int64.
         offset_index: Per sample, the sample whose values are the offset in force, int64.
         calibrated_electrodes: After the calibration stage (identity for now), n x k.
         calibrated_pdc: After the calibration stage, n.
@@ -71,6 +73,7 @@ class ReplayResult:
     contact: BoolArray
     offset_reset_indices: IntArray
     manual_reset_indices: IntArray
+    auto_reset_indices: IntArray
     offset_index: IntArray
     calibrated_electrodes: FloatArray
     calibrated_pdc: FloatArray
@@ -144,8 +147,8 @@ def replay(
     pac0, pac1, pac_values = tare_pac(stream, norm.offset_index)
     temp, filt = temp_t.T, filt_t.T
     _readonly(stage1, stage2, norm.electrodes, norm.pdc, norm.contact,
-              norm.reset_indices, norm.manual_reset_indices, norm.offset_index, cal_e, cal_p,
-              pac0, pac1, pac_values)
+              norm.reset_indices, norm.manual_reset_indices, norm.auto_reset_indices,
+              norm.offset_index, cal_e, cal_p, pac0, pac1, pac_values)
     return ReplayResult(
         sensor_id=stream.id,
         t_ns=stream.t_ns,
@@ -161,6 +164,7 @@ def replay(
         contact=norm.contact,
         offset_reset_indices=norm.reset_indices,
         manual_reset_indices=norm.manual_reset_indices,
+        auto_reset_indices=norm.auto_reset_indices,
         offset_index=norm.offset_index,
         calibrated_electrodes=cal_e,
         calibrated_pdc=cal_p,

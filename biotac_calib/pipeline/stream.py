@@ -76,6 +76,8 @@ class PipelineSample(NamedTuple):
             decided at checkpoints only, see ``biotac_calib.pipeline.contact`` for a fast one.
         offset_reset: The offset was re-taken at this sample (automatic or manual; the
             initial offset of the first sample is not a reset, as in ``replay``).
+        auto_reset: That re-take was the automatic reset of a stuck offset
+            (``PipelineConfig.auto_reset_pushes``; a manual reset at the same sample is not).
     """
 
     normalized_electrodes: FloatArray
@@ -84,6 +86,7 @@ class PipelineSample(NamedTuple):
     calibrated_pdc: float
     state_contact: bool
     offset_reset: bool
+    auto_reset: bool = False
 
 
 @runtime_checkable
@@ -190,7 +193,9 @@ class StreamingPipeline:
     bitwise on synthetic and real recordings). Manual offset resets: ``reset()`` (the
     runtime's reset service: the offset is re-taken at the next sample, after its checkpoint
     work) and ``config.manual_resets_ns`` (each at the first sample whose ``t_ns`` is at or
-    after it, as ``replay`` does; ``step`` then needs ``t_ns``).
+    after it, as ``replay`` does; ``step`` then needs ``t_ns``). The automatic reset of a stuck
+    offset (``config.auto_reset_pushes``) keeps ``normalize``'s count push by push
+    (``PipelineSample.auto_reset``).
 
     Args:
         alpha: Temperature coefficients (counts per tdc count), one per electrode; None skips
@@ -225,6 +230,7 @@ class StreamingPipeline:
         self._history_len = int(config.history)
         self._thr_p = float(config.pdc_threshold)
         self._thr_e = float(config.electrode_threshold)
+        self._auto_k = int(config.auto_reset_pushes)
         self._manual_ns = config.manual_resets_ns
         self._cv = np.full(k, self._c)
         self._av = np.full(k, self._a)
@@ -242,6 +248,7 @@ class StreamingPipeline:
         self._offset_index = 0
         self._history.clear()
         self._state = False
+        self._stuck = 0
         self._reset_pending = False
         self._manual_next = 0
 
@@ -304,7 +311,7 @@ class StreamingPipeline:
         tared = filt_e - self._off_e
         tared_p = filt_p - self._off_p
 
-        reset = False
+        reset = auto = False
         self._countdown -= 1
         if self._countdown == 0:
             self._countdown = self._skip
@@ -317,15 +324,21 @@ class StreamingPipeline:
                 total = 0.0
                 for v in h:
                     total += v
-            ok = (total / len(h) - self._off_p < self._thr_p
-                  and self._range(tared) < self._thr_e)
+            pdc_ok = total / len(h) - self._off_p < self._thr_p
+            ok = pdc_ok and self._range(tared) < self._thr_e
             if not ok:
                 self._state = True
             elif full:
                 reset = True
+            if full and self._auto_k:
+                # a stuck offset: the pdc is back at rest, the electrodes are not
+                self._stuck = self._stuck + 1 if pdc_ok and not ok else 0
+                if self._stuck >= self._auto_k:
+                    reset = auto = True
         if self._reset_pending:
             self._reset_pending = False
             reset = True
+            auto = False
         if self._manual_ns:
             if t_ns is None:
                 raise ValueError("manual resets need the sample times t_ns")
@@ -333,6 +346,7 @@ class StreamingPipeline:
             while m < len(self._manual_ns) and self._manual_ns[m] <= t_ns:
                 m += 1
                 reset = True
+                auto = False
             self._manual_next = m
         if reset:
             # the offset is this filtered sample from here on; replay's output is x - x here
@@ -342,13 +356,14 @@ class StreamingPipeline:
             tared_p = filt_p - filt_p
             self._history.clear()
             self._state = False
+            self._stuck = 0
             self._offset_index = i
         self._n = i + 1
 
         cal_e, cal_p = tared, tared_p
         if self._steps:
             cal_e, cal_p = self._calibrate(tared, tared_p)
-        return PipelineSample(tared, tared_p, cal_e, cal_p, self._state, reset)
+        return PipelineSample(tared, tared_p, cal_e, cal_p, self._state, reset, auto)
 
     def _calibrate(self, e: FloatArray, p: float) -> tuple[FloatArray, float]:
         for step, sample in zip(self._steps, self._sample_fns, strict=True):

@@ -92,8 +92,10 @@ def test_ema_first_output_is_exactly_the_first_sample(alpha: float) -> None:
 
 # ----------------------------------------------------------------- 3.2.3 normalization by hand
 
-SMALL = PipelineConfig(skip=2, history=2, pdc_threshold=5.0, electrode_threshold=15.0)
-"""Checkpoints at samples 1, 3, 5, ...; a full history after two pushes."""
+SMALL = PipelineConfig(skip=2, history=2, pdc_threshold=5.0, electrode_threshold=15.0,
+                       auto_reset_pushes=0)
+"""Checkpoints at samples 1, 3, 5, ...; a full history after two pushes; the thesis' machine
+(no automatic reset of a stuck offset: tests/pipeline/test_auto_reset.py has that)."""
 
 
 def _norm(e: np.ndarray, p: np.ndarray, config: PipelineConfig = SMALL,
@@ -167,7 +169,8 @@ def test_situation_5_stuck_in_contact_until_a_manual_reset() -> None:
     np.testing.assert_array_equal(r.electrodes[-1], [0.0, 20.0])
 
     t_ns = np.arange(n, dtype=np.int64) * 10
-    manual = PipelineConfig(skip=2, history=2, manual_resets_ns=(115,))  # -> sample 12
+    manual = PipelineConfig(skip=2, history=2, manual_resets_ns=(115,),  # -> sample 12
+                            auto_reset_pushes=0)
     m = _norm(e, p, manual, t_ns)
     np.testing.assert_array_equal(m.reset_indices, [3, 12, 15, 19])
     np.testing.assert_array_equal(m.manual_reset_indices, [12])
@@ -213,7 +216,8 @@ def test_manual_reset_coinciding_with_a_checkpoint_and_out_of_range() -> None:
     p = np.full(n, 100.0)
     p[2:] = 140.0  # contact from 2 on: no automatic reset after 0
     t_ns = np.arange(n, dtype=np.int64) * 10
-    cfg = PipelineConfig(skip=2, history=2, manual_resets_ns=(50, 51, 10_000))
+    cfg = PipelineConfig(skip=2, history=2, manual_resets_ns=(50, 51, 10_000),
+                         auto_reset_pushes=0)
     r = _norm(_const_e(n), p, cfg, t_ns)
     # 50 -> sample 5 (a checkpoint: its push fails first, then the manual reset); 51 -> sample 6;
     # then cp7 [0], cp9 [0, 0] reset automatically; 10_000 is after the end
@@ -432,7 +436,9 @@ def test_real_recordings_contacts_detected(penn: Penn) -> None:
 def test_real_recording_situation_5_and_the_manual_reset(
     penn: Penn,
 ) -> None:
-    s, r = penn["bouncy_foam_01.bag"]["bt1"]
+    s, _ = penn["bouncy_foam_01.bag"]["bt1"]
+    thesis = PipelineConfig(auto_reset_pushes=0)  # without the automatic reset of issue 13
+    r = replay(s, config=thesis)
     # after the last squeeze one electrode stays ~17 counts off the others: the machine keeps
     # assuming contact to the end (situation 5) ...
     assert r.contact[-1]
@@ -440,7 +446,7 @@ def test_real_recording_situation_5_and_the_manual_reset(
     assert last[1] == len(r)
     # ... until the runtime's reset service is called, here 46 s into the recording
     t_reset = int(s.t_ns[0]) + 46_000_000_000
-    m = replay(s, config=PipelineConfig(manual_resets_ns=(t_reset,)))
+    m = replay(s, config=PipelineConfig(manual_resets_ns=(t_reset,), auto_reset_pushes=0))
     i = int(np.searchsorted(s.t_ns, t_reset))
     np.testing.assert_array_equal(m.manual_reset_indices, [i])
     assert not m.contact[i:].any()
