@@ -146,7 +146,9 @@ class ReplayOptions:
     Attributes:
         sensors: Only these sensor ids (None: every plugged-in sensor).
         stages: Stages of the exported table.
-        ema_alpha, skip, history, pdc_threshold, electrode_threshold: ``PipelineConfig``.
+        ema_alpha, skip, history, pdc_threshold, electrode_threshold, auto_reset_pushes:
+            ``PipelineConfig`` (``auto_reset_pushes`` 0: no automatic reset of a stuck offset,
+            the thesis' machine exactly).
         reset_at_s: Manual offset resets, seconds from the recording start.
     """
 
@@ -158,6 +160,7 @@ class ReplayOptions:
     pdc_threshold: float = 5.0
     electrode_threshold: float = 15.0
     reset_at_s: tuple[float, ...] = ()
+    auto_reset_pushes: int = 6
 
     def __post_init__(self) -> None:
         check_positive(ema_alpha=self.ema_alpha, pdc_threshold=self.pdc_threshold,
@@ -180,6 +183,7 @@ class ReplayOptions:
         object.__setattr__(self, "reset_at_s", tuple(float(s) for s in self.reset_at_s))
         if self.sensors is not None:
             object.__setattr__(self, "sensors", tuple(str(s) for s in self.sensors))
+        check_int_at_least("auto_reset_pushes", self.auto_reset_pushes, 0)
         self.config(0)  # the pipeline's own checks (EMA alpha in (0, 1], integer skip/history)
 
     def config(self, t0_ns: int) -> PipelineConfig:
@@ -190,7 +194,8 @@ class ReplayOptions:
         return PipelineConfig(
             ema_alpha=self.ema_alpha, skip=self.skip, history=self.history,
             pdc_threshold=self.pdc_threshold, electrode_threshold=self.electrode_threshold,
-            manual_resets_ns=tuple(t0_ns + round(s * 1e9) for s in self.reset_at_s))
+            manual_resets_ns=tuple(t0_ns + round(s * 1e9) for s in self.reset_at_s),
+            auto_reset_pushes=self.auto_reset_pushes)
 
 
 @dataclass(frozen=True)

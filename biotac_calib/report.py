@@ -99,7 +99,7 @@ def results_text(run: ReportRun, provenance: Mapping[str, Any]) -> str:
     lines.append(f"chosen: {res.winner}, n = {res.methods[res.winner].best_n:g}")
     lines += ["", "== preprocessing replay of the probe session (3.2) =="]
     tr = sweep.replay
-    lines.append(f"sensor {tr.sensor_id}: {len(tr.contacts_s)} contact intervals, "
+    lines.append(f"sensor {tr.sensor_id}: {len(tr.state_contacts_s)} contact intervals, "
                  f"{tr.reset_t_s.size} offset resets, idle pdc median "
                  f"{_f(tr.idle_pdc_median, 2)} counts")
     return "\n".join(lines) + "\n"

@@ -71,6 +71,11 @@ ResetAtOpt = Annotated[list[float] | None, typer.Option(
         "--reset-at", help="Manual offset reset at this time (s from the recording start); "
                            "repeatable.", metavar="SECONDS", rich_help_panel=METHOD)]
 
+NoAutoResetOpt = Annotated[bool, typer.Option(
+        "--no-auto-reset", help="No automatic reset of a stuck offset (pdc back at rest, "
+                                "electrodes off): the thesis' state machine exactly.",
+        metavar="", rich_help_panel=METHOD)]
+
 
 @app.command("replay", short_help="Replay the preprocessing pipeline (temperature, EMA, "
              "normalization, calibration stage) offline.", epilog=examples(
@@ -90,6 +95,7 @@ def replay_cmd(
     pdc_threshold: PdcThresholdOpt = ReplayOptions.pdc_threshold,
     electrode_threshold: ElectrodeThresholdOpt = ReplayOptions.electrode_threshold,
     reset_at: ResetAtOpt = None,
+    no_auto_reset: NoAutoResetOpt = False,
     msg_dir: MsgDirOpt = None,
     time_source: TimeSourceOpt = "header",
     tactile_topic: TactileTopicOpt = None,
@@ -97,13 +103,15 @@ def replay_cmd(
     """Replay temperature subtraction, EMA filter, normalization and calibration stage.
 
     Writes every chosen stage per sensor sample to OUT (.parquet or .csv), with the
-    normalization state (contact) and the offset resets.
+    normalization state (contact) and the offset resets. Reports per sensor the contacts of
+    contact() (onset and release as they happen) and of the normalization state machine, and
+    warns at each automatic reset of a stuck offset.
     """
     from biotac_calib.calibration import load_calibration
     from biotac_calib.errors import UsageError
     from biotac_calib.files import StagedOutputs, check_targets
     from biotac_calib.outputs import write_replay_outputs
-    from biotac_calib.pipeline.job import checked_alphas, replay_job
+    from biotac_calib.pipeline.job import checked_alphas, replay_job, summary_text
 
     if output.suffix.lower() not in (".parquet", ".csv"):
         raise UsageError(f"-o {output}: the output must end in .parquet or .csv")
@@ -111,13 +119,14 @@ def replay_cmd(
     opts = options(ReplayOptions, sensors=tuple(sensor) if sensor else None,
                    stages=tuple(stage) if stage else ReplayOptions.stages, ema_alpha=ema_alpha,
                    skip=skip, history=history, pdc_threshold=pdc_threshold,
-                   electrode_threshold=electrode_threshold, reset_at_s=tuple(reset_at or ()))
+                   electrode_threshold=electrode_threshold, reset_at_s=tuple(reset_at or ()),
+                   auto_reset_pushes=0 if no_auto_reset else ReplayOptions.auto_reset_pushes)
     cal = None if calibration is None else load_calibration(calibration)
     rec = read(recordings, msg_dir=msg_dir, time_source=time_source,
                tactile_topic=tactile_topic, default="coldstart")
     alphas, notes = checked_alphas(rec, opts, cal, source=str(calibration))
     run = replay_job(rec, opts, alphas=alphas, calibration=cal)
-    for note in notes:
+    for note in [*notes, *run.notes()]:
         info(note)
     with StagedOutputs() as staged:
         written = write_replay_outputs(
@@ -128,10 +137,5 @@ def replay_cmd(
         print(json.dumps({"sensors": run.summary}, indent=2, sort_keys=True))
         info(f"wrote: {', '.join(map(str, files))}")
         return
-    for sid, s in run.summary.items():
-        med = s["idle_pdc_median"]
-        print(f"{sid}: {len(s['contacts_s'])} contact(s), {s['offset_resets']} offset reset(s), "
-              f"idle pdc median {'n/a' if med is None else f'{med:.2f}'} counts")
-        for a, b in s["contacts_s"]:
-            print(f"    contact {a:9.3f} s .. {b:9.3f} s")
+    print(summary_text(run.summary), end="")
     print(f"wrote: {', '.join(map(str, files))}")

@@ -5,6 +5,12 @@ and keeps, besides the full stage arrays, a ``ReplayTrace`` per sensor: the seri
 draws, thinned to ``FIGURE_POINTS``, with the contact intervals and offset resets at full
 resolution. A ``ReplayRun`` saves the traces and the summary (not the stage arrays: those are
 the exported table), so the figures redraw from the run folder alone.
+
+Two kinds of contact intervals are reported per sensor: ``contacts_s``, contact() of
+``pipeline.contact`` on the normalized pdc (onset and release as they happen, what a
+controller uses), and ``state_contacts_s``, the normalization state machine's own (decided at
+checkpoints, released by the offset reset after a full idle history). Both are (first, last
+contact sample time) pairs in seconds from the recording start.
 """
 
 from __future__ import annotations
@@ -38,11 +44,14 @@ class ReplayTrace:
         t_s: Times (s from the run's time origin), thinned.
         raw_electrodes, normalized_electrodes: n x k, thinned.
         raw_pdc, filtered_pdc, normalized_pdc: n, thinned.
-        contacts_s: Contact intervals (first, last sample time in s), full resolution, c x 2.
-        reset_t_s: Offset resets (s), full resolution.
+        contacts_s: contact() intervals on the normalized pdc (first, last contact sample time
+            in s), full resolution, c x 2.
+        state_contacts_s: The normalization state machine's contact intervals, the same way.
+        reset_t_s: Offset resets (s), full resolution (automatic, stuck-offset and manual).
         reset_pdc: Normalized pdc at those resets.
-        idle_pdc_median: Median normalized pdc over the idle samples, full resolution (NaN
-            without idle samples).
+        auto_reset_t_s: The resets of a stuck offset among them (s).
+        idle_pdc_median: Median normalized pdc over the state machine's idle samples, full
+            resolution (NaN without idle samples).
         temperature_compensated: Whether the temperature stage ran.
     """
 
@@ -54,19 +63,21 @@ class ReplayTrace:
     filtered_pdc: FloatArray
     normalized_pdc: FloatArray
     contacts_s: FloatArray
+    state_contacts_s: FloatArray
     reset_t_s: FloatArray
     reset_pdc: FloatArray
+    auto_reset_t_s: FloatArray
     idle_pdc_median: float
     temperature_compensated: bool
 
     _ARRAYS = ("t_s", "raw_electrodes", "normalized_electrodes", "raw_pdc", "filtered_pdc",
-               "normalized_pdc", "contacts_s", "reset_t_s", "reset_pdc")
+               "normalized_pdc", "contacts_s", "state_contacts_s", "reset_t_s", "reset_pdc",
+               "auto_reset_t_s")
 
     @classmethod
     def of(cls, result: ReplayResult, *, t0_ns: int) -> ReplayTrace:
         t = (result.t_ns - t0_ns) / 1e9
         sel = thin(len(result), FIGURE_POINTS)
-        iv = contact_intervals(result)
         resets = result.offset_reset_indices
         idle = np.asarray(result.normalized_pdc)[~np.asarray(result.contact)]
         return cls(
@@ -76,9 +87,11 @@ class ReplayTrace:
             raw_pdc=np.asarray(result.raw_pdc[sel], np.float64),
             filtered_pdc=np.asarray(result.filtered_pdc[sel], np.float64),
             normalized_pdc=np.asarray(result.normalized_pdc[sel], np.float64),
-            contacts_s=np.array([[t[a], t[b - 1]] for a, b in iv], np.float64).reshape(-1, 2),
+            contacts_s=_spans_s(t, touch_intervals(result)),
+            state_contacts_s=_spans_s(t, contact_intervals(result)),
             reset_t_s=np.asarray(t[resets], np.float64),
             reset_pdc=np.asarray(result.normalized_pdc[resets], np.float64),
+            auto_reset_t_s=np.asarray(t[result.auto_reset_indices], np.float64),
             idle_pdc_median=float(np.median(idle)) if idle.size else float("nan"),
             temperature_compensated=bool(result.temperature_compensated),
         )
@@ -96,16 +109,59 @@ class ReplayTrace:
                    temperature_compensated=bool(arrays["temperature_compensated"]))
 
 
+def touch_intervals(result: ReplayResult) -> list[tuple[int, int]]:
+    """contact() (``pipeline.contact``, default thresholds) on the normalized pdc, as sample
+    index ranges ``[start, stop)``."""
+    from biotac_calib.pipeline.contact import contact_states
+
+    return contact_intervals(contact_states(result.normalized_pdc))
+
+
+def _spans_s(t: FloatArray, intervals: list[tuple[int, int]]) -> FloatArray:
+    """(first, last sample time) of each ``[start, stop)`` interval, c x 2."""
+    return np.array([[t[a], t[b - 1]] for a, b in intervals], np.float64).reshape(-1, 2)
+
+
+def _rounded(spans: FloatArray) -> list[list[float]]:
+    return [[round(float(a), 6), round(float(b), 6)] for a, b in spans]
+
+
 def replay_summary(result: ReplayResult, *, t0_ns: int) -> dict[str, Any]:
-    """Contacts (s), offset resets and the idle normalized pdc median of one sensor."""
+    """Contacts of contact() and of the state machine (s), offset resets, resets of a stuck
+    offset (count and s) and the idle normalized pdc median of one sensor."""
     t = (result.t_ns - t0_ns) / 1e9
     idle = result.normalized_pdc[~result.contact]
     return {
-        "contacts_s": [[round(float(t[a]), 6), round(float(t[b - 1]), 6)]
-                       for a, b in contact_intervals(result)],
+        "contacts_s": _rounded(_spans_s(t, touch_intervals(result))),
+        "state_contacts_s": _rounded(_spans_s(t, contact_intervals(result))),
         "offset_resets": int(result.offset_reset_indices.size),
+        "auto_resets": int(result.auto_reset_indices.size),
+        "auto_reset_s": [round(float(t[i]), 6) for i in result.auto_reset_indices],
         "idle_pdc_median": round(float(np.median(idle)), 6) if idle.size else None,
     }
+
+
+def summary_text(summary: Mapping[str, Mapping[str, Any]]) -> str:
+    """The replay's summary as the command prints it: per sensor a line of counts, then each
+    contact() interval (``contact``) and each state machine interval (``state``)."""
+    lines = []
+    for sid, s in summary.items():
+        med = s["idle_pdc_median"]
+        lines.append(f"{sid}: {len(s['contacts_s'])} contact(s), {len(s['state_contacts_s'])} "
+                     f"of the state machine, {s['offset_resets']} offset reset(s) "
+                     f"({s['auto_resets']} of a stuck offset), idle pdc median "
+                     f"{'n/a' if med is None else f'{med:.2f}'} counts")
+        for key, what in (("contacts_s", "contact"), ("state_contacts_s", "state  ")):
+            lines += [f"    {what} {a:9.3f} s .. {b:9.3f} s" for a, b in s[key]]
+    return "".join(line + "\n" for line in lines)
+
+
+def auto_reset_notes(summary: Mapping[str, Mapping[str, Any]], *, pushes: int) -> list[str]:
+    """One warning per reset of a stuck offset: the sensor and the time."""
+    return [f"warning: {sid}: stuck offset reset at {ts:.3f} s (the pdc was back at rest for "
+            f"{pushes} history pushes in a row while the electrodes stayed off their offset; "
+            "situation 5 of the thesis, which leaves it to a manual reset)"
+            for sid, s in summary.items() for ts in s.get("auto_reset_s", ())]
 
 
 @dataclass(frozen=True)
@@ -115,7 +171,9 @@ class ReplayRun(SavedRun):
     Attributes:
         t0_ns: Time origin of every time in seconds (the recording start).
         traces: Per sensor, what its figure draws.
-        summary: Per sensor, ``replay_summary``.
+        summary: Per sensor, ``replay_summary``: ``contacts_s`` (contact()),
+            ``state_contacts_s`` (the state machine), ``offset_resets``, ``auto_resets`` and
+            ``auto_reset_s`` (resets of a stuck offset), ``idle_pdc_median``.
         options: The job's options.
         results: The full replays (in memory only; empty after ``load``).
     """
@@ -127,6 +185,10 @@ class ReplayRun(SavedRun):
     summary: dict[str, dict[str, Any]]
     options: ReplayOptions = field(default_factory=ReplayOptions)
     results: dict[str, ReplayResult] = field(default_factory=dict, repr=False)
+
+    def notes(self) -> list[str]:
+        """Warnings worth telling the user: each reset of a stuck offset (sensor and time)."""
+        return auto_reset_notes(self.summary, pushes=self.options.auto_reset_pushes)
 
     def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
         arrays: dict[str, Any] = {}

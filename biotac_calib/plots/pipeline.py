@@ -1,7 +1,9 @@
 """Replay figures: raw vs. filtered and normalized data per sensor (thesis fig. 3.2/3.3).
 
-Contact intervals detected by the normalization are shaded. The figures draw from a
-``ReplayTrace`` (what a replay run keeps), never from the recording.
+The contacts of contact() (``pipeline.contact``) are shaded; the normalization state machine's
+are a bar along the bottom of the pdc panels; the resets of a stuck offset have their own
+marker. The figures draw from a ``ReplayTrace`` (what a replay run keeps), never from the
+recording.
 """
 
 from __future__ import annotations
@@ -53,10 +55,20 @@ def index_spans(t_s: npt.ArrayLike, intervals: Sequence[tuple[int, int]]) -> Flo
     return np.array(rows, dtype=np.float64).reshape(-1, 2)
 
 
+def state_bar(ax: Axes, spans_s: npt.ArrayLike, *, color: str = "tab:purple",
+              label: str | None = "state machine contact") -> None:
+    """The state machine's contact spans as a bar along the bottom of the axes."""
+    spans = np.asarray(spans_s, dtype=np.float64).reshape(-1, 2)
+    if spans.size:
+        ax.broken_barh([(a, b - a) for a, b in spans.tolist()], (0.0, 0.035),
+                       transform=ax.get_xaxis_transform(), color=color, alpha=0.8, lw=0,
+                       label=label)
+
+
 def plot_channels(
     ax: Axes, t_s: npt.ArrayLike, values: npt.ArrayLike, *, ylabel: str,
     title: str | None = None, spans_s: npt.ArrayLike = (), lw: float = 0.7,
-    color: str | None = None, label: str | None = None,
+    color: str | None = None, label: str | None = None, span_label: str = "contact",
 ) -> None:
     """Plot one channel (n) or several (n x k) over time, thinned to ``MAX_POINTS``."""
     t = np.asarray(t_s, dtype=np.float64)
@@ -69,7 +81,7 @@ def plot_channels(
         for i in range(v.shape[1]):
             ax.plot(t[::step], v[::step, i], lw=lw, color=colors[i],
                     label=f"E{i + 1}" if label is None else None)
-    shade_spans(ax, spans_s)
+    shade_spans(ax, spans_s, label=span_label)
     ax.set_ylabel(ylabel)
     if title:
         ax.set_title(title, fontsize=10)
@@ -77,9 +89,11 @@ def plot_channels(
 
 
 def replay_figure(trace: ReplayTrace, *, title: str | None = None) -> Figure:
-    """Fig. 3.2/3.3 for one sensor: left raw, right filtered and normalized; contacts shaded.
+    """Fig. 3.2/3.3 for one sensor: left raw, right filtered and normalized.
 
-    Top row electrodes, bottom row pdc (raw with its EMA on the left).
+    Top row electrodes, bottom row pdc (raw with its EMA on the left). contact()'s contacts
+    are shaded, the state machine's are a bar under the pdc traces, offset resets are ticks
+    on the normalized pdc and the resets of a stuck offset red triangles.
     """
     t, iv = trace.t_s, trace.contacts_s
     fig, axes = plt.subplots(2, 2, figsize=(12, 7), sharex=True, constrained_layout=True)
@@ -89,20 +103,30 @@ def replay_figure(trace: ReplayTrace, *, title: str | None = None) -> Figure:
     plot_channels(axes[0, 1], t, trace.normalized_electrodes, ylabel="electrode (counts)",
                   title=f"filtered{comp} + normalized electrodes", spans_s=iv)
     plot_channels(axes[1, 0], t, trace.raw_pdc, ylabel="pdc (counts)",
-                  title="raw pdc and its EMA", spans_s=iv, color="0.6", label="raw")
+                  title="raw pdc and its EMA", spans_s=iv, color="0.6", label="raw",
+                  span_label="contact()")
     plot_channels(axes[1, 0], t, trace.filtered_pdc, ylabel="pdc (counts)", color="tab:blue",
                   label="filtered")
     axes[1, 0].legend(fontsize=8, loc="upper right")
     plot_channels(axes[1, 1], t, trace.normalized_pdc, ylabel="pdc (counts)",
-                  title="normalized pdc", spans_s=iv, color="tab:blue", label="normalized")
+                  title="normalized pdc", spans_s=iv, color="tab:blue", label="normalized",
+                  span_label="contact()")
     if trace.reset_t_s.size:
         axes[1, 1].plot(trace.reset_t_s, trace.reset_pdc, "|", color="tab:green",
                         ms=8, label="offset reset")
-    axes[1, 1].legend(fontsize=8, loc="upper right")
+    if trace.auto_reset_t_s.size:
+        # the output at a reset sample is exactly 0
+        axes[1, 1].plot(trace.auto_reset_t_s, np.zeros(trace.auto_reset_t_s.size), "v",
+                        color="tab:red", ms=8, label="stuck offset reset")
     for ax in axes[1]:
+        state_bar(ax, trace.state_contacts_s, label="state machine contact" if ax is axes[1, 1]
+                  else None)
         ax.set_xlabel("time (s)")
+    axes[1, 1].legend(fontsize=8, loc="upper right")
+    stuck = f" ({trace.auto_reset_t_s.size} of a stuck offset)" if trace.auto_reset_t_s.size else ""
     fig.suptitle(title or f"{trace.sensor_id}: {len(iv)} contact(s), "
-                          f"{trace.reset_t_s.size} offset reset(s)")
+                          f"{len(trace.state_contacts_s)} of the state machine, "
+                          f"{trace.reset_t_s.size} offset reset(s){stuck}")
     return fig
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -145,6 +146,54 @@ def test_replay_bare_runs_on_the_builtin_cold_start(
     resets = int(table.offset_reset.sum())
     # an idle warm-up: no contact, an offset reset every 1.25 s (HISTORY * SKIP samples)
     assert resets == n // 125
-    assert stdout.splitlines()[0].startswith(f"ff: 0 contact(s), {resets} offset reset(s), idle "
-                                             "pdc median ")
+    assert stdout.splitlines()[0].startswith(f"ff: 0 contact(s), 0 of the state machine, "
+                                             f"{resets} offset reset(s) (0 of a stuck offset), "
+                                             "idle pdc median ")
     assert stdout.splitlines()[-1] == f"wrote: {out}"
+
+
+def test_replay_resets_a_stuck_offset_with_a_warning_unless_told_not_to(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # a press at 3..5 s (pdc +60, electrode 1 -150); after it electrodes 2 and 3 settle 20
+    # counts off their old baseline: the thesis' machine stays in contact to the end
+    n = 1200
+    e = np.full((n, 19), 3000)
+    e[300:500, 0] -= 150
+    e[500:, 1] += 20
+    e[500:, 2] -= 20
+    pdc = np.full(n, 900)
+    pdc[300:500] += 60
+    rec = tmp_path / "stuck.bag"
+    write_hand(rec, e, pdc, np.full(n, 1500))
+
+    def run(*extra: str) -> tuple[dict[str, Any], str, str]:
+        code, stdout, err = run_cli(["replay", str(rec), "-o", str(tmp_path / "r.csv"),
+                                     "--sensor", "ff", "--stage", "raw", *extra], capsys)
+        assert code == 0, err
+        return (json.loads(stdout)["sensors"]["ff"] if "--json" in extra else {}), stdout, err
+
+    ff, _, err = run("--json")
+    # contact(): the press as it happens (first and last contact sample: the EMA's tail of
+    # 60 / 2^5 = 1.9 counts at 5.04 s is above the 1.5 release); the state machine flags it at
+    # its first push (3.24 s) and ends it with the stuck offset's reset
+    assert ff["contacts_s"] == [[3.0, 5.04]]
+    assert ff["auto_resets"] == 1
+    at = float(ff["auto_reset_s"][0])
+    assert len(ff["auto_reset_s"]) == 1
+    assert 5.0 < at <= 7.5  # within 2.5 s of the release
+    assert ff["state_contacts_s"] == [[3.24, round(at - 0.01, 6)]]
+    warnings = [line for line in err.splitlines() if "stuck offset" in line]
+    assert warnings == [f"warning: ff: stuck offset reset at {at:.3f} s (the pdc was back at rest "
+                        "for 6 history pushes in a row while the electrodes stayed off their "
+                        "offset; situation 5 of the thesis, which leaves it to a manual reset)"]
+    thesis, _, err = run("--json", "--no-auto-reset")
+    assert thesis["contacts_s"] == ff["contacts_s"]
+    assert thesis["auto_resets"] == 0 and thesis["auto_reset_s"] == []
+    assert thesis["state_contacts_s"] == [[3.24, 11.99]]  # to the end (situation 5)
+    assert "stuck offset" not in err
+    _, stdout, _ = run()
+    lines = stdout.splitlines()
+    assert lines[0].startswith("ff: 1 contact(s), 1 of the state machine, ")
+    assert "(1 of a stuck offset)" in lines[0]
+    assert lines[1:3] == ["    contact     3.000 s ..     5.040 s",
+                          f"    state       3.240 s .. {at - 0.01:9.3f} s"]

@@ -309,7 +309,7 @@ def test_fit_temperature_late_failure_leaves_the_outputs_as_they_were(
      "no BioTac sensor 'zz' in the recording (sensors: ff, mf, rf, lf, th)"),
     (["-o", "{tmp}/dir"], "-o {tmp}/dir is a folder; give the file to write, e.g. -o "
                           "{tmp}/dir/calibration.yaml"),
-    (["--export-lab", "{tmp}/hand.bag"], "--export-lab {tmp}/hand.bag is a file"),
+    (["--export-lab", "{tmp}/hand.bag"], "--export-lab {tmp}/hand.bag is the input"),
     (["--plot", "{tmp}/hand.bag/plots"], "--plot {tmp}/hand.bag/plots: {tmp}/hand.bag is a file"),
 ])
 def test_fit_temperature_usage_errors_exit_2_without_output(
@@ -348,8 +348,8 @@ def test_replay_writes_stages_and_json(tmp_path: Path, capsys: pytest.CaptureFix
     assert sorted(data["sensors"]) == ["ff", "mf"]
     ff = data["sensors"]["ff"]
     # the press 25..28 s
-    assert len(ff["contacts_s"]) == 1
-    start, end = ff["contacts_s"][0]
+    assert len(ff["state_contacts_s"]) == 1
+    start, end = ff["state_contacts_s"][0]
     assert 25.0 <= start <= 25.3 and 28.0 <= end <= 30.5
     assert ff["offset_resets"] > 10 and abs(ff["idle_pdc_median"]) < 1.0
     import pandas as pd
@@ -395,12 +395,14 @@ def test_replay_manual_reset_option(tmp_path: Path, capsys: pytest.CaptureFixtur
     rec = tmp_path / "hand.bag"
     write_hand(rec, e, pdc, np.full(n, 1500))
     out = tmp_path / "r.parquet"
-    code, stdout, _ = run_cli(["replay", str(rec), "-o", str(out), "--json", "--sensor", "ff"], capsys)
-    assert code == 0
-    assert json.loads(stdout)["sensors"]["ff"]["contacts_s"][-1][1] == pytest.approx(9.99)
+    # the thesis' machine (no automatic reset of the stuck offset)
     code, stdout, _ = run_cli(["replay", str(rec), "-o", str(out), "--json", "--sensor", "ff",
-                           "--reset-at", "5"], capsys)
-    contacts = json.loads(stdout)["sensors"]["ff"]["contacts_s"]
+                               "--no-auto-reset"], capsys)
+    assert code == 0
+    assert json.loads(stdout)["sensors"]["ff"]["state_contacts_s"][-1][1] == pytest.approx(9.99)
+    code, stdout, _ = run_cli(["replay", str(rec), "-o", str(out), "--json", "--sensor", "ff",
+                               "--no-auto-reset", "--reset-at", "5"], capsys)
+    contacts = json.loads(stdout)["sensors"]["ff"]["state_contacts_s"]
     assert len(contacts) == 1 and contacts[0][1] < 5.0
 
 
@@ -413,7 +415,7 @@ def test_replay_cli_on_a_real_recording(tmp_path: Path, capsys: pytest.CaptureFi
     data = json.loads(stdout)
     assert sorted(data["sensors"]) == ["bt1", "bt2"]
     for s in data["sensors"].values():
-        assert len(s["contacts_s"]) >= 2 and abs(s["idle_pdc_median"]) < 1.0
+        assert len(s["state_contacts_s"]) >= 2 and abs(s["idle_pdc_median"]) < 1.0
     import pandas as pd
 
     assert len(pd.read_parquet(out)) == 2 * 4259

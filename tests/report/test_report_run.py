@@ -158,9 +158,9 @@ def test_report_end_to_end(recordings: dict[str, Path], first_run: dict[str, Any
                                      "raw", "-o", str(tmp_path / "r.csv"), "--json"], capsys)
     assert code == 0, err
     r = json.loads(replay_out)["sensors"]["ff"]
-    assert (f"sensor ff: {len(r['contacts_s'])} contact intervals, {r['offset_resets']} offset "
-            f"resets, idle pdc median {r['idle_pdc_median']:.2f} counts") in results
-    assert len(r["contacts_s"]) >= 40  # the generator's 40 presses (a few split in two)
+    assert (f"sensor ff: {len(r['state_contacts_s'])} contact intervals, {r['offset_resets']} "
+            f"offset resets, idle pdc median {r['idle_pdc_median']:.2f} counts") in results
+    assert len(r["state_contacts_s"]) >= 40  # the generator's 40 presses (a few split in two)
 
     # the header: the command line and each input's sha256
     assert results[2] == "command: biotac-calib " + " ".join(_argv(recordings))
