@@ -25,7 +25,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from biotac_calib.errors import MessageDefinitionError, RecordingError, UsageError, param
+from biotac_calib.errors import (
+    BiotacCalibError,
+    MessageDefinitionError,
+    RecordingError,
+    UsageError,
+    param,
+)
 from biotac_calib.ingest import generic_storage, ros1_storage
 from biotac_calib.ingest.batch import RawBatch, rows_of
 from biotac_calib.ingest.mcap_storage import raw_mcap
@@ -133,6 +139,8 @@ class Source:
                 self._ros1 = ros1_storage.open_indexes(self.paths)
                 self._connections = [c for r in self._ros1 for c in r.connections]
                 self.fielddefs = ros1_storage.embedded_fielddefs(self._connections)
+                # the generic deserializer's store checks the md5sums (and is kept for it)
+                ros1_storage.check_digests(self._connections, self._typestore())
             if self.msg_dirs:
                 from biotac_calib.ingest.types import load_msg_dir
 
@@ -140,6 +148,17 @@ class Source:
                 for folder in self.msg_dirs:
                     user.update(load_msg_dir(folder))
                 self.fielddefs = {**user, **self.fielddefs}
+                self._store = None
+        except BiotacCalibError:
+            self.__exit__(None, None, None)
+            raise
+        except Exception as exc:  # damaged headers or definitions that a library trips over
+            self.__exit__(None, None, None)
+            text = " ".join(str(exc).split())[:200] or type(exc).__name__
+            raise RecordingError(
+                f"{', '.join(map(str, self.paths))}: the recording is truncated or corrupt "
+                f"({type(exc).__name__}: {text})"
+            ) from None
         except BaseException:
             self.__exit__(None, None, None)
             raise
@@ -244,17 +263,21 @@ class Source:
                 missing += self._missing_types(details[0][1], seen)
         return missing
 
-    def deserialize(self, raw: bytes, msgtype: str) -> Any:
-        """Generic deserialization (rosbags) with the recording's definitions."""
+    def _typestore(self) -> Any:
+        """A rosbags store of the current definitions (built once, until they change)."""
         if self._store is None:
             from rosbags.typesys import Stores, get_typestore
 
             store = get_typestore(Stores.EMPTY)
             store.register(self.fielddefs)
             self._store = store
+        return self._store
+
+    def deserialize(self, raw: bytes, msgtype: str) -> Any:
+        """Generic deserialization (rosbags) with the recording's definitions."""
         if self.is2:
-            return self._store.deserialize_cdr(raw, msgtype)
-        return self._store.deserialize_ros1(raw, msgtype)
+            return self._typestore().deserialize_cdr(raw, msgtype)
+        return self._typestore().deserialize_ros1(raw, msgtype)
 
     # -- raw bytes -------------------------------------------------------------------------
     def raw(self, topic: str) -> RawBatch:

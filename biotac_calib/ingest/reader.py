@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from biotac_calib.errors import OptionError, RecordingError, TopicError, param
+from biotac_calib.errors import BiotacCalibError, OptionError, RecordingError, TopicError, param
 from biotac_calib.ingest import types as T  # noqa: N812
 from biotac_calib.ingest.batch import RawBatch
 from biotac_calib.ingest.containers import Source
@@ -209,8 +209,17 @@ def _out_of_range(a: np.ndarray) -> np.ndarray:
     """Where counts lie outside 0..COUNT_MAX, judged on the values of their declared type
     (a uint16 40000 is out of range, not the int16 -25536 it would wrap to)."""
     if a.dtype.kind in "iu" and a.dtype.itemsize == 2:
-        return (a.view(np.uint16) & np.uint16(0xFFFF ^ COUNT_MAX)) != 0  # any bit above 12
+        return a.view(np.uint16) > COUNT_MAX  # a negative int16 is 32768 or more as uint16
     return (a < 0) | (a > COUNT_MAX)
+
+
+def _any_out_of_range(a: np.ndarray) -> bool:
+    """Whether any count of ``a`` lies outside 0..COUNT_MAX (one reduction, no mask)."""
+    if a.size == 0:
+        return False
+    if a.dtype.kind in "iu" and a.dtype.itemsize == 2:
+        return int(a.view(np.uint16).max()) > COUNT_MAX
+    return bool(a.min() < 0 or a.max() > COUNT_MAX)
 
 
 def _electrodes(cols: Columns, path: str, sensor: str, topic: str) -> np.ndarray:
@@ -254,18 +263,20 @@ def _sensor_stream(tally: _Tally, sid: str, topic: str, msgtype: str, t_ns: np.n
     """
     n = t_ns.shape[0]
     pac_values, pac_counts = pac
-    dead = ((_int16(pdc) == UNPLUGGED_PDC) & (_int16(tac) == UNPLUGGED_TAC)
-            & ~electrodes.any(axis=1))
-    if n and dead.mean() > 0.5:
-        return None
-    bad: np.ndarray = np.asarray(_out_of_range(electrodes).any(axis=1))
+    dead = (_int16(pdc) == UNPLUGGED_PDC) & (_int16(tac) == UNPLUGGED_TAC)
+    if dead.any():
+        dead &= ~electrodes.any(axis=1)
+        if n and dead.mean() > 0.5:
+            return None
+    bad = np.zeros(n, bool) if other_sensor is None else other_sensor.copy()
+    # one reduction per channel first: a clean stream (the usual case) builds no masks
+    if _any_out_of_range(electrodes):
+        bad |= _out_of_range(electrodes).any(axis=1)
     for channel in (pdc, tdc, tac, pac0, pac1):
-        bad |= _out_of_range(channel)
-    bad_values = _out_of_range(pac_values)
-    if bad_values.any():
-        bad[np.repeat(np.arange(n), pac_counts)[bad_values]] = True
-    if other_sensor is not None:
-        bad |= other_sensor
+        if _any_out_of_range(channel):
+            bad |= _out_of_range(channel)
+    if _any_out_of_range(pac_values):
+        bad[np.repeat(np.arange(n), pac_counts)[_out_of_range(pac_values)]] = True
     bad &= ~dead
     if int(bad.sum()) > MOST_LOST * n:
         raise RecordingError(
@@ -523,6 +534,16 @@ def read_recording(
         if text == str(exc):
             raise
         raise type(exc)(text) from None
+    except (BiotacCalibError, MemoryError):
+        raise
+    except Exception as exc:
+        # Damage no check above foresaw must still be one line naming the file; the cause
+        # stays chained for a traceback on request.
+        text = " ".join(str(exc).split())[:200] or type(exc).__name__
+        raise RecordingError(
+            f"{names}: the recording cannot be read ({type(exc).__name__}: {text}); it may be "
+            "truncated or corrupt"
+        ) from exc
     if strict and rec.counts.lost:
         raise RecordingError(
             f"{names}: {rec.counts.line()}; {param('strict')} refuses a recording that loses "

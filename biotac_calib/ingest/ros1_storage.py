@@ -17,7 +17,7 @@ from rosbags.rosbag1.reader import Header, RecordType
 from rosbags.rosbag1.reader import Reader as Reader1
 
 from biotac_calib.errors import RecordingError, param
-from biotac_calib.ingest.batch import IntArray, RawBatch, U8Array, compact, u32_at
+from biotac_calib.ingest.batch import IntArray, RawBatch, U8Array, compact, rows_of, u32_at
 
 if TYPE_CHECKING:
     from rosbags.interfaces import Connection
@@ -137,8 +137,7 @@ def embedded_fielddefs(connections: Sequence[Connection]) -> dict[str, Any]:
     """Definitions embedded in the bags' connection headers, plus the ROS1 builtins.
 
     Raises:
-        RecordingError: An embedded definition does not parse, or does not match the md5sum
-            its connection carries (rosbags refuses such a bag as well).
+        RecordingError: An embedded definition does not parse.
     """
     from rosbags.typesys import get_types_from_msg
 
@@ -155,20 +154,19 @@ def embedded_fielddefs(connections: Sequence[Connection]) -> dict[str, Any]:
                     f"parse ({text[:120]}{'...' if len(text) > 120 else ''}); give one with "
                     f"{param('msg_dirs')}"
                 ) from None
-    _check_digests(connections, fielddefs)
     return fielddefs
 
 
-def _check_digests(connections: Sequence[Connection], fielddefs: dict[str, Any]) -> None:
-    """Each connection's md5sum against its definition, as rosbags' reader checks it."""
-    from rosbags.typesys import Stores, get_typestore
+def check_digests(connections: Sequence[Connection], store: Any) -> None:
+    """Each connection's md5sum against its embedded definition (``store`` holds them), as
+    rosbags' reader checks it.
 
-    with_digest = [c for c in connections if c.msgdef.data and c.digest]
-    if not with_digest:
-        return
-    store = get_typestore(Stores.EMPTY)
-    store.register(fielddefs)
-    for conn in with_digest:
+    Raises:
+        RecordingError: A definition does not match its md5sum (rosbags refuses such a bag).
+    """
+    for conn in connections:
+        if not (conn.msgdef.data and conn.digest):
+            continue
         try:
             have = store.generate_msgdef(conn.msgtype)[1]
         except Exception:  # a nested type is missing: require_definition says which, later
@@ -217,11 +215,13 @@ def _headers_agree(buf: U8Array, offsets: IntArray, conn_id: int, times: IntArra
     (op 2) of connection ``conn_id`` and carries its index time: what rosbags asserts of each
     record it reads (it refuses the bag otherwise, so then the bag goes to rosbags)."""
     head_len = MSG_HEADER_LEN
+    if int(offsets.max()) + 4 + head_len > buf.size:
+        return False
     first = int(offsets[0]) + 4
     layout = _header_layout(buf[first : first + head_len].tobytes())
     if layout is None:
         return False
-    heads = buf[(offsets + 4)[:, None] + np.arange(head_len)]
+    heads = rows_of(buf, offsets + 4, head_len)
     values = np.zeros(head_len, bool)
     for start, size in layout.values():
         values[start : start + size] = True

@@ -286,6 +286,8 @@ def check_case(path: Path, command: str, original: Path) -> None:
         assert not out_file.exists() and out == ""
         if code == 1:
             assert str(path) in lines[-1], f"the error does not name the file: {lines[-1]}"
+        if "the recording cannot be read (" in lines[-1]:
+            _note("an error no check foresaw (the reader's safety net)")
         return
     rec = read_recording([path])
     _note("something lost" if rec.counts.lost else "nothing lost")
