@@ -139,6 +139,7 @@ def check_targets(*targets: tuple[str, Path | None, str | None],
     messages, path or None to skip, example file name for a file target or None for a
     folder), see ``check_file_target`` / ``check_folder_target``; none may be one of
     ``inputs`` (``check_not_inputs``)."""
+    check_not_inputs([(name, path) for name, path, _ in targets], inputs)
     for name, path, example in targets:
         if path is None:
             continue
@@ -146,7 +147,6 @@ def check_targets(*targets: tuple[str, Path | None, str | None],
             check_folder_target(path, option=name)
         else:
             check_file_target(path, option=name, example=example)
-    check_not_inputs([(name, path) for name, path, _ in targets], inputs)
 
 
 class StagedOutputs:

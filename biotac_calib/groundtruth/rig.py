@@ -182,7 +182,8 @@ def transform_from_dict(value: Any, *, key: str = "transform", where: str = "rig
             raise _fail(where, f"{key} is missing {sub!r} (needs translation, rotation_xyzw)")
     t = _vector(value["translation"], 3, f"{key}.translation", where)
     q = _vector(value["rotation_xyzw"], 4, f"{key}.rotation_xyzw", where)
-    norm = float(np.linalg.norm(q))
+    with np.errstate(over="ignore"):  # 1e300 components: an infinite norm, refused below
+        norm = float(np.linalg.norm(q))
     if abs(norm - 1.0) > QUATERNION_TOLERANCE:
         raise _fail(where, f"{key}.rotation_xyzw has norm {norm:.6f}, not a unit quaternion "
                            f"(x, y, z, w; tolerance {QUATERNION_TOLERANCE:g})")

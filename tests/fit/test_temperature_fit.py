@@ -309,7 +309,7 @@ def test_fit_temperature_late_failure_leaves_the_outputs_as_they_were(
      "no BioTac sensor 'zz' in the recording (sensors: ff, mf, rf, lf, th)"),
     (["-o", "{tmp}/dir"], "-o {tmp}/dir is a folder; give the file to write, e.g. -o "
                           "{tmp}/dir/calibration.yaml"),
-    (["--export-lab", "{tmp}/hand.bag"], "--export-lab {tmp}/hand.bag is a file"),
+    (["--export-lab", "{tmp}/hand.bag"], "--export-lab {tmp}/hand.bag is the input"),
     (["--plot", "{tmp}/hand.bag/plots"], "--plot {tmp}/hand.bag/plots: {tmp}/hand.bag is a file"),
 ])
 def test_fit_temperature_usage_errors_exit_2_without_output(
