@@ -95,6 +95,10 @@ def test_with_section_is_a_copy_and_checks_known_sections() -> None:
     ("format: biotac-calib/1\nsensors: {ff: {temperature: {alpha: [a, b]}}}\n", "numbers"),
     ("format: biotac-calib/1\nsensors: {ff: 3}\n", "mapping of sections"),
     ("format: biotac-calib/1\nsensors: [ff]\n", "mapping of sensor ids"),
+    # a tag the safe loader does not construct is named (never run), not called bad syntax
+    ("format: biotac-calib/1\nsensors: !!python/object/apply:os.getcwd []\n",
+     r": YAML tag !!python/object/apply:os\.getcwd is not allowed \(line 2\)"),
+    ("format: biotac-calib/1\nsensors: !lab_tag {}\n", "YAML tag !lab_tag is not allowed"),
 ])
 def test_bad_files_give_one_line_errors(tmp_path: Path, text: str, match: str) -> None:
     path = tmp_path / "bad.yaml"

@@ -25,3 +25,25 @@ def test_press_segmentation_hysteresis_and_min_duration() -> None:
     g[120:180] = np.nan
     p2 = segment_presses(np.arange(200) * 10_000_000, g, on_n=0.3)
     assert set(p2[:120]) == {0} and set(p2[120:180]) == {-1} and set(p2[180:]) == {1}
+
+
+def test_unknown_runs_of_dropped_samples_keep_the_press_whatever_their_length() -> None:
+    # the same 0.6 s of unknown force that ends a press above, but every sample of it bridged
+    # (the F/T published, its values were dropped): one press, segmented around the run
+    g = np.ones(200)
+    g[120:180] = np.nan
+    t = np.arange(200) * 10_000_000
+    bridge = np.zeros(200, dtype=bool)
+    bridge[120:180] = True
+    assert set(segment_presses(t, g, on_n=0.3, bridge=bridge)) == {0}
+    # a run only partly bridged is a real gap: it still ends the press
+    bridge[120] = False
+    press = segment_presses(t, g, on_n=0.3, bridge=bridge)
+    assert set(press[:120]) == {0} and set(press[180:]) == {1}
+    # an idle stretch stays idle across a bridged run, and a press may start right after it
+    idle = np.zeros(200)
+    idle[100:150] = np.nan
+    idle[150:] = 1.0
+    bridge = np.isnan(idle)
+    press = segment_presses(t, idle, on_n=0.3, bridge=bridge)
+    assert set(press[:150]) == {-1} and set(press[150:]) == {0}

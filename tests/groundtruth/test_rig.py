@@ -78,8 +78,16 @@ def test_bad_rig_files(tmp_path: Path) -> None:
     with pytest.raises(RigError, match="not found"):
         load_rig(tmp_path / "nope.yaml")
     (tmp_path / "broken.yaml").write_text("a: [1, 2\n")
-    with pytest.raises(RigError, match="not valid YAML"):
+    with pytest.raises(RigError, match=r"not valid YAML \(line 2\); fix the syntax"):
         load_rig(tmp_path / "broken.yaml")
+    (tmp_path / "tag.yaml").write_text("biotac_tag_id: !!python/name:os.system\n")
+    with pytest.raises(RigError, match=r"tag\.yaml: YAML tag !!python/name:os\.system is not "
+                                       r"allowed \(line 1\)"):
+        load_rig(tmp_path / "tag.yaml")
+    huge = dict(good, T_probetag_tip={"translation": [0, 0, 0.03],
+                                      "rotation_xyzw": [0, 0, 1e300, 1e300]})
+    with np.errstate(all="raise"), pytest.raises(RigError, match="norm inf"):
+        load_rig(write(huge))
     # 1e-4 off unit: accepted and renormalized.
     near = dict(good, T_probetag_tip={"translation": [0, 0, 0.03],
                                       "rotation_xyzw": [0, 0, 0, 1.0001]})

@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pytest
-from builders import hand_rig, hand_streams, tags_static
+from builders import hand_rig, hand_streams, tags_static, wrench_of
 
 from biotac_calib.errors import RecordingError, RigError
 from biotac_calib.groundtruth.rig import rig_from_dict, rig_to_dict
 from biotac_calib.groundtruth.truth import RigStreams, ground_truth
+from biotac_calib.ingest.recording import TagPoses
 
 
 def test_ground_truth_hand_computed_90_degrees() -> None:
@@ -54,6 +56,43 @@ def test_off_surface_samples_are_dropped() -> None:
     assert truth.counts["off_surface"] == 200 and truth.counts["valid"] == 0
     ok = ground_truth(RigStreams(st.t_ns, tags, st.wrench), hand_rig(), max_offset_mm=6.5)
     assert ok.counts["valid"] == 200
+
+
+def test_excluded_samples_are_counted_as_saturated_and_never_valid() -> None:
+    st = hand_streams()
+    exclude = np.zeros(st.t_ns.size, dtype=bool)
+    exclude[50:90] = True
+    truth = ground_truth(st, hand_rig(), exclude=exclude)
+    assert truth.counts["saturated"] == 40 and truth.counts["valid"] == 160
+    assert not truth.valid[exclude].any() and truth.valid[~exclude].all()
+    assert len(truth.presses) == 1 and truth.presses[0].valid_samples == 160
+    with pytest.raises(ValueError, match="exclude has 3 flags"):
+        ground_truth(st, hand_rig(), exclude=np.zeros(3, dtype=bool))
+
+
+def test_non_finite_wrench_and_tag_poses_are_dropped_and_counted() -> None:
+    st = hand_streams()
+    force = np.array(st.wrench.force_n)
+    force[400:500] = np.nan  # 0.2 s of the 500 Hz F/T, in the middle of the press
+    force[700, 1] = -np.inf
+    tags = dict(st.tags)
+    q = np.array(tags[9].quaternion_xyzw)
+    q[10] = np.nan
+    q[20] = 0.0  # not a rotation
+    tags[9] = TagPoses(9, "camera", tags[9].t_ns, tags[9].translation_m, q)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        truth = ground_truth(RigStreams(st.t_ns, tags, wrench_of(st.wrench.t_ns, force)),
+                             hand_rig())
+    c = truth.counts
+    assert c["nonfinite_wrench"] == 101 and c["nonfinite_tags"] == 2
+    assert c["wrench_gap"] > 0 and c["valid"] == 200 - c["wrench_gap"] - c["tag_gap"]
+    assert len(truth.presses) == 1  # not split by the 0.2 s of NaN
+    assert np.isfinite(truth.normal_force_n[truth.valid]).all()
+    only_bad = np.full_like(force, np.nan)
+    with pytest.raises(RecordingError, match=r"no \(finite\) samples in /wireless_ft/wrench_3"):
+        ground_truth(RigStreams(st.t_ns, st.tags, wrench_of(st.wrench.t_ns, only_bad)),
+                     hand_rig())
 
 
 def test_unknown_tag_ids_and_no_overlap() -> None:
