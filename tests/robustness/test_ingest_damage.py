@@ -7,9 +7,10 @@ strings; mcap BiotacAll and BioTacHand; sqlite3) get random byte flips and trunc
 - exit 0 with exactly what rosbags' own message loop gives for the rows both accept: the
   messages rosbags refuses are the ones skipped (same count), the samples with a count outside
   0..4095 are the ones left out (same count, per sensor), everything else equal, and the stderr
-  counts line and warnings say so. Where rosbags itself yields fewer messages than its index
-  lists, without an error (a damaged mcap channel record, say), there is no reference: the
-  result must then be the undamaged recording's, exactly;
+  counts line and warnings say so. Where rosbags gives no reference for an mcap or sqlite3
+  file (it yields fewer messages than its index lists without an error, or fails on a record
+  the indexes make redundant, such as a damaged channel record in the data section), the
+  result must be the undamaged recording's, exactly; a ROS1 bag rosbags refuses is refused;
 - a one-line error, exit 1 naming the damaged file (or 2), and no output file.
 
 Never a traceback, a hang or a changed input (sha256 before and after).
@@ -291,11 +292,13 @@ def check_case(path: Path, command: str, original: Path) -> None:
         return
     rec = read_recording([path])
     _note("something lost" if rec.counts.lost else "nothing lost")
-    if ref.silent_loss:
-        _note("rosbags loses messages silently")
+    if ref.silent_loss or (not ref.readable and path.suffix != ".bag"):
+        # rosbags gives no reference (it loses messages, or trips over a part of an mcap or
+        # sqlite3 file the indexes make redundant): the tool's values must be the undamaged ones
+        _note("rosbags loses messages or fails, the tool reads the indexes")
         assert_same_recording(rec, read_recording([original]))
     else:
-        assert_equals_reference(rec, ref)
+        assert_equals_reference(rec, ref)  # a bag rosbags refuses must be refused as well
     assert rec.counts.line() in lines
     lost = [line for line in lines if line.startswith("warning: ") and
             ("cannot be deserialized" in line or "samples have" in line)]
