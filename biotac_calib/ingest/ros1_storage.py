@@ -221,17 +221,26 @@ def _headers_agree(buf: U8Array, offsets: IntArray, conn_id: int, times: IntArra
     layout = _header_layout(buf[first : first + head_len].tobytes())
     if layout is None:
         return False
-    heads = rows_of(buf, offsets + 4, head_len)
-    values = np.zeros(head_len, bool)
-    for start, size in layout.values():
-        values[start : start + size] = True
-    if not np.all(heads[:, ~values] == heads[0, ~values]):
-        return False
+    # Every record's expected header, built from the index, compared with one pass.
+    expected = np.empty((offsets.size, head_len), np.uint8)
+    expected[:] = buf[first : first + head_len]
     op_at, conn_at, time_at = layout["op"][0], layout["conn"][0], layout["time"][0]
-    conn = np.ascontiguousarray(heads[:, conn_at : conn_at + 4]).view("<u4")[:, 0]
-    secs = np.ascontiguousarray(heads[:, time_at : time_at + 8]).view("<u4").astype(np.int64)
-    return bool(np.all(heads[:, op_at] == 2) and np.all(conn == conn_id)
-                and np.array_equal(secs[:, 0] * 1_000_000_000 + secs[:, 1], times))
+    expected[:, op_at] = 2
+    expected[:, conn_at : conn_at + 4] = np.frombuffer(struct.pack("<I", conn_id), np.uint8)
+    sec_nsec = np.empty((offsets.size, 2), "<u4")
+    sec_nsec[:, 0], sec_nsec[:, 1] = np.divmod(times, 1_000_000_000)
+    expected[:, time_at : time_at + 8] = sec_nsec.view(np.uint8)
+    return bool(np.array_equal(_records(buf, offsets + 4, head_len), expected))
+
+
+def _records(buf: U8Array, starts: IntArray, length: int) -> U8Array:
+    """``buf[s:s+length]`` for each start as an m x length array: a strided view (no copy)
+    when the records are evenly spaced (messages of one length), else row copies."""
+    step = int(starts[1] - starts[0]) if starts.size > 1 else 0
+    if step >= length and np.all(np.diff(starts) == step):
+        return np.lib.stride_tricks.as_strided(buf[int(starts[0]) :], shape=(starts.size, length),
+                                               strides=(step, 1), writeable=False)
+    return rows_of(buf, starts, length)
 
 
 def raw_ros1(conns: Sequence[Connection]) -> RawBatch | None:
