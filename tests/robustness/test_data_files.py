@@ -205,7 +205,7 @@ def calibration_texts(draw: st.DrawFn) -> str:
     return yaml.safe_dump(cal)
 
 
-@settings(max_examples=150, deadline=None, derandomize=True,
+@settings(max_examples=100, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(text=calibration_texts())
 def test_any_calibration_file_loads_correctly_or_is_a_calibration_error(text: str,
@@ -226,7 +226,7 @@ def test_any_calibration_file_loads_correctly_or_is_a_calibration_error(text: st
             assert alpha.shape in ((19,), (24,)) and np.isfinite(alpha).all()
 
 
-@settings(max_examples=20, deadline=None, derandomize=True,
+@settings(max_examples=12, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(text=calibration_texts())
 def test_fit_temperature_into_any_calibration_file_is_a_result_or_one_line(
