@@ -225,8 +225,8 @@ def read(
 ) -> Any:
     """Read the recording(s) a command was given, or the built-in sample ``default``.
 
-    The warnings go to stderr, then one line with the messages read, used and skipped; with
-    ``--strict`` anything skipped is an error instead.
+    The warnings go to stderr, and when the command succeeds one line with the messages read,
+    used and skipped; with ``--strict`` anything skipped is an error instead.
     """
     from biotac_calib.ingest import read_recording
 
@@ -238,8 +238,16 @@ def read(
     )
     for warning in rec.warnings:
         info(f"warning: {flags_in(warning)}")
-    info(rec.counts.line())
+    # said when the command has done its work: a failed run's stderr stays its one error line
+    after_success(rec.counts.line())
     return rec
+
+
+def after_success(line: str) -> None:
+    """A stderr line printed once the command succeeded (``main`` prints them)."""
+    pending = STATE.setdefault("after", [])
+    assert isinstance(pending, list)
+    pending.append(line)
 
 
 def message_counts(rec: Any) -> dict[str, Any]:

@@ -36,6 +36,7 @@ def main(argv: list[str] | None = None) -> int:
 
     args = sys.argv[1:] if argv is None else list(argv)
     STATE["argv"] = args
+    STATE["after"] = []
     debug = STATE["debug"] or "--debug" in args
     command = typer.main.get_command(app)
     try:
@@ -67,6 +68,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         code = 130
+    if code == 0:
+        for line in STATE.get("after") or []:
+            print(line, file=sys.stderr)
     if argv is None:
         sys.exit(code)
     return code

@@ -119,7 +119,8 @@ def test_every_command_help_has_panels_metavars_and_examples(
 
 def test_a_library_option_error_prints_as_its_flag(tmp_path: Path,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
-    code, _, err = run_cli(["sweep-exponent", "--n-max", "1e9", "-o", str(tmp_path / "o")], capsys)
+    code, _, err = run_cli(["sweep-exponent", "--n-max", "900", "--n-step", "0.01", "-o",
+                            str(tmp_path / "o")], capsys)
     assert code == 2
-    assert err.startswith("error: --n-step 0.1 gives 1e+10 exponents") and "`" not in err
+    assert err.startswith("error: --n-step 0.01 gives 9e+04 exponents") and "`" not in err
     assert not (tmp_path / "o").exists()

@@ -134,7 +134,7 @@ def test_replay_bare_runs_on_the_builtin_cold_start(
     assert err.splitlines() == [
         f"no recording given: using the built-in sample {rec}",
         "no calibration: the temperature stage passes the data through (run fit-temperature "
-        "for the alphas)"]
+        "for the alphas)", "read 90000 messages, used 90000, skipped 0"]
     out = Path("reports") / "replay.parquet"
     table = pd.read_parquet(tmp_path / out)
     minutes = builtin.SAMPLE_SPECS["coldstart"]["minutes"]

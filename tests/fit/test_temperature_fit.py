@@ -243,7 +243,7 @@ def test_fit_temperature_bad_recordings_exit_1_without_output(
 ) -> None:
     n = 1 if case == "single" else 400
     e = np.full((n, 19), 3000)
-    pdc = np.full(n, 900) if case != "no_idle" else 900 + 10 * np.arange(n)
+    pdc = np.full(n, 900) if case != "no_idle" else 900 + 5 * np.arange(n)  # in 0..4095
     tdc = np.full(n, 1500) if case != "no_idle" else 1500 + np.arange(n)
     rec = tmp_path / "bad.bag"
     write_hand(rec, e, pdc, tdc)

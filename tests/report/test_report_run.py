@@ -265,7 +265,10 @@ def test_report_bare_runs_on_the_builtin_samples(
         "results.npz", "options.yaml", "lab/temperature_calibration.yaml",
         "plots/alpha_layout.png", "plots/compensation_ff.png", "plots/error_vs_exponent.png",
         "plots/error_surface.png", "plots/electrode_sum_histograms.png", "plots/replay_ff.png"])
-    assert notes[-1] == f"wrote {len(files)} files under reports/report"
+    wrote = notes.index(f"wrote {len(files)} files under reports/report")
+    # then, the run done, what was read: the cold start and the probe session
+    assert len(notes) == wrote + 3
+    assert all(n.startswith("read ") and n.endswith(", skipped 0") for n in notes[wrote + 1:])
     lab = (out / "lab" / "temperature_calibration.yaml").read_text()
     assert "# no fit for mf, rf, lf, th: rows of zeros" in lab
     lines = stdout.splitlines()

@@ -148,7 +148,8 @@ def test_save_is_byte_identical_for_the_same_result(cold: Recording, tmp_path: P
 
 
 @pytest.mark.parametrize(("make", "parameter"), [
-    (lambda: jobs.SweepOptions(n_min=0.1, n_max=1e9, n_step=0.1), "n_step"),
+    (lambda: jobs.SweepOptions(n_min=0.1, n_max=1e9, n_step=0.1), "n_max"),
+    (lambda: jobs.SweepOptions(n_min=0.1, n_max=900.0, n_step=0.01), "n_step"),
     (lambda: jobs.SweepOptions(min_force_n=float("nan")), "min_force_n"),
     (lambda: jobs.SweepOptions(folds=1), "folds"),
     (lambda: jobs.SweepOptions(n_min=2.0, n_max=1.0), "n_max"),
