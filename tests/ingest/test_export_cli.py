@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from builders import T0, assert_error_last, assert_one_line_error, run_cli, write_biotac_all
+from builders import T0, assert_one_line_error, run_cli, write_biotac_all
 from conftest import PENN, PENN_FILES, needs_penn
 
 ELECTRODES = [f"e{i}" for i in range(1, 20)]
@@ -140,7 +140,6 @@ def test_write_failure_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture
     monkeypatch.setattr(export, "export_table", disk_full)
     code, _, err = run_cli(["export", str(tmp_path / "r.bag"), "-o", str(tmp_path / "t.csv")], capsys)
     assert code == 1
-    # the reading's counts line comes first (the recording was read), then the one error line
-    assert err.splitlines()[0] == "read 5 messages, used 5, skipped 0"
-    assert_error_last(err)
+    # a failed run says only its error (the reading's counts line is for runs that succeed)
+    assert_one_line_error(err)
     assert "No space left on device" in err
