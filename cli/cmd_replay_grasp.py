@@ -78,8 +78,9 @@ def replay_grasp_cmd(
         calibration = sample_calibration(progress=info)
         info(f"no --calibration: using the built-in sample calibration {calibration}")
     cal = load_calibration(calibration)
+    truth = grasp_truth(paths[0])  # the small files first: a bad one costs no reading
     rec = read(paths, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic)
-    run = replay_grasp_job(rec, cal, opts, truth=grasp_truth(paths[0]))
+    run = replay_grasp_job(rec, cal, opts, truth=truth)
     print_notes(run.notes)
     with jobs.StagedOutputs() as staged:
         files = staged.commit_all(write_grasp_replay_outputs(run, staged.folder(output,

@@ -124,12 +124,15 @@ class GraspReplayRun(SavedRun):
         return lines
 
 
-def _events(states: BoolArray, t_s: FloatArray) -> tuple[list[float], list[float]]:
-    d = np.diff(np.concatenate([[False], states, [False]]).astype(np.int8))
-    on, off = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
-    onsets = [round(float(t_s[i]), 3) for i in on]
-    releases = [round(float(t_s[i]), 3) for i in off if i < t_s.size]
-    return onsets, releases
+def _intervals_s(states: BoolArray, t_ns: IntArray, t0_ns: int) -> list[list[float | None]]:
+    """``pipeline.contact.contact_intervals`` in seconds from ``t0_ns`` (release None: the
+    recording ends in contact)."""
+    from biotac_calib.pipeline.contact import contact_intervals
+
+    def s(t: int | None) -> float | None:
+        return None if t is None else round((t - t0_ns) * 1e-9, 3)
+
+    return [[s(on), s(off)] for on, off in contact_intervals(states, t_ns)]
 
 
 def _phase_track(contact: BoolArray, grip: FloatArray, band: float, hold_n: int) -> IntArray:
@@ -253,7 +256,8 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
                                  f"{param('fingers')}")
     streams = [recording.sensor(f) for f in opts.fingers]
     t0 = int(recording.start_ns)
-    t_s = ((np.asarray(streams[0].t_ns, dtype=np.int64) - t0) * 1e-9).astype(np.float64)
+    t_ns = np.asarray(streams[0].t_ns, dtype=np.int64)
+    t_s = ((t_ns - t0) * 1e-9).astype(np.float64)
     m = t_s.size
     notes: list[str] = []
     cols: dict[str, FloatArray] = {k: np.full((m, 2), np.nan) for k in ("pdc", "force", "true")}
@@ -287,10 +291,11 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
                 sections, kind="learned" if opts.estimator == "learned" else "idw")
             force, _ = est.estimate_many(np.asarray(r.normalized_electrodes)[idx], pdc)
             cols["force"][:, i] = np.where(contact[:, i], force, 0.0)
-        onsets, releases = _events(contact[:, i], t_s)
+        spans = _intervals_s(contact[:, i], t_ns, t0)
+        onsets = [float(a) for a, _ in spans if a is not None]
+        releases = [float(b) for _, b in spans if b is not None]
         entry: dict[str, Any] = {"contact_onsets_s": onsets, "contact_releases_s": releases,
-                                 "state_contacts_s": [list(p) for p in zip(
-                                     *_events(state[:, i], t_s), strict=False)]}
+                                 "state_contacts_s": _intervals_s(state[:, i], t_ns, t0)}
         tr = _truth_forces(truth, f, t_s - shift) if truth is not None else None
         if tr is not None:
             cols["true"][:, i], t_on, t_off = tr
@@ -352,7 +357,12 @@ def grasp_truth(recording: Path) -> dict[str, Any] | None:
 
     try:
         data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise RecordingError(f"{path}: not a readable truth file ({type(exc).__name__}); "
-                             "remove it or write it again with biotac-calib synth") from None
+    except UnicodeDecodeError:
+        raise RecordingError(f"{path}: not a text truth file; remove it or write it again with "
+                             "biotac-calib synth") from None
+    except yaml.YAMLError as exc:
+        from biotac_calib.yamlio import yaml_error_text
+
+        raise RecordingError(f"truth file {path}" + yaml_error_text(
+            exc, way_out="remove it or write it again with biotac-calib synth")) from None
     return data if isinstance(data, dict) and data.get("scenario") == "grasp" else None
