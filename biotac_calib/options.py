@@ -577,3 +577,21 @@ class ReplayGraspOptions:
             raise OptionError("estimator", f"must be one of {', '.join(GRASP_ESTIMATORS)}, not "
                                            f"{self.estimator!r}")
         check_positive(target_force_n=self.target_force_n, hold_band_rel=self.hold_band_rel)
+
+
+@dataclass(frozen=True)
+class CompareOptions:
+    """Options of ``compare_job`` (``biotac-calib compare``).
+
+    Attributes:
+        sigma: A figure got worse when it moved in its worse direction by more than ``sigma``
+            times the combined noise of the two runs, sqrt(noise_a^2 + noise_b^2).
+    """
+
+    sigma: float = 2.0
+
+    def __post_init__(self) -> None:
+        # 0 is allowed: worse is then any move past the float floor
+        if (isinstance(self.sigma, bool) or not isinstance(self.sigma, (int, float))
+                or not math.isfinite(self.sigma) or self.sigma < 0):
+            raise OptionError("sigma", f"must be a finite number >= 0, not {self.sigma!r}")
