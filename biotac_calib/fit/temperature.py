@@ -89,12 +89,15 @@ class CompensationTrace:
         tdc: Raw tdc (counts).
         electrodes: Raw electrodes (counts), n x k.
         idle: The idle samples of the fit.
+        pdc: Raw pdc (counts), the middle panel of fig. 3.7; empty for a run saved before
+            the traces kept it.
     """
 
     t_s: FloatArray
     tdc: FloatArray
     electrodes: FloatArray
     idle: BoolArray
+    pdc: FloatArray = field(default_factory=lambda: np.zeros(0))
 
     @classmethod
     def of(cls, stream: SensorStream, idle: BoolArray) -> CompensationTrace:
@@ -102,7 +105,8 @@ class CompensationTrace:
         return cls(t_s=(stream.t_ns[sel] - stream.t_ns[0]) / 1e9,
                    tdc=stream.tdc[sel].astype(np.float64),
                    electrodes=stream.electrodes[sel].astype(np.float64),
-                   idle=np.asarray(idle, dtype=bool)[sel])
+                   idle=np.asarray(idle, dtype=bool)[sel],
+                   pdc=stream.pdc[sel].astype(np.float64))
 
 
 _FIT_ARRAYS = ("alpha", "residual_counts", "r2", "drift_before_counts", "drift_after_counts")
@@ -138,7 +142,7 @@ class TemperatureFit(SavedRun):
                                     "n_saturated": f.n_saturated}
         for sid, tr in self.traces.items():
             arrays.update(prefixed({"t_s": tr.t_s, "tdc": tr.tdc, "electrodes": tr.electrodes,
-                                    "idle": tr.idle}, f"trace/{sid}"))
+                                    "idle": tr.idle, "pdc": tr.pdc}, f"trace/{sid}"))
         meta["order"] = list(self.sensors)
         return arrays, meta
 
@@ -158,8 +162,10 @@ class TemperatureFit(SavedRun):
                 n_saturated=int(m.get("n_saturated", 0)))
             t = sub_arrays(arrays, f"trace/{sid}")
             if t:
-                traces[sid] = CompensationTrace(t_s=t["t_s"], tdc=t["tdc"],
-                                                electrodes=t["electrodes"], idle=t["idle"])
+                # a run saved before the traces kept the pdc loads with an empty one
+                traces[sid] = CompensationTrace(
+                    t_s=t["t_s"], tdc=t["tdc"], electrodes=t["electrodes"], idle=t["idle"],
+                    pdc=np.asarray(t.get("pdc", np.zeros(0)), np.float64))
         window = meta["time_window_ns"]
         return cls(sensors=sensors, time_window_ns=(int(window[0]), int(window[1])),
                    traces=traces, options=options_from_dict(TemperatureOptions, options))

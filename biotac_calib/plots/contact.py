@@ -18,11 +18,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import numpy.typing as npt
+from matplotlib.lines import Line2D
 
 from biotac_calib.geometry import ELECTRODE_SURFACE_MM, SKIN_RADIUS_MM
 from biotac_calib.plots import save_png
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from biotac_calib.fit.exponent import SweepResult
     from biotac_calib.fit.sweep import SweepRun
 
@@ -201,3 +204,111 @@ def plot_sweep(run: SweepRun, folder: str | Path) -> dict[str, Path]:
         run.electrodes_norm.sum(axis=1), errs["original"], folder / PLOT_FILES["electrode_sum"],
         method="original", exponent=res.methods["original"].best_n)
     return out
+
+
+FIG_3D = {"original": "3.16", "improved": "3.17"}
+"""The thesis figure of each method's 3-D contact plot."""
+
+CONTACTS_3D_FILES = {"original": "contacts_3d_original.png", "improved": "contacts_3d_improved.png"}
+"""File names ``plot_contacts_3d_pair`` writes in its folder."""
+
+
+def contact_subset(m: int, max_points: int, seed: int) -> npt.NDArray[np.int64]:
+    """Indices of at most ``max_points`` of ``m`` samples: a seeded subset, sorted."""
+    if m <= max_points:
+        return np.arange(m, dtype=np.int64)
+    rng = np.random.default_rng(seed)
+    return np.sort(rng.choice(m, max_points, replace=False)).astype(np.int64)
+
+
+def contacts_3d_data(run: SweepRun, *, method: str, max_points: int = 2000, seed: int = 0
+                     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64],
+                                npt.NDArray[np.float64], npt.NDArray[np.int64]]:
+    """What fig. 3.16 / 3.17 draws: electrodes on the skin, true and estimated contacts.
+
+    The estimates are eq. 3.8 (``original``) or eq. 3.11 (``improved``) at the method's best
+    exponent of the sweep, from the run's normalized electrodes, projected with eq. 3.9/3.10
+    on the sweep's skin radius (``contact.contact_points``, the weighted sums the sweep scores).
+
+    Returns:
+        (electrodes 19 x 3, truth s x 3, estimates s x 3, the s scored-sample indices).
+
+    Raises:
+        OptionError: An unknown method, one the sweep did not score, or ``max_points`` < 1.
+    """
+    from biotac_calib.contact import METHODS, contact_points
+    from biotac_calib.errors import OptionError
+    from biotac_calib.geometry import ELECTRODE_POSITIONS_MM, project_to_surface
+
+    if method not in METHODS:
+        raise OptionError("method", f"is {method!r}; choose one of {', '.join(METHODS)}")
+    if method not in run.result.methods:
+        raise OptionError("method", f"{method!r} was not scored by this sweep (it has "
+                                    f"{', '.join(run.result.methods) or 'none'})")
+    if max_points < 1:
+        raise OptionError("max_points", f"is {max_points}; give at least 1")
+    radius = run.result.radius_mm
+    sel = contact_subset(run.electrodes_norm.shape[0], max_points, seed)
+    est = contact_points(run.electrodes_norm[sel], run.result.methods[method].best_n,
+                         method=method, radius_mm=radius)  # type: ignore[arg-type]
+    electrodes = project_to_surface(ELECTRODE_POSITIONS_MM, radius)
+    return electrodes, np.asarray(run.contact_mm[sel], np.float64), est, sel
+
+
+def contacts_3d_figure(run: SweepRun, *, method: str, max_points: int = 2000, seed: int = 0
+                       ) -> Figure:
+    """Fig. 3.16 (``original``) / fig. 3.17 (``improved``): contacts on the skin in 3-D.
+
+    Red the electrode centres projected on the skin, green the true contacts, blue the
+    estimates at the method's best exponent (``contacts_3d_data``), for up to ``max_points``
+    scored samples (a subset fixed by ``seed``); equal axis scales.
+
+    Raises:
+        OptionError: See ``contacts_3d_data``.
+    """
+    electrodes, truth, est, sel = contacts_3d_data(run, method=method, max_points=max_points,
+                                                   seed=seed)
+    fig = plt.figure(figsize=(8.0, 5.6), constrained_layout=True)
+    ax = fig.add_subplot(projection="3d")
+    ok = np.all(np.isfinite(est), axis=1)
+    ax.scatter(*truth.T, s=4, color="tab:green", alpha=0.45, lw=0, depthshade=False)
+    ax.scatter(*est[ok].T, s=8, color="tab:blue", alpha=0.8, lw=0, depthshade=False)
+    ax.scatter(*electrodes.T, s=45, color="tab:red", depthshade=False)
+    for i, p in enumerate(electrodes):
+        ax.text(*p, f" {i + 1}", fontsize=6, color="darkred")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm, toward the tip)")
+    ax.set_ylabel("y (mm)")
+    ax.set_zlabel("z (mm)")
+    # from below the pad (the electrodes face -z), the fingertip to the right
+    ax.view_init(elev=-40, azim=-70)
+    handles = [Line2D([], [], ls="", marker="o", ms=ms, color=c, label=lab) for c, ms, lab in (
+        ("tab:red", 6, "electrodes on the skin"), ("tab:green", 4, "true contact"),
+        ("tab:blue", 4, f"estimated, {LABELS.get(method, method)}"))]
+    ax.legend(handles=handles, fontsize=8, loc="upper left")
+    best = run.result.methods[method].best_n
+    ax.set_title(f"Fig. {FIG_3D.get(method, '?')}: {sel.size} contacts, "
+                 f"{LABELS.get(method, method)} at n = {best:g}", fontsize=11)
+    return fig
+
+
+def plot_contacts_3d(run: SweepRun, path: str | Path, *, method: str, max_points: int = 2000,
+                     seed: int = 0) -> Path:
+    """Draw ``contacts_3d_figure`` (fig. 3.16 / 3.17) and save it as PNG.
+
+    Raises:
+        OptionError: See ``contacts_3d_data``.
+    """
+    return save_png(contacts_3d_figure(run, method=method, max_points=max_points, seed=seed),
+                    path, dpi=DPI)
+
+
+def plot_contacts_3d_pair(run: SweepRun, folder: str | Path) -> list[Path]:
+    """Figs. 3.16 and 3.17 of a sweep: ``contacts_3d_original.png``, ``contacts_3d_improved.png``.
+
+    Raises:
+        OptionError: The sweep did not score both methods.
+    """
+    folder = Path(folder)
+    return [plot_contacts_3d(run, folder / name, method=method)
+            for method, name in CONTACTS_3D_FILES.items()]

@@ -140,3 +140,65 @@ def plot_replays(traces: Mapping[str, ReplayTrace] | ReplayRun, folder: str | Pa
     items = traces if isinstance(traces, Mapping) else traces.traces
     out = Path(folder)
     return [plot_replay(tr, out / f"replay_{sid}.png") for sid, tr in items.items()]
+
+
+def sensor_colors(ids: Sequence[str]) -> dict[str, str]:
+    """One tab10 colour per sensor, in the given order (the same sensor order gives the same
+    colours in every multi-sensor figure)."""
+    return {sid: f"C{i % 10}" for i, sid in enumerate(ids)}
+
+
+def all_pdc_figure(traces: Mapping[str, ReplayTrace]) -> Figure:
+    """Fig. 3.3: the pdc of every sensor, raw (left) and filtered + normalized (right).
+
+    One line per sensor in its own colour; under the normalized lines each sensor with
+    contacts gets a row of thin bars in its colour, its contact() intervals, which shows
+    the contacts without hiding the other sensors' lines the way shading would.
+
+    Raises:
+        OptionError: ``traces`` has no sensor.
+    """
+    from biotac_calib.errors import OptionError
+
+    if not traces:
+        raise OptionError("traces", "has no sensor to draw; give a replay run with at least "
+                                    "one sensor")
+    colors = sensor_colors(list(traces))
+    fig, (raw_ax, norm_ax) = plt.subplots(1, 2, figsize=(11, 4.6), sharex=True,
+                                          constrained_layout=True)
+    for sid, tr in traces.items():
+        step = _stride(tr.t_s.size)
+        raw_ax.plot(tr.t_s[::step], tr.raw_pdc[::step], lw=0.8, color=colors[sid], label=sid)
+        norm_ax.plot(tr.t_s[::step], tr.normalized_pdc[::step], lw=0.8, color=colors[sid],
+                     label=sid)
+    with_contacts = {sid: np.asarray(tr.contacts_s, np.float64).reshape(-1, 2)
+                     for sid, tr in traces.items() if np.size(tr.contacts_s)}
+    if with_contacts:
+        lo, hi = norm_ax.get_ylim()
+        row = 0.04 * (hi - lo)
+        for k, (sid, spans) in enumerate(with_contacts.items()):
+            # one row per sensor below the lowest line, first sensor on top
+            norm_ax.broken_barh([(a, b - a) for a, b in spans.tolist()],
+                                (lo - (k + 1) * row, 0.7 * row), color=colors[sid], lw=0)
+        norm_ax.set_ylim(lo - (len(with_contacts) + 0.3) * row, hi)
+    raw_ax.set_title("raw pdc", fontsize=10)
+    norm_ax.set_title("filtered + normalized pdc (bars: each sensor's contact() intervals)",
+                      fontsize=10)
+    raw_ax.set_ylabel("pdc (counts)")
+    norm_ax.set_ylabel("pdc - offset (counts)")
+    for ax in (raw_ax, norm_ax):
+        ax.set_xlabel("time (s)")
+        ax.grid(alpha=0.3)
+    raw_ax.legend(fontsize=8, loc="best", title="sensor", title_fontsize=8)
+    fig.suptitle("Fig. 3.3: pdc of every BioTac during rest and contacts")
+    return fig
+
+
+def plot_all_pdc(traces: Mapping[str, ReplayTrace] | ReplayRun, path: str | Path) -> Path:
+    """Draw ``all_pdc_figure`` (fig. 3.3) of a replay run (or of its traces) and save it.
+
+    Raises:
+        OptionError: No sensor in the run.
+    """
+    items = traces if isinstance(traces, Mapping) else traces.traces
+    return save_png(all_pdc_figure(items), path)

@@ -1,8 +1,11 @@
-"""Temperature-compensation figures (thesis fig. 3.7, 3.8, 3.9).
+"""Temperature-compensation figures (thesis fig. 3.5, 3.7, 3.8, 3.9).
 
 * ``alpha_layout_figure``: alpha_i on the electrode layout, one panel per finger (fig. 3.8).
 * ``compensation_figure``: temperature, and electrodes before / after eq. 3.6 over the
   warm-up (fig. 3.7 / 3.9).
+* ``tdc_celsius_figure``: thermistor temperature of every sensor (fig. 3.5).
+* ``coldstart_overview_figure``: temperature and pdc of every sensor, electrodes of the first
+  (fig. 3.7).
 """
 
 from __future__ import annotations
@@ -22,7 +25,13 @@ from matplotlib.colors import Normalize
 
 from biotac_calib.geometry import ELECTRODE_SURFACE_MM, N_ELECTRODES, SKIN_RADIUS_MM
 from biotac_calib.plots import save_png
-from biotac_calib.plots.pipeline import index_spans, plot_channels
+from biotac_calib.plots.pipeline import (
+    index_spans,
+    plot_channels,
+    sensor_colors,
+    shade_spans,
+)
+from biotac_calib.runs import FIGURE_POINTS, thin
 from biotac_calib.units import tdc_celsius
 
 if TYPE_CHECKING:
@@ -30,7 +39,7 @@ if TYPE_CHECKING:
     from matplotlib.cm import ScalarMappable
     from matplotlib.figure import Figure
 
-    from biotac_calib.fit.temperature import TemperatureFit
+    from biotac_calib.fit.temperature import CompensationTrace, TemperatureFit
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -173,3 +182,103 @@ def plot_temperature_fit(fit: TemperatureFit, folder: str | Path) -> list[Path]:
         )
         written.append(save_png(fig, out / f"compensation_{sid}.png"))
     return written
+
+
+def _trace_ids(fit: TemperatureFit) -> list[str]:
+    """Sensors with a trace, in the fit's sensor order (then any trace without a fit)."""
+    ids = [sid for sid in fit.sensors if sid in fit.traces]
+    return ids + [sid for sid in fit.traces if sid not in ids]
+
+
+def _not_idle_spans(tr: CompensationTrace) -> FloatArray:
+    """The trace's non-idle samples as (first, last sample time) spans."""
+    from biotac_calib.pipeline.replay import contact_intervals
+
+    idle = np.asarray(tr.idle, dtype=bool)
+    if idle.shape != tr.t_s.shape:
+        return np.zeros((0, 2))
+    return index_spans(tr.t_s, contact_intervals(~idle))
+
+
+def _draw_celsius(ax: Axes, fit: TemperatureFit, ids: list[str], colors: Mapping[str, str],
+                  *, shade: bool) -> None:
+    """Eq. 3.4 temperature of every sensor, optionally its non-idle spans shaded in its colour."""
+    for sid in ids:
+        tr = fit.traces[sid]
+        sel = thin(tr.t_s.size, FIGURE_POINTS)
+        ax.plot(tr.t_s[sel], tdc_celsius(tr.tdc[sel]), lw=1.0, color=colors[sid], label=sid)
+        if shade:
+            shade_spans(ax, _not_idle_spans(tr), color=colors[sid], alpha=0.15,
+                        label=f"{sid} not idle")
+    ax.set_ylabel("temperature (°C)")
+    ax.grid(alpha=0.3)
+
+
+def tdc_celsius_figure(fit: TemperatureFit) -> Figure | None:
+    """Fig. 3.5: thermistor temperature (eq. 3.4, °C) of every sensor over the cold start.
+
+    The samples the fit did not count as idle (contacts and their guard) are shaded in the
+    sensor's colour. None when the fit has no traces.
+    """
+    ids = _trace_ids(fit)
+    if not ids:
+        return None
+    colors = sensor_colors(ids)
+    fig, ax = plt.subplots(figsize=(10, 4.4), constrained_layout=True)
+    _draw_celsius(ax, fit, ids, colors, shade=True)
+    ax.set_xlabel("time since the sensor's first sample (s)")
+    ax.legend(fontsize=8, loc="lower right", ncol=2)
+    ax.set_title("Fig. 3.5: thermistor temperature (eq. 3.4) of every sensor")
+    return fig
+
+
+def plot_tdc_celsius(fit: TemperatureFit, path: str | Path) -> Path | None:
+    """Draw ``tdc_celsius_figure`` (fig. 3.5) and save it; None (nothing written) without
+    traces (a fit from ``fit_temperature`` rather than ``fit_temperature_job``)."""
+    fig = tdc_celsius_figure(fit)
+    return None if fig is None else save_png(fig, path)
+
+
+def coldstart_overview_figure(fit: TemperatureFit) -> Figure | None:
+    """Fig. 3.7: the cold start, three panels over one time axis.
+
+    Top the thermistor temperature (eq. 3.4) of every sensor, middle the raw pdc of every
+    sensor, bottom the 19 raw electrodes of the first sensor. Sensors whose trace has no pdc
+    (a run saved before the traces kept it) are left out of the middle panel, which says
+    "no pdc" when none has one. None when the fit has no traces.
+    """
+    ids = _trace_ids(fit)
+    if not ids:
+        return None
+    colors = sensor_colors(ids)
+    fig, axes = plt.subplots(3, 1, figsize=(11, 5.8), sharex=True, constrained_layout=True)
+    _draw_celsius(axes[0], fit, ids, colors, shade=False)
+    axes[0].set_title("thermistor temperature (eq. 3.4)", fontsize=10)
+    with_pdc = [sid for sid in ids if fit.traces[sid].pdc.size == fit.traces[sid].t_s.size > 0]
+    for sid in with_pdc:
+        tr = fit.traces[sid]
+        sel = thin(tr.t_s.size, FIGURE_POINTS)
+        axes[1].plot(tr.t_s[sel], tr.pdc[sel], lw=0.8, color=colors[sid], label=sid)
+    axes[1].set_title("raw pdc", fontsize=10)
+    if not with_pdc:
+        axes[1].text(0.5, 0.5, "no pdc in this run (saved before the traces kept it)",
+                     transform=axes[1].transAxes, ha="center", va="center", color="0.4")
+        axes[1].set_yticks([])
+    axes[1].set_ylabel("pdc (counts)")
+    axes[1].grid(alpha=0.3)
+    first = fit.traces[ids[0]]
+    plot_channels(axes[2], first.t_s, first.electrodes, ylabel="electrode (counts)",
+                  title=f"the {first.electrodes.shape[1]} raw electrodes of {ids[0]}")
+    axes[2].set_xlabel("time since the sensor's first sample (s)")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside right upper", fontsize=8, title="sensor",
+               title_fontsize=8)
+    fig.suptitle("Fig. 3.7: cold start, temperature, pdc and electrodes")
+    return fig
+
+
+def plot_coldstart_overview(fit: TemperatureFit, path: str | Path) -> Path | None:
+    """Draw ``coldstart_overview_figure`` (fig. 3.7) and save it; None (nothing written)
+    without traces."""
+    fig = coldstart_overview_figure(fit)
+    return None if fig is None else save_png(fig, path)
