@@ -239,3 +239,60 @@ class StagedOutputs:
         for staging, _, _ in self._items:
             shutil.rmtree(staging, ignore_errors=True)
         self._items = []
+
+
+class StagedRunFolder:
+    """A run folder written whole in a hidden staging folder beside it, then moved into place.
+
+    Unlike ``StagedOutputs.folder`` (which merges into the folder), the run folder is replaced
+    as a whole: with ``replace`` an existing one is moved aside, the new one renamed in and
+    the old one removed, so files of an earlier run never mix with this one's. A failed run
+    (an exception inside the ``with`` block) leaves the target as it was.
+    """
+
+    def __init__(self, target: Path, *, option: str, replace: bool) -> None:
+        self.target = Path(target)
+        if self.target.exists() and not replace:
+            raise UsageError(f"{option} {self.target} exists; pass --force to replace it, or "
+                             "choose a new folder")
+        anchor = check_folder_target(self.target, option=option)
+        try:
+            self.staging = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.", suffix=".tmp",
+                                                 dir=anchor))
+        except OSError as exc:
+            raise UsageError(f"{option} {self.target}: cannot write in {anchor} "
+                             f"({exc.strerror}); choose a writable folder") from None
+        self._done = False
+
+    def __enter__(self) -> StagedRunFolder:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        if not self._done:
+            shutil.rmtree(self.staging, ignore_errors=True)
+
+    def commit(self) -> Path:
+        """Move the staged folder into place (replacing an existing one); returns the target."""
+        self.target.parent.mkdir(parents=True, exist_ok=True)
+        old: Path | None = None
+        if self.target.exists():
+            old = self.staging.with_name(self.staging.name + ".old")
+            os.replace(self.target, old)
+        os.replace(self.staging, self.target)
+        self._done = True
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+        return self.target
+
+
+def point_link(link: Path, target: Path) -> None:
+    """Make ``link`` a relative symbolic link to ``target`` (replaced atomically); where links
+    cannot be made, nothing happens (the run folder is what matters)."""
+    tmp = link.with_name(f".{link.name}.{os.getpid()}.tmp")
+    try:
+        tmp.unlink(missing_ok=True)
+        os.symlink(os.path.relpath(target, link.parent), tmp)
+        os.replace(tmp, link)
+    except OSError:
+        tmp.unlink(missing_ok=True)

@@ -52,7 +52,8 @@ def _write_npz(path: Path, arrays: Mapping[str, npt.ArrayLike]) -> None:
             info = zipfile.ZipInfo(f"{key}.npy", date_time=_ZIP_DATE)
             info.compress_type = zipfile.ZIP_DEFLATED
             info.external_attr = 0o644 << 16
-            zf.writestr(info, buf.getvalue())
+            # level 1: float traces barely compress further, and level 6 costs 4x the time
+            zf.writestr(info, buf.getvalue(), compresslevel=1)
 
 
 def save_run(

@@ -288,3 +288,32 @@ class Steps:
             self._progress.advance(self._task)
         self._started = True
         self._progress.update(self._task, description=f"{self._description}: {name}")
+
+
+def _style(cell: str) -> str:
+    """Colour of a table cell on a terminal: what got worse or needs attention in red."""
+    if cell.endswith(" worse") or cell == "attention":
+        return "red"
+    return "green" if cell == "pass" else ""
+
+
+def print_table(header: list[str], rows: list[list[str]]) -> None:
+    """A rich table on a terminal; aligned plain text otherwise (logs, pipes, CI)."""
+    from rich.console import Console
+    from rich.table import Table
+    from rich.text import Text
+
+    console = Console()
+    if not console.is_terminal:
+        widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
+        for r in [header, *rows]:
+            print("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
+        return
+    table = Table()
+    for i, name in enumerate(header):
+        # keys whole (what a user greps for); run names folded, never cut to one same prefix
+        table.add_column(name, no_wrap=i < 2, overflow="fold")
+    for r in rows:
+        # Text, not markup: a key or unit holding [brackets] prints as it is
+        table.add_row(*(Text(c, style=_style(c)) for c in r))
+    console.print(table)

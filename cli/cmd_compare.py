@@ -9,7 +9,16 @@ from typing import Annotated
 import typer
 
 from biotac_calib.options import CompareOptions
-from biotac_calib_cli._app import METHOD, OUTPUT, JsonOpt, app, examples, info, options
+from biotac_calib_cli._app import (
+    METHOD,
+    OUTPUT,
+    JsonOpt,
+    app,
+    examples,
+    info,
+    options,
+    print_table,
+)
 
 RunDirsArg = Annotated[list[Path] | None, typer.Argument(
     help="Run folders `biotac-calib report` wrote (each holds metrics.json); the last one is "
@@ -23,28 +32,6 @@ FailOpt = Annotated[bool, typer.Option(
 SigmaOpt = Annotated[float, typer.Option(
     "--sigma", help="Worse: moved the wrong way by more than this many combined noises.",
     metavar="FLOAT", rich_help_panel=METHOD)]
-
-
-def print_table(header: list[str], rows: list[list[str]]) -> None:
-    """A rich table on a terminal; aligned plain text otherwise (logs, pipes, CI)."""
-    from rich.console import Console
-    from rich.table import Table
-    from rich.text import Text
-
-    console = Console()
-    if not console.is_terminal:
-        widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
-        for r in [header, *rows]:
-            print("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
-        return
-    table = Table()
-    for i, name in enumerate(header):
-        # keys whole (what a user greps for); run names folded, never cut to one same prefix
-        table.add_column(name, no_wrap=i < 2, overflow="fold")
-    for r in rows:
-        # Text, not markup: a key or unit holding [brackets] prints as it is
-        table.add_row(*(Text(c, style="red" if c.endswith(" worse") else "") for c in r))
-    console.print(table)
 
 
 @app.command("compare", short_help="Compare the metrics of report runs with the last run's "

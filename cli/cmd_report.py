@@ -1,9 +1,9 @@
-"""``biotac-calib report``: the main job, from recordings to a calibration and its report."""
+"""``biotac-calib report``: the whole calibration in one run, and ``render`` to redraw it."""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
@@ -12,8 +12,8 @@ from biotac_calib_cli._app import (
     INPUT,
     METHOD,
     OUTPUT,
+    JsonOpt,
     MsgDirOpt,
-    Steps,
     TactileTopicOpt,
     TagTopicOpt,
     TimeSourceOpt,
@@ -24,51 +24,134 @@ from biotac_calib_cli._app import (
     info,
     options,
     print_notes,
+    print_table,
     read,
     reading_options,
-    recording_paths,
 )
 
+if TYPE_CHECKING:
+    from biotac_calib.report import ReportInputs
+
 ColdstartOpt = Annotated[list[Path] | None, typer.Option(
-        "--coldstart", help="Idle warm-up recording(s) for the temperature fit "
-                            "(default: the built-in sample).", metavar="RECORDING",
-        rich_help_panel=INPUT)]
-
-ProbeOpt = Annotated[Path | None, typer.Option(
-        "--probe", help="Probe session with F/T and tags (default: the built-in sample).",
-        metavar="RECORDING", rich_help_panel=INPUT)]
-
+    "--coldstart", help="Idle warm-up recording(s) for the temperature fit.",
+    metavar="RECORDING", rich_help_panel=INPUT)]
+ProbeOpt = Annotated[list[Path] | None, typer.Option(
+    "--probe", help="Probe session with F/T and tags (the contact and force fits).",
+    metavar="RECORDING", rich_help_panel=INPUT)]
+GraspOpt = Annotated[list[Path] | None, typer.Option(
+    "--grasp", help="A recorded grasp to replay (replay-grasp).", metavar="RECORDING",
+    rich_help_panel=INPUT)]
 RigOpt = Annotated[Path | None, typer.Option(
-        "--rig", help="Rig file of the probe session (default: <stem>.rig.yaml beside it).",
-        metavar="FILE", rich_help_panel=INPUT)]
-
+    "--rig", help="Rig file of the probe session (default: <stem>.rig.yaml beside it).",
+    metavar="FILE", rich_help_panel=INPUT)]
 SensorOpt = Annotated[str, typer.Option("--sensor", help="The probed sensor.", metavar="ID",
                                         rich_help_panel=METHOD)]
-
-OutputOpt = Annotated[Path, typer.Option(
-        "-o", "--output", help="Report folder (files of the same names are replaced).",
-        metavar="DIR", rich_help_panel=OUTPUT)]
-
+OutputOpt = Annotated[Path | None, typer.Option(
+    "-o", "--output", help="Run folder (default: reports/<probe stem>-<UTC time>, and "
+                           "reports/latest points to it).", metavar="DIR",
+    rich_help_panel=OUTPUT)]
+ForceOpt = Annotated[bool, typer.Option("--force", help="Replace an existing run folder.",
+                                        metavar="", rich_help_panel=OUTPUT)]
+JobsOpt = Annotated[int, typer.Option(
+    "--jobs", help="Worker processes for the fits and the figures (0: one per CPU).",
+    metavar="N", rich_help_panel=METHOD)]
+FailOnOpt = Annotated[str | None, typer.Option(
+    "--fail-on", help="Exit 1 when a verdict is 'attention' (or 'not-calibrated': either), "
+                      "after writing the whole run folder.", metavar="attention|not-calibrated",
+    rich_help_panel=OUTPUT)]
+SeedOpt = Annotated[int, typer.Option("--seed", help="Seed of the press folds and grasps.",
+                                      metavar="INT", rich_help_panel=METHOD)]
+GraspSeedsOpt = Annotated[int, typer.Option("--grasp-seeds", help="Simulated grasps.",
+                                            metavar="INT", rich_help_panel=METHOD)]
 MinTdcRangeOpt = Annotated[float, typer.Option(
-        "--min-tdc-range", help="Refuse a cold start whose idle tdc changes less (counts).",
-        metavar="FLOAT", rich_help_panel=METHOD)]
-
+    "--min-tdc-range", help="Refuse a cold start whose idle tdc changes less (counts).",
+    metavar="FLOAT", rich_help_panel=METHOD)]
 MinForceOpt = Annotated[float, typer.Option(
-        "--min-force", help="Least force of a scored contact sample (N).", metavar="FLOAT",
-        rich_help_panel=METHOD)]
+    "--min-force", help="Least force of a scored contact sample (N).", metavar="FLOAT",
+    rich_help_panel=METHOD)]
+FormatOpt = Annotated[str, typer.Option("--format", help="What to rebuild.",
+                                        metavar="html|pdf|both", rich_help_panel=OUTPUT)]
+RunDirArg = Annotated[Path, typer.Argument(help="A run folder `biotac-calib report` wrote.",
+                                           metavar="RUN_DIR")]
+RenderOutOpt = Annotated[Path | None, typer.Option(
+    "-o", "--output", help="Where the figures and report go (default: RUN_DIR itself).",
+    metavar="DIR", rich_help_panel=OUTPUT)]
+
+FAIL_ON = {"attention": ("attention",), "not-calibrated": ("attention", "not calibrated")}
 
 
-@app.command("report", short_help="The whole calibration in one run: fits, calibration file, "
-             "plots and report.html.", epilog=examples(
-                 "biotac-calib report -o reports/demo",
-                 "biotac-calib report --coldstart cold.bag --probe probe.bag --rig probe.rig.yaml "
-                 "-o reports/hand1"))
+def _jobs(jobs: int) -> int:
+    import os
+
+    from biotac_calib.errors import UsageError
+
+    if jobs < 0 or jobs > 64:
+        raise UsageError(f"--jobs must be 0..64, not {jobs}")
+    return jobs or min(os.cpu_count() or 1, 4)
+
+
+def _inputs(coldstart: list[Path] | None, probe: list[Path] | None, grasp: list[Path] | None,
+            rig: Path | None, topics: dict[str, Any]) -> tuple[ReportInputs, list[Path],
+                                                                list[str]]:
+    """Read what was given; the built-in samples only when no recording is given at all."""
+    from biotac_calib.grasp.replay import grasp_truth
+    from biotac_calib.groundtruth import load_rig
+    from biotac_calib.report import ReportInputs
+    from biotac_calib.sidecars import rig_beside
+
+    builtin = not (coldstart or probe or grasp)
+    if builtin:
+        from biotac_calib.sim.builtin import sample_recording
+
+        coldstart, probe, grasp = ([sample_recording(k)] for k in ("coldstart", "probe",
+                                                                   "grasp"))
+        info("no recording given: using the built-in samples (cold start, probe session, "
+             "grasp)")
+    notes: list[str] = []
+    rig_path = rig
+    if probe and rig is None and rig_beside(probe[0]) is not None:
+        rig_path = rig_beside(probe[0])
+        notes.append(f"using the rig file beside the probe session: {rig_path}")
+    rig_obj = load_rig(rig_path) if rig_path is not None else None  # a bad rig fails first
+    wrench = {"wrench_topic": topics.pop("wrench_topic"), "tag_topic": topics.pop("tag_topic")}
+    cold = read(coldstart, **topics) if coldstart else None
+    probe_rec = read(probe, **topics, **wrench) if probe else None
+    grasp_rec = read(grasp, **topics) if grasp else None
+    truth = grasp_truth(grasp[0]) if grasp else None
+    files = [*(coldstart or []), *(probe or []), *([rig_path] if rig_path else []),
+             *(grasp or [])]
+    return (ReportInputs(coldstart=cold, probe=probe_rec, rig=rig_obj, grasp=grasp_rec,
+                         grasp_truth=truth, builtin=builtin), files, notes)
+
+
+def _default_output(inputs: list[Path], builtin: bool) -> Path:
+    import datetime
+
+    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
+    first = Path(inputs[0]) if inputs else None
+    stem = ("builtin" if builtin or first is None
+            else first.name[: -len(first.suffix)] if first.suffix else first.name)
+    return Path("reports") / f"{stem}-{stamp}"
+
+
+@app.command("report", short_help="The whole calibration in one run: every fit, the grasp "
+             "verification, calibration.yaml, report.html and report.pdf.", epilog=examples(
+                 "biotac-calib report",
+                 "biotac-calib report --coldstart cold.bag --probe probe.bag --rig probe.rig.yaml",
+                 "biotac-calib report --coldstart cold.bag -o reports/hand1 --fail-on attention"))
 def report_cmd(
     coldstart: ColdstartOpt = None,
     probe: ProbeOpt = None,
     rig: RigOpt = None,
+    grasp: GraspOpt = None,
     sensor: SensorOpt = ReportOptions.sensor,
-    output: OutputOpt = Path("reports/report"),
+    output: OutputOpt = None,
+    force: ForceOpt = False,
+    jobs: JobsOpt = 0,
+    fail_on: FailOnOpt = None,
+    json_out: JsonOpt = False,
+    seed: SeedOpt = ReportOptions.seed,
+    grasp_seeds: GraspSeedsOpt = ReportOptions.grasp_seeds,
     min_tdc_range: MinTdcRangeOpt = ReportOptions.min_tdc_range,
     min_force: MinForceOpt = ReportOptions.min_force_n,
     msg_dir: MsgDirOpt = None,
@@ -77,48 +160,85 @@ def report_cmd(
     wrench_topic: WrenchTopicOpt = None,
     tag_topic: TagTopicOpt = None,
 ) -> None:
-    """Fit temperature alpha (cold start) and the contact exponent (probe session); write
-    calibration.yaml, lab/temperature_calibration.yaml, results.txt, results.npz, plots and
-    report.html."""
-    from biotac_calib.calibration import make_provenance
-    from biotac_calib.files import StagedOutputs, check_targets
-    from biotac_calib.groundtruth import load_rig
-    from biotac_calib.inputs import resolve_rig
-    from biotac_calib.quality import quality_notes
-    from biotac_calib.report import report_job, write_report_outputs
+    """Run every step the recordings allow (the built-in samples when none is given) and write
+    the run folder: calibration.yaml, lab/, metrics.json, results.txt, the tables, results.npz,
+    plots/, run.log, report.html and report.pdf. Missing inputs are marked "not calibrated"
+    with what to record."""
+    import datetime
+    import json
 
-    opts = options(ReportOptions, sensor=sensor, min_tdc_range=min_tdc_range, min_force_n=min_force)
-    check_targets(("-o", output, None), inputs=[coldstart, probe, rig])  # before the slow part
-    given_rig = load_rig(rig) if rig is not None else None  # a bad rig fails before reading
-    topics = {"tactile_topic": tactile_topic, "msg_dir": msg_dir, "time_source": time_source}
-    with Steps(total=5, description="report") as steps:
-        steps.advance("reading the cold start")
-        cold = read(coldstart, default="coldstart", **topics)
-        steps.advance("reading the probe session")
-        probe_paths = recording_paths([probe] if probe else None, default="probe")
-        rig_path, notes = resolve_rig(rig, probe_paths[0])
-        rig_obj = given_rig or load_rig(rig_path)
-        probe_rec = read(probe_paths, wrench_topic=wrench_topic, tag_topic=tag_topic, **topics)
-        probe_rec.sensor(sensor)  # an unknown --sensor is a usage error, before the fits
-        print_notes(notes + quality_notes(cold, wrench=False) + quality_notes(probe_rec, [sensor]))
-        inputs = [s.path for s in cold.sources] + [*probe_paths, rig_path]
-        prov = make_provenance(command_line=command_line(), inputs=inputs,
-                               options={**opts.resolved(), "input": reading_options(
-                                   msg_dir=msg_dir, time_source=time_source,
-                                   tactile_topic=tactile_topic, wrench_topic=wrench_topic,
-                                   tag_topic=tag_topic)})
-        run = report_job(cold, probe_rec, rig_obj, opts, progress=steps.advance)
-        with StagedOutputs() as staged:
-            written = write_report_outputs(run, staged.folder(output, option="-o"),
-                                           provenance=prov, progress=steps.advance)
-            staged.commit()
-    print_notes(written.notes)
-    res = run.sweep.result
-    for sid, f in run.temperature.sensors.items():
-        print(f"temperature {sid}: drift {float(f.drift_before_counts.mean()):.1f} -> "
-              f"{float(f.drift_after_counts.mean()):.2f} counts (mean over electrodes)")
-    for name, m in res.methods.items():
-        print(f"contact {sensor} {name}: best n = {m.best_n:g}, mean {m.best_mean_mm:.2f} mm "
-              f"(held-out {m.heldout_mean_mm:.2f} mm)")
-    print(f"report: {output / 'report.html'}")
-    info(f"wrote {len(written.files)} files under {output}")
+    from biotac_calib.calibration import make_provenance
+    from biotac_calib.errors import UsageError
+    from biotac_calib.files import StagedRunFolder, check_not_inputs, point_link
+    from biotac_calib.report import report_job, write_report_outputs
+    from biotac_calib.report.verdicts import metrics_document
+    from biotac_calib_cli.progress import ReportSteps
+
+    if fail_on is not None and fail_on not in FAIL_ON:
+        raise UsageError(f"--fail-on must be attention or not-calibrated, not {fail_on!r}")
+    opts = options(ReportOptions, sensor=sensor, min_tdc_range=min_tdc_range,
+                   min_force_n=min_force, seed=seed, grasp_seeds=grasp_seeds)
+    n_jobs = _jobs(jobs)
+    given = [p for p in (*(coldstart or []), *(probe or []), *(grasp or []))]
+    target = output or _default_output(probe or coldstart or grasp or [], not given)
+    check_not_inputs([("-o", target)], [coldstart, probe, grasp, rig])
+    started = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+    topics = {"tactile_topic": tactile_topic, "msg_dir": msg_dir, "time_source": time_source,
+              "wrench_topic": wrench_topic, "tag_topic": tag_topic}
+    with StagedRunFolder(target, option="-o", replace=force) as staged, ReportSteps() as steps:
+        steps.start("read")
+        inputs, files, notes = _inputs(coldstart, probe, grasp, rig, dict(topics))
+        steps.done("read", f"{sum(r.counts.read for r in _recordings(inputs)):,} messages")
+        prov = make_provenance(command_line=command_line(), inputs=files, options={
+            **opts.resolved(), "input": reading_options(**topics)})
+        run = report_job(inputs, opts, jobs=n_jobs, progress=steps)
+        written = write_report_outputs(run, staged.staging, provenance=prov, jobs=n_jobs,
+                                       started_utc=started, notes=notes,
+                                       progress=steps.figure)
+        steps.done("figures", f"{steps.figures} figures, report.html, report.pdf")
+        staged.commit()
+    if output is None:
+        point_link(target.parent / "latest", target)
+    print_notes(notes)
+    doc = metrics_document(run, prov)
+    statuses = [v["status"] for v in doc["verdicts"].values()]
+    if json_out:
+        print(json.dumps({"run_dir": str(target), **doc}, indent=2, sort_keys=True))
+    else:
+        print_table(["part", "figure", "value", "target", "verdict"],
+                    [[v["title"], v["figure"], _value(v), v["target"], v["status"]]
+                     for v in doc["verdicts"].values()])
+        print(f"report: {target / 'report.html'} (and report.pdf)")
+    info(f"wrote {len(written.files)} files under {target}")
+    if fail_on is not None and any(s in FAIL_ON[fail_on] for s in statuses):
+        info(f"--fail-on {fail_on}: a verdict is not pass")
+        raise typer.Exit(1)
+
+
+def _value(v: dict[str, Any]) -> str:
+    return "-" if v["value"] is None else f"{v['value']:.3f} {v['unit']}".strip()
+
+
+def _recordings(inputs: ReportInputs) -> list[Any]:
+    return [r for r in (inputs.coldstart, inputs.probe, inputs.grasp) if r is not None]
+
+
+@app.command("render", short_help="Redraw a report run's figures, report.html and report.pdf "
+             "from its results.npz alone.", epilog=examples(
+                 "biotac-calib render reports/latest",
+                 "biotac-calib render reports/hand1 -o /tmp/hand1 --format pdf"))
+def render_cmd(run_dir: RunDirArg, output: RenderOutOpt = None, fmt: FormatOpt = "both",
+               jobs: JobsOpt = 0) -> None:
+    """Rebuild plots/ and the report of RUN_DIR from results.npz + options.yaml (no recording
+    needed), into RUN_DIR or -o DIR."""
+    from biotac_calib.errors import UsageError
+    from biotac_calib.files import check_folder_target
+    from biotac_calib.report import render_report
+
+    formats = {"html": ("html",), "pdf": ("pdf",), "both": ("html", "pdf")}.get(fmt)
+    if formats is None:
+        raise UsageError(f"--format must be html, pdf or both, not {fmt!r}")
+    out = output or run_dir
+    check_folder_target(out, option="-o")
+    files = render_report(run_dir, out, formats=formats, jobs=_jobs(jobs))
+    print(f"rendered {len(files)} files into {out}")

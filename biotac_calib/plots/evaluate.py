@@ -66,31 +66,57 @@ def plot_contact_error_histograms(run: EvaluateRun, path: str | Path) -> Path:
     return save_png(fig, path, dpi=DPI)
 
 
-def plot_evaluate_run(run: EvaluateRun, folder: str | Path) -> list[Path]:
-    """Every figure of an evaluation into ``folder``; returns the files."""
-    from biotac_calib.plots.force import plot_force_error_histograms, plot_force_traces
+def plot_force_traces_of(run: EvaluateRun, path: str | Path) -> Path:
+    """Fig. 3.26 of an evaluation: ``options.traces`` presses back to back, truth and every
+    held-out estimate."""
+    from biotac_calib.plots.force import plot_force_traces
 
-    out = Path(folder)
     shown = trace_presses(run)
     sel = np.isin(run.press_id, shown)
     title = (f"{run.sensor}: normal force in {shown.size} presses, drawn back to back "
              "(fig. 3.26)")
-    files = [plot_force_traces(back_to_back(run.t_s, run.press_id, shown), run.force_n[sel],
-                               {k: v[sel] for k, v in run.force_estimates_n.items()},
-                               out / "force_traces.png", title=title)]
+    return plot_force_traces(back_to_back(run.t_s, run.press_id, shown), run.force_n[sel],
+                             {k: v[sel] for k, v in run.force_estimates_n.items()},
+                             path, title=title)
+
+
+def plot_force_errors_of(run: EvaluateRun, path: str | Path) -> Path:
+    """Fig. 3.27 of an evaluation: the held-out force error of every estimator."""
+    from biotac_calib.plots.force import plot_force_error_histograms
+
     errors = {k: np.abs(v - run.force_n) for k, v in run.force_estimates_n.items()}
-    files.append(plot_force_error_histograms(errors, out / "force_errors.png"))
-    files.append(plot_contact_error_histograms(run, out / "contact_errors.png"))
+    return plot_force_error_histograms(errors, path)
+
+
+METHOD_POINTS = 6000
+"""Contacts fig. 3.23 scatters per method (a seeded subset): four panels of all 16,000
+samples cost seconds and show no more than 6,000 do."""
+
+
+def plot_electrode_methods_of(run: EvaluateRun, path: str | Path) -> Path | None:
+    """Fig. 3.23 of an evaluation (None when it compared no electrode methods)."""
+    if not run.electrode_methods:
+        return None
+    from biotac_calib.plots.electrodes import plot_electrode_method_comparison
+
+    return plot_electrode_method_comparison(
+        run.electrode_methods, path, errors_mm=run.electrode_errors_mm or None,
+        contact_mm=run.electrode_contact_mm if run.electrode_errors_mm else None,
+        max_points=METHOD_POINTS)
+
+
+def plot_evaluate_run(run: EvaluateRun, folder: str | Path) -> list[Path]:
+    """Every figure of an evaluation into ``folder``; returns the files."""
+    out = Path(folder)
+    files = [plot_force_traces_of(run, out / "force_traces.png"),
+             plot_force_errors_of(run, out / "force_errors.png"),
+             plot_contact_error_histograms(run, out / "contact_errors.png")]
     if run.pdc is not None:
         from biotac_calib.plots.force import plot_pdc_force_band, plot_pdc_vs_force
 
         files.append(plot_pdc_vs_force(run.pdc, out / "pdc_vs_force.png"))
         files.append(plot_pdc_force_band(run.pdc, out / "pdc_force_band.png"))
-    if run.electrode_methods:
-        from biotac_calib.plots.electrodes import plot_electrode_method_comparison
-
-        files.append(plot_electrode_method_comparison(
-            run.electrode_methods, out / "electrode_methods.png",
-            errors_mm=run.electrode_errors_mm or None,
-            contact_mm=run.electrode_contact_mm if run.electrode_errors_mm else None))
+    methods = plot_electrode_methods_of(run, out / "electrode_methods.png")
+    if methods is not None:
+        files.append(methods)
     return files

@@ -43,9 +43,16 @@ def shade_spans(
     ax: Axes, spans_s: npt.ArrayLike, *, color: str = "tab:orange", alpha: float = 0.18,
     label: str | None = "contact",
 ) -> None:
-    """Shade time spans (first, last sample time in s; c x 2) on a time axis."""
-    for i, (a, b) in enumerate(np.asarray(spans_s, dtype=np.float64).reshape(-1, 2)):
-        ax.axvspan(a, b, color=color, alpha=alpha, lw=0, label=label if i == 0 else None)
+    """Shade time spans (first, last sample time in s; c x 2) on a time axis.
+
+    One collection for all spans (full axes height): hundreds of contacts as one artist, not
+    hundreds of patches to lay out and draw.
+    """
+    spans = np.asarray(spans_s, dtype=np.float64).reshape(-1, 2)
+    if spans.size:
+        ax.broken_barh([(a, b - a) for a, b in spans.tolist()], (0.0, 1.0),
+                       transform=ax.get_xaxis_transform(), color=color, alpha=alpha, lw=0,
+                       label=label)
 
 
 def index_spans(t_s: npt.ArrayLike, intervals: Sequence[tuple[int, int]]) -> FloatArray:

@@ -349,8 +349,9 @@ def test_the_figure_shades_contact_marks_the_state_and_the_auto_reset() -> None:
     tr = ReplayTrace.of(replay(s, alpha=alpha), t0_ns=int(s.t_ns[0]))
     fig = replay_figure(tr)
     ax = fig.axes[3]  # normalized pdc
-    shaded = [p for p in ax.patches if p.get_label() == "contact()"]
-    assert len(shaded) == 1  # one legend entry; the spans are one patch each
+    shaded = [c for c in ax.collections if c.get_label() == "contact()"]
+    assert len(shaded) == 1  # one legend entry: the spans are one collection
+    assert len(shaded[0].get_paths()) == len(tr.contacts_s)
     spans = [c for c in ax.collections if isinstance(c, PolyCollection)
              and c.get_label() == "state machine contact"]
     assert len(spans) == 1 and len(spans[0].get_paths()) == len(tr.state_contacts_s) == 2

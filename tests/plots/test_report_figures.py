@@ -184,7 +184,8 @@ def test_tdc_celsius_draws_every_sensor_and_shades_what_is_not_idle(
     # one shaded span per run of non-idle samples of each sensor (the three presses)
     expected = sum(len(contact_intervals(~tr.idle)) for tr in cold_fit.traces.values())
     assert expected >= 2 * 3
-    assert len(ax.patches) == expected
+    # shade_spans draws each sensor's spans as one collection of bars
+    assert sum(len(c.get_paths()) for c in ax.collections) == expected
     assert "3.5" in ax.get_title()
     plt.close(fig)
     out = plot_tdc_celsius(cold_fit, tmp_path / "tdc.png")

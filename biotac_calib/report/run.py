@@ -1,0 +1,575 @@
+"""The whole calibration in one job: every fit of chapter 3 and the grasp of chapter 4.
+
+``report_job`` runs, in order: fit-temperature (cold start), replay, sweep-exponent,
+fit-electrodes (the three methods of 3.4.4), fit-pdc, fit-learned, evaluate (held out per
+press fold), simulate-grasp with the resulting calibration and, when a grasp recording is
+given, replay-grasp. Each step runs when its inputs are there; a step whose inputs are
+missing is recorded as skipped with what to record to get it (``ReportRun.skipped``), and a
+step whose fit fails on the inputs given is recorded with the fit's own message
+(``ReportRun.failed``), so a lab without a probe rig still gets the temperature calibration,
+the replay and the thesis' contact exponent. ``ReportRun`` saves every part's arrays under its
+step name, so ``render`` redraws the report without the recordings.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol
+
+import numpy as np
+
+from biotac_calib.errors import FitError
+from biotac_calib.options import ReportOptions, options_from_dict
+from biotac_calib.runs import SavedRun, prefixed, sub_arrays
+
+if TYPE_CHECKING:
+    from biotac_calib.calibration import Calibration
+    from biotac_calib.evaluate import EvaluateRun
+    from biotac_calib.fit.electrodes_job import ElectrodeRun
+    from biotac_calib.fit.learned_job import LearnedRun
+    from biotac_calib.fit.pdc_job import PdcRun
+    from biotac_calib.fit.sweep import SweepRun
+    from biotac_calib.fit.temperature import TemperatureFit
+    from biotac_calib.grasp.replay import GraspReplayRun
+    from biotac_calib.grasp.simulate import GraspSimRun
+    from biotac_calib.groundtruth import Rig
+    from biotac_calib.ingest.recording import Recording
+    from biotac_calib.pipeline.job import ReplayRun
+
+STEPS = ("temperature", "replay", "sweep", "electrodes", "pdc", "learned", "evaluate",
+         "simulate_grasp", "replay_grasp")
+"""The report's steps, in the order they run."""
+
+STEP_TITLES = {
+    "temperature": "fit-temperature (cold start)",
+    "replay": "replay (preprocessing)",
+    "sweep": "sweep-exponent",
+    "electrodes": "fit-electrodes (3 methods)",
+    "pdc": "fit-pdc",
+    "learned": "fit-learned",
+    "evaluate": "evaluate (held out)",
+    "simulate_grasp": "simulate-grasp",
+    "replay_grasp": "replay-grasp",
+}
+
+THESIS_CONTACT = {"method": "improved", "exponent": 1.1}
+"""The contact section used without a probe session: eq. 3.11 at the thesis' best exponent
+(thesis fig. 3.18: n = 1.1, 2.01 mm mean error over 87,000 contacts)."""
+
+ELECTRODE_METHODS = ("absolute", "partial", "minimum")
+
+RECORD_COLDSTART = ("record a cold start: the hand idle and untouched for 30 minutes or more "
+                    "from power-on (biotac-calib fit-temperature)")
+RECORD_PROBE = ("record a probe session with the ATI Nano17 wrench and the AprilTags of the "
+                "rig (thesis 3.3), and pass it with --probe and its --rig")
+RECORD_GRASP = "pass a recorded grasp with --grasp to replay it (replay-grasp)"
+
+
+class ReportProgress(Protocol):
+    """What ``report_job`` tells while it works; the command line draws it."""
+
+    def start(self, step: str) -> None:
+        """``step`` begins."""
+
+    def done(self, step: str, count: str) -> None:
+        """``step`` ended; ``count`` is its own figure of work (``16,078 samples fitted``)."""
+
+    def skip(self, step: str, reason: str) -> None:
+        """``step`` does not run for these inputs."""
+
+
+@dataclass(frozen=True)
+class ReportInputs:
+    """What ``report_job`` is given; every recording is optional.
+
+    Attributes:
+        coldstart: An idle warm-up recording (temperature fit of every sensor).
+        probe: A probe session (with wrench and tags for the ground-truth steps).
+        rig: The probe session's rig (None: no ground truth).
+        grasp: A recorded grasp (replay-grasp).
+        grasp_truth: The truth file of a synthetic grasp (None: none).
+        builtin: The inputs are the built-in samples (said in the report).
+    """
+
+    coldstart: Recording | None = None
+    probe: Recording | None = None
+    rig: Rig | None = None
+    grasp: Recording | None = None
+    grasp_truth: Mapping[str, Any] | None = None
+    builtin: bool = False
+
+    def ground_truth(self) -> str | None:
+        """Why the ground-truth steps cannot run (None: they can)."""
+        if self.probe is None:
+            return f"no probe session: {RECORD_PROBE}"
+        if self.rig is None:
+            return "no rig file for the probe session: pass --rig RIG.yaml"
+        if self.probe.wrench is None or not len(self.probe.wrench):
+            return f"the probe session has no wrench stream: {RECORD_PROBE}"
+        if not self.probe.tags:
+            return f"the probe session has no AprilTag poses: {RECORD_PROBE}"
+        return None
+
+
+@dataclass(frozen=True)
+class StepLog:
+    """One step of a run as ``run.log`` and the progress table show it."""
+
+    step: str
+    status: str  # "done", "skipped" or "failed"
+    count: str = ""
+    reason: str = ""
+    seconds: float = 0.0
+
+
+@dataclass(frozen=True)
+class ReportRun(SavedRun):
+    """Every part ``report_job`` computed (None where the step did not run).
+
+    Attributes:
+        temperature, replay, sweep, electrodes, pdc, learned, evaluate, grasp_sims,
+        grasp_replay: The steps' own results (``electrodes`` by method, ``grasp_sims`` one
+            per seed).
+        contact: The calibration's contact section (the sweep's, or ``THESIS_CONTACT``).
+        skipped: Per step not run, what to record to get it.
+        failed: Per step whose fit refused the inputs, its message.
+        log: The steps as they ran (times are not saved: same input, same files).
+        inputs: Per input role (coldstart, probe, rig, grasp), the file names.
+        builtin: The inputs were the built-in samples.
+        options: The run's options.
+    """
+
+    KIND: ClassVar[str] = "report"
+
+    temperature: TemperatureFit | None = None
+    replay: ReplayRun | None = None
+    sweep: SweepRun | None = None
+    electrodes: dict[str, ElectrodeRun] = field(default_factory=dict)
+    pdc: PdcRun | None = None
+    learned: LearnedRun | None = None
+    evaluate: EvaluateRun | None = None
+    grasp_sims: list[GraspSimRun] = field(default_factory=list)
+    grasp_replay: GraspReplayRun | None = None
+    contact: dict[str, Any] = field(default_factory=dict)
+    skipped: dict[str, str] = field(default_factory=dict)
+    failed: dict[str, str] = field(default_factory=dict)
+    log: list[StepLog] = field(default_factory=list)
+    inputs: dict[str, list[str]] = field(default_factory=dict)
+    builtin: bool = False
+    options: ReportOptions = field(default_factory=ReportOptions)
+
+    def parts(self) -> dict[str, SavedRun]:
+        """The saved sub-runs by their name in ``results.npz``."""
+        out: dict[str, SavedRun] = {}
+        for name in ("temperature", "replay", "sweep", "pdc", "learned", "evaluate"):
+            part = getattr(self, name)
+            if part is not None:
+                out[name] = part
+        for method, run in self.electrodes.items():
+            out[f"electrodes_{method}"] = run
+        for i, sim in enumerate(self.grasp_sims):
+            out[f"grasp_sim_{i}"] = sim
+        if self.grasp_replay is not None:
+            out["grasp_replay"] = self.grasp_replay
+        return out
+
+    def calibration(self) -> Calibration:
+        """The calibration the run makes: temperature of every sensor of the cold start, and
+        for the probed sensor contact, pdc and learned sections where they were fitted."""
+        return build_calibration(self.options.sensor, temperature=self.temperature,
+                                 contact=self.contact, pdc=self.pdc, learned=self.learned)
+
+    def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        arrays: dict[str, Any] = {}
+        parts_meta: dict[str, Any] = {}
+        for name, part in self.parts().items():
+            a, m = part.to_arrays()
+            arrays.update(prefixed(a, name))
+            parts_meta[name] = {"kind": part.KIND, "meta": m, "options": part.options_data()}
+        meta = {"parts": parts_meta, "contact": self.contact, "skipped": self.skipped,
+                "failed": self.failed, "inputs": self.inputs, "builtin": self.builtin,
+                "electrode_methods": list(self.electrodes), "grasp_sims": len(self.grasp_sims),
+                "log": [{"step": s.step, "status": s.status, "count": s.count,
+                         "reason": s.reason} for s in self.log]}
+        return arrays, meta
+
+    def options_data(self) -> dict[str, Any]:
+        return self.options.resolved()
+
+    @classmethod
+    def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
+                    options: Mapping[str, Any]) -> ReportRun:
+        classes = _part_classes()
+        parts: dict[str, Any] = {}
+        for name, pm in meta["parts"].items():
+            parts[name] = classes[pm["kind"]].from_arrays(sub_arrays(arrays, name), pm["meta"],
+                                                          pm["options"])
+        own = {k: v for k, v in options.items() if k in ReportOptions.__dataclass_fields__}
+        return cls(
+            temperature=parts.get("temperature"), replay=parts.get("replay"),
+            sweep=parts.get("sweep"), pdc=parts.get("pdc"), learned=parts.get("learned"),
+            evaluate=parts.get("evaluate"),
+            electrodes={m: parts[f"electrodes_{m}"] for m in meta["electrode_methods"]},
+            grasp_sims=[parts[f"grasp_sim_{i}"] for i in range(int(meta["grasp_sims"]))],
+            grasp_replay=parts.get("grasp_replay"), contact=dict(meta["contact"]),
+            skipped=dict(meta["skipped"]), failed=dict(meta["failed"]),
+            inputs={k: list(v) for k, v in meta["inputs"].items()},
+            builtin=bool(meta["builtin"]),
+            log=[StepLog(**s) for s in meta["log"]],
+            options=options_from_dict(ReportOptions, own))
+
+
+def _part_classes() -> dict[str, type[SavedRun]]:
+    from biotac_calib.evaluate import EvaluateRun
+    from biotac_calib.fit.electrodes_job import ElectrodeRun
+    from biotac_calib.fit.learned_job import LearnedRun
+    from biotac_calib.fit.pdc_job import PdcRun
+    from biotac_calib.fit.sweep import SweepRun
+    from biotac_calib.fit.temperature import TemperatureFit
+    from biotac_calib.grasp.replay import GraspReplayRun
+    from biotac_calib.grasp.simulate import GraspSimRun
+    from biotac_calib.pipeline.job import ReplayRun
+
+    classes: Sequence[type[SavedRun]] = (TemperatureFit, ReplayRun, SweepRun, ElectrodeRun,
+                                         PdcRun, LearnedRun, EvaluateRun, GraspSimRun,
+                                         GraspReplayRun)
+    return {c.KIND: c for c in classes}
+
+
+def build_calibration(sensor: str, *, temperature: TemperatureFit | None,
+                      contact: Mapping[str, Any], pdc: PdcRun | None,
+                      learned: LearnedRun | None) -> Calibration:
+    """The calibration of a report run from its parts (the same sections the single commands
+    write)."""
+    from biotac_calib.calibration import Calibration
+    from biotac_calib.fit.learned_outputs import learned_calibration
+    from biotac_calib.fit.pdc_outputs import pdc_calibration
+    from biotac_calib.outputs import temperature_calibration
+
+    cal = Calibration()
+    if temperature is not None:
+        cal = temperature_calibration(temperature, cal)
+    if contact:
+        cal = cal.with_section(sensor, "contact", dict(contact))
+    if pdc is not None:
+        cal = pdc_calibration(pdc, cal)
+    if learned is not None:
+        cal = learned_calibration(learned, cal)
+    return cal
+
+
+def thesis_contact_section() -> dict[str, Any]:
+    """``THESIS_CONTACT`` as a calibration section (the skin radius of the lab's code)."""
+    from biotac_calib.geometry import SKIN_RADIUS_MM
+
+    return {**THESIS_CONTACT, "radius_mm": float(SKIN_RADIUS_MM),
+            "source": "thesis fig. 3.18 (no probe session fitted)"}
+
+
+@dataclass(frozen=True)
+class Task:
+    """A step that can run in a worker process: its work and its count line."""
+
+    step: str
+    work: Callable[[], Any]
+    count: Callable[[Any], str]
+
+
+_FORKED_TASKS: list[Task] = []
+
+
+def _to_plain(result: Any) -> Any:
+    """A result as arrays and plain data (what crosses from a worker, as ``save`` writes it)."""
+    if isinstance(result, SavedRun):
+        arrays, meta = result.to_arrays()
+        return ("run", result.KIND, arrays, meta, result.options_data())
+    if isinstance(result, dict):
+        return ("dict", {k: _to_plain(v) for k, v in result.items()})
+    raise TypeError(f"cannot send a {type(result).__name__} from a worker")
+
+
+def _from_plain(data: Any) -> Any:
+    if data[0] == "run":
+        _, kind, arrays, meta, options = data
+        return _part_classes()[kind].from_arrays(arrays, meta, options)
+    return {k: _from_plain(v) for k, v in data[1].items()}
+
+
+def _run_forked(i: int) -> tuple[str, Any, float]:
+    """Task ``i`` in a forked worker: ("done", plain result) or ("failed", message)."""
+    from biotac_calib.errors import BiotacCalibError
+
+    t0 = time.perf_counter()
+    try:
+        result = _FORKED_TASKS[i].work()
+    except FitError as exc:
+        return "failed", str(exc), time.perf_counter() - t0
+    except BiotacCalibError as exc:
+        return "error", str(exc), time.perf_counter() - t0
+    return "done", _to_plain(result), time.perf_counter() - t0
+
+
+class _Runner:
+    """Runs the steps, keeps their log and tells the progress."""
+
+    def __init__(self, progress: ReportProgress | None) -> None:
+        self.progress = progress
+        self.log: list[StepLog] = []
+        self.skipped: dict[str, str] = {}
+        self.failed: dict[str, str] = {}
+
+    def skip(self, step: str, reason: str) -> None:
+        self.skipped[step] = reason
+        self.log.append(StepLog(step, "skipped", reason=reason))
+        if self.progress is not None:
+            self.progress.skip(step, reason)
+
+    def run(self, step: str, work: Callable[[], Any], count: Callable[[Any], str]) -> Any:
+        """``work()``, or None when its fit refuses the inputs (the message is kept)."""
+        if self.progress is not None:
+            self.progress.start(step)
+        t0 = time.perf_counter()
+        try:
+            result = work()
+        except FitError as exc:
+            message = str(exc)
+            self.failed[step] = message
+            self.log.append(StepLog(step, "failed", reason=message,
+                                    seconds=time.perf_counter() - t0))
+            if self.progress is not None:
+                self.progress.skip(step, f"failed: {message}")
+            return None
+        text = count(result)
+        self.log.append(StepLog(step, "done", count=text, seconds=time.perf_counter() - t0))
+        if self.progress is not None:
+            self.progress.done(step, text)
+        return result
+
+
+    def run_many(self, tasks: Sequence[Task], *, jobs: int) -> dict[str, Any]:
+        """Every task's result (None where its fit refused the inputs), in worker processes
+        when ``jobs`` > 1; the same results either way, logged in task order."""
+        if jobs <= 1 or len(tasks) < 2:
+            return {t.step: self.run(t.step, t.work, t.count) for t in tasks}
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        from biotac_calib.errors import RecordingError
+
+        for t in tasks:
+            if self.progress is not None:
+                self.progress.start(t.step)
+        _FORKED_TASKS[:] = tasks
+        try:
+            # fork: the workers share the recordings already read, nothing is pickled in
+            with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)),
+                                     mp_context=multiprocessing.get_context("fork")) as pool:
+                futures = [pool.submit(_run_forked, i) for i in range(len(tasks))]
+                outcomes = [f.result() for f in futures]
+        finally:
+            _FORKED_TASKS.clear()
+        out: dict[str, Any] = {}
+        for t, (status, value, seconds) in zip(tasks, outcomes, strict=True):
+            if status == "error":
+                raise RecordingError(value)
+            if status == "failed":
+                self.failed[t.step] = value
+                self.log.append(StepLog(t.step, "failed", reason=value, seconds=seconds))
+                if self.progress is not None:
+                    self.progress.skip(t.step, f"failed: {value}")
+                out[t.step] = None
+                continue
+            result = _from_plain(value)
+            text = t.count(result)
+            self.log.append(StepLog(t.step, "done", count=text, seconds=seconds))
+            if self.progress is not None:
+                self.progress.done(t.step, text)
+            out[t.step] = result
+        return out
+
+
+def _messages(rec: Recording) -> str:
+    return f"{rec.counts.used:,} messages"
+
+
+def report_job(
+    inputs: ReportInputs,
+    options: ReportOptions = ReportOptions(),
+    *,
+    jobs: int = 1,
+    progress: ReportProgress | None = None,
+) -> ReportRun:
+    """The whole calibration of ``inputs``: every step their recordings allow.
+
+    Args:
+        inputs: The recordings (each optional) and the rig.
+        options: Sensor, limits, folds and seeds of every step.
+        jobs: Worker processes for the independent fits (the results do not depend on it).
+        progress: Told when each step starts, ends (with its count) or is skipped.
+
+    Raises:
+        UsageError: No recording at all, or a sensor the recordings do not have.
+        RecordingError, RigError: From the ground truth of the probe session.
+    """
+    from biotac_calib.errors import UsageError, param
+
+    if inputs.coldstart is None and inputs.probe is None and inputs.grasp is None:
+        raise UsageError("no recording given: pass a cold start, a probe session or a grasp")
+    sensor = options.sensor
+    steps = _Runner(progress)
+    # the probe session is the one the sensor's figures come from; a cold start alone stands in
+    main = inputs.probe if inputs.probe is not None else inputs.coldstart
+    if main is not None and sensor not in main.sensors:
+        raise UsageError(f"{param('sensor')} {sensor!r} is not in the recording; it has "
+                         f"{', '.join(main.sensors)}")
+
+    temperature = _temperature(inputs, options, steps)
+    alphas = ({sid: f.alpha for sid, f in temperature.sensors.items()}
+              if temperature is not None else {})
+    alpha = alphas.get(sensor)
+    replay = None
+    if main is None:
+        steps.skip("replay", f"no cold start or probe session: {RECORD_PROBE}")
+    else:
+        from biotac_calib.pipeline.job import replay_job
+
+        replay = steps.run("replay", lambda: replay_job(main, options.replay(), alphas=alphas),
+                           lambda r: f"{sum(len(x.t_ns) for x in r.results.values()):,} "
+                                     "samples replayed")
+    no_truth = inputs.ground_truth()
+    sweep = pdc = learned = evaluate = None
+    electrodes: dict[str, ElectrodeRun] = {}
+    contact: dict[str, Any] = {}
+    if no_truth is not None:
+        for step in ("sweep", "pdc", "learned", "evaluate"):
+            steps.skip(step, no_truth)
+        contact = thesis_contact_section() if main is not None else {}
+        if main is not None:
+            electrodes = _electrodes(main, None, options, alpha, steps, methods=("minimum",),
+                                     why=no_truth)
+        else:
+            steps.skip("electrodes", no_truth)
+    else:
+        assert inputs.probe is not None and inputs.rig is not None
+        probe, rig = inputs.probe, inputs.rig
+        from biotac_calib.fit.sweep import contact_section, sweep_job
+
+        sweep = steps.run("sweep", lambda: sweep_job(probe, rig, options.sweep(), alpha=alpha),
+                          lambda r: f"{r.result.samples:,} samples in {r.result.presses} presses")
+        contact = contact_section(sweep.result) if sweep is not None else thesis_contact_section()
+        from biotac_calib.evaluate import evaluate_job
+        from biotac_calib.fit.learned_job import fit_learned_job
+        from biotac_calib.fit.pdc_job import fit_pdc_job
+
+        # held out per press fold, evaluate refits every model and takes only the
+        # temperature from the calibration: it runs beside the fits, not after them
+        held_cal = build_calibration(sensor, temperature=temperature, contact={}, pdc=None,
+                                     learned=None)
+        found = steps.run_many([
+            Task("electrodes", lambda: _fit_electrodes(probe, rig, options, alpha,
+                                                       ELECTRODE_METHODS),
+                 lambda r: ", ".join(r) + " fitted"),
+            Task("pdc", lambda: fit_pdc_job(probe, rig, options.pdc(), alpha=alpha,
+                                            contact=contact),
+                 lambda r: f"{int(r.force_n.size):,} samples fitted"),
+            Task("learned", lambda: fit_learned_job(probe, rig, options.learned(), alpha=alpha),
+                 lambda r: f"{options.folds} folds"),
+            Task("evaluate", lambda: evaluate_job(probe, rig, held_cal, options.evaluate()),
+                 lambda r: f"{r.metrics['samples']:,} samples, {options.folds} press folds"),
+        ], jobs=jobs)
+        electrodes = found["electrodes"] or {}
+        pdc, learned, evaluate = found["pdc"], found["learned"], found["evaluate"]
+    cal = build_calibration(sensor, temperature=temperature, contact=contact, pdc=pdc,
+                            learned=learned)
+    grasp_sims = _simulate(cal, options, steps)
+    grasp_replay = None
+    if inputs.grasp is None:
+        steps.skip("replay_grasp", f"no grasp recording: {RECORD_GRASP}")
+    else:
+        from biotac_calib.grasp.replay import replay_grasp_job
+
+        grasp = inputs.grasp
+        grasp_replay = steps.run(
+            "replay_grasp", lambda: replay_grasp_job(grasp, cal, options.replay_grasp(),
+                                                     truth=inputs.grasp_truth),
+            lambda r: f"{_messages(grasp)} replayed")
+    return ReportRun(temperature=temperature, replay=replay, sweep=sweep,
+                     electrodes=electrodes, pdc=pdc, learned=learned, evaluate=evaluate,
+                     grasp_sims=grasp_sims, grasp_replay=grasp_replay, contact=contact,
+                     skipped=steps.skipped, failed=steps.failed, log=steps.log,
+                     inputs=_input_names(inputs), builtin=inputs.builtin, options=options)
+
+
+def _input_names(inputs: ReportInputs) -> dict[str, list[str]]:
+    out: dict[str, list[str]] = {}
+    for role in ("coldstart", "probe", "grasp"):
+        rec = getattr(inputs, role)
+        if rec is not None:
+            out[role] = [s.path.name for s in rec.sources]
+    return out
+
+
+def _temperature(inputs: ReportInputs, options: ReportOptions, steps: _Runner
+                 ) -> TemperatureFit | None:
+    if inputs.coldstart is None:
+        steps.skip("temperature", f"no cold start: {RECORD_COLDSTART}")
+        return None
+    from biotac_calib.fit.temperature import fit_temperature_job
+
+    cold = inputs.coldstart
+    fit: TemperatureFit | None = steps.run(
+        "temperature", lambda: fit_temperature_job(cold, options.temperature()),
+        lambda r: f"{sum(f.n_idle for f in r.sensors.values()):,} idle samples fitted")
+    return fit
+
+
+def _fit_electrodes(recording: Recording, rig: Rig | None, options: ReportOptions,
+                    alpha: Any, methods: Sequence[str]) -> dict[str, ElectrodeRun]:
+    """The electrode methods that fit these inputs; FitError when none does."""
+    from biotac_calib.fit.electrodes_job import fit_electrodes_job
+
+    runs: dict[str, ElectrodeRun] = {}
+    refused: list[str] = []
+    for method in methods:
+        try:
+            runs[method] = fit_electrodes_job(recording, rig, options.electrodes(method),
+                                              alpha=alpha)
+        except FitError as exc:
+            refused.append(f"{method}: {exc}")
+    if not runs:
+        raise FitError("; ".join(refused))
+    return runs
+
+
+def _electrodes(recording: Recording, rig: Rig | None, options: ReportOptions,
+                alpha: Any, steps: _Runner, *, methods: Sequence[str],
+                why: str = "") -> dict[str, ElectrodeRun]:
+    runs: dict[str, ElectrodeRun] | None = steps.run(
+        "electrodes", lambda: _fit_electrodes(recording, rig, options, alpha, methods),
+        lambda r: ", ".join(r) + (" fitted" if not why else
+                                  " fitted (the other methods need ground truth)"))
+    return runs or {}
+
+
+def _simulate(cal: Calibration, options: ReportOptions, steps: _Runner) -> list[GraspSimRun]:
+    from biotac_calib.grasp.simulate import simulate_grasp_job
+
+    sims: list[GraspSimRun] = []
+    force = all(cal.section(f, name) is not None
+                for f in ("ff",) for name in ("contact", "pdc"))
+    if "ff" not in cal.sensors and "th" not in cal.sensors:
+        steps.skip("simulate_grasp", "no calibration of the grasping fingers (ff, th): "
+                   f"{RECORD_COLDSTART}")
+        return sims
+
+    def work() -> list[GraspSimRun]:
+        for k in range(options.grasp_seeds):
+            sims.append(simulate_grasp_job(cal, options.simulate_grasp(k, force_mode=force)))
+        return sims
+
+    out: list[GraspSimRun] | None = steps.run(
+        "simulate_grasp", work,
+        lambda r: f"{sum(s.options.duration_s for s in r):.1f} s simulated, {len(r)} seeds")
+    return out or []
