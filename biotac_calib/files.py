@@ -14,7 +14,7 @@ from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from types import TracebackType
 
-from biotac_calib.errors import BiotacCalibError, UsageError
+from biotac_calib.errors import BiotacCalibError, UsageError, param
 
 
 @contextlib.contextmanager
@@ -253,8 +253,8 @@ class StagedRunFolder:
     def __init__(self, target: Path, *, option: str, replace: bool) -> None:
         self.target = Path(target)
         if self.target.exists() and not replace:
-            raise UsageError(f"{option} {self.target} exists; pass --force to replace it, or "
-                             "choose a new folder")
+            raise UsageError(f"{option} {self.target} exists; pass {param('force')} to replace "
+                             "it, or choose a new folder")
         anchor = check_folder_target(self.target, option=option)
         try:
             self.staging = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.", suffix=".tmp",

@@ -165,13 +165,11 @@ def report_cmd(
     plots/, run.log, report.html and report.pdf. Missing inputs are marked "not calibrated"
     with what to record."""
     import datetime
-    import json
 
     from biotac_calib.calibration import make_provenance
     from biotac_calib.errors import UsageError
     from biotac_calib.files import StagedRunFolder, check_not_inputs, point_link
     from biotac_calib.report import report_job, write_report_outputs
-    from biotac_calib.report.verdicts import metrics_document
     from biotac_calib_cli.progress import ReportSteps
 
     if fail_on is not None and fail_on not in FAIL_ON:
@@ -179,8 +177,8 @@ def report_cmd(
     opts = options(ReportOptions, sensor=sensor, min_tdc_range=min_tdc_range,
                    min_force_n=min_force, seed=seed, grasp_seeds=grasp_seeds)
     n_jobs = _jobs(jobs)
-    given = [p for p in (*(coldstart or []), *(probe or []), *(grasp or []))]
-    target = output or _default_output(probe or coldstart or grasp or [], not given)
+    target = output or _default_output(probe or coldstart or grasp or [],
+                                       not (coldstart or probe or grasp))
     check_not_inputs([("-o", target)], [coldstart, probe, grasp, rig])
     started = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
     topics = {"tactile_topic": tactile_topic, "msg_dir": msg_dir, "time_source": time_source,
@@ -200,8 +198,17 @@ def report_cmd(
     if output is None:
         point_link(target.parent / "latest", target)
     print_notes(notes)
+    _finish(run, prov, target, written.files, json_out=json_out, fail_on=fail_on)
+
+
+def _finish(run: Any, prov: dict[str, Any], target: Path, files: list[Path], *, json_out: bool,
+            fail_on: str | None) -> None:
+    """Print the verdicts (or the --json object) and apply --fail-on."""
+    import json
+
+    from biotac_calib.report.verdicts import metrics_document
+
     doc = metrics_document(run, prov)
-    statuses = [v["status"] for v in doc["verdicts"].values()]
     if json_out:
         print(json.dumps({"run_dir": str(target), **doc}, indent=2, sort_keys=True))
     else:
@@ -209,7 +216,8 @@ def report_cmd(
                     [[v["title"], v["figure"], _value(v), v["target"], v["status"]]
                      for v in doc["verdicts"].values()])
         print(f"report: {target / 'report.html'} (and report.pdf)")
-    info(f"wrote {len(written.files)} files under {target}")
+    info(f"wrote {len(files)} files under {target}")
+    statuses = [v["status"] for v in doc["verdicts"].values()]
     if fail_on is not None and any(s in FAIL_ON[fail_on] for s in statuses):
         info(f"--fail-on {fail_on}: a verdict is not pass")
         raise typer.Exit(1)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import os
+import re
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -96,6 +97,19 @@ def _rasterize_dense(fig: Figure) -> None:
                 line.set_rasterized(True)
 
 
+_CLIP_ID = re.compile(r'id="(p[0-9a-f]{10})"')
+
+
+def _stable_svg_ids(path: Path) -> None:
+    """Number the SVG's clip-path ids in order: matplotlib derives them from the clip box
+    objects' addresses, which differ from run to run (same figure, different bytes)."""
+    text = path.read_text(encoding="utf-8")
+    ids = dict.fromkeys(_CLIP_ID.findall(text))
+    for i, old in enumerate(ids):
+        text = text.replace(f'"{old}"', f'"clip{i:04d}"').replace(f"#{old})", f"#clip{i:04d})")
+    path.write_text(text, encoding="utf-8")
+
+
 def save_png(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 110) -> Path:
     """Save ``fig`` as PNG at ``path`` atomically (temporary file, then rename) and close it;
     the other formats of ``figure_formats`` beside it. Returns the PNG."""
@@ -118,6 +132,8 @@ def save_png(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 110) -> Pa
             # a fixed salt: matplotlib's SVG ids are random otherwise
             with atomic_path(target) as tmp, plt.rc_context({"svg.hashsalt": "biotac-calib"}):
                 fig.savefig(tmp, format=fmt, dpi=dpi, metadata=meta or None)
+                if fmt == "svg":
+                    _stable_svg_ids(Path(tmp))
     finally:
         plt.close(fig)
     return png

@@ -138,7 +138,7 @@ def _all_pdc(run: ReportRun, folder: Path) -> Path | str:
 
 def _slide(run: ReportRun, folder: Path) -> Path | str:
     return ("the saved replay keeps no pac samples, and no sliding contact is detected: "
-            "record a slide over the skin and replay it with biotac-calib replay --stages raw")
+            "record a slide over the skin and export its pac with biotac-calib replay")
 
 
 def _sweep(name: str) -> Draw:

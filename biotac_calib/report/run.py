@@ -63,8 +63,8 @@ ELECTRODE_METHODS = ("absolute", "partial", "minimum")
 RECORD_COLDSTART = ("record a cold start: the hand idle and untouched for 30 minutes or more "
                     "from power-on (biotac-calib fit-temperature)")
 RECORD_PROBE = ("record a probe session with the ATI Nano17 wrench and the AprilTags of the "
-                "rig (thesis 3.3), and pass it with --probe and its --rig")
-RECORD_GRASP = "pass a recorded grasp with --grasp to replay it (replay-grasp)"
+                "rig (thesis 3.3), and give it to the report as the probe session with its rig file")
+RECORD_GRASP = "give the report a recorded grasp to replay it (replay-grasp)"
 
 
 class ReportProgress(Protocol):
@@ -105,7 +105,8 @@ class ReportInputs:
         if self.probe is None:
             return f"no probe session: {RECORD_PROBE}"
         if self.rig is None:
-            return "no rig file for the probe session: pass --rig RIG.yaml"
+            return ("no rig file for the probe session: give its rig file (or put "
+                    "<stem>.rig.yaml beside it)")
         if self.probe.wrench is None or not len(self.probe.wrench):
             return f"the probe session has no wrench stream: {RECORD_PROBE}"
         if not self.probe.tags:

@@ -57,7 +57,7 @@ class Metric:
         value: The figure (None: not computed for this run).
         unit: Its unit ("" for a count or fraction).
         statistic: What it is (mean, median, p95, fraction, ...).
-        better: "lower" or "higher".
+        better: "lower", "higher" or None (a figure that is neither better nor worse).
         noise: Its standard error (None: unknown).
         part: The report part it belongs to.
         label: A line for people.
@@ -66,7 +66,7 @@ class Metric:
     value: float | None
     unit: str
     statistic: str
-    better: str
+    better: str | None
     noise: float | None
     part: str
     label: str
@@ -165,7 +165,7 @@ def headline_metrics(run: ReportRun) -> dict[str, Metric]:
 def _headline_metrics(run: ReportRun) -> dict[str, Metric]:
     out: dict[str, Metric] = {}
 
-    def put(key: str, value: Any, unit: str, statistic: str, better: str, part: str,
+    def put(key: str, value: Any, unit: str, statistic: str, better: str | None, part: str,
             label: str, noise: float | None = None) -> None:
         out[key] = Metric(_finite(value), unit, statistic, better,
                           None if noise is None else _finite(noise), part, label)
@@ -201,7 +201,7 @@ def _headline_metrics(run: ReportRun) -> dict[str, Metric]:
                 "contact", f"contact error, {method}", noise)
     if run.sweep is not None:
         for method, ms in run.sweep.result.methods.items():
-            put(f"contact.{method}.best_n", ms.best_n, "", "exponent", "none", "contact",
+            put(f"contact.{method}.best_n", ms.best_n, "", "exponent", None, "contact",
                 f"best exponent n, {method}")
     for method in ("idw_estimated_contact", "idw_true_contact", "learned"):
         m = {} if ev is None else ev.metrics["force"].get(method, {})
@@ -217,7 +217,7 @@ def _headline_metrics(run: ReportRun) -> dict[str, Metric]:
             "median, held out, fitted range", "lower", "force", f"force error, {method}",
             mnoise)
     put("force.linear_max_n", None if ev is None else ev.linear_max_newton, "N", "knee",
-        "none", "force", "top of the linear pdc range")
+        None, "force", "top of the linear pdc range")
 
     # grasp verification
     sims = run.grasp_sims

@@ -14,10 +14,12 @@ from conftest import REPO
 LIBRARY = REPO / "biotac_calib"
 WORKFLOW = ("inspect", "export", "synth", "replay", "fit-temperature", "sweep-exponent",
             "fit-electrodes", "fit-pdc", "fit-learned", "evaluate", "simulate-grasp",
-            "replay-grasp", "report")
+            "replay-grasp", "report", "render", "compare")
 """Every command, in the order ``--help`` lists them (the workflow's)."""
 SIMULATIONS = ("simulate-grasp",)
 """Commands that read no recording (they simulate one)."""
+RUN_READERS = ("render", "compare")
+"""Commands that read run folders, not recordings."""
 FLAG = re.compile(r"(^|[\s(\"'])--[a-z]")
 
 
@@ -113,7 +115,9 @@ def test_every_command_help_has_panels_metavars_and_examples(
             and "--help" not in line]
     assert rows, out
     assert not [r for r in rows if re.search(r"<(str|path|float|int|bool|list\[)", r)], rows
-    if command not in SIMULATIONS:
+    if command in RUN_READERS:
+        assert "RUN_DIR" in out, out
+    elif command not in SIMULATIONS:
         assert re.search(r"RECORDING|SCENARIO", out), out
 
 

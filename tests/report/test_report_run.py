@@ -1,12 +1,18 @@
-"""The main job end to end on small synthetic recordings whose true parameters are known: what
-it writes agrees with ``fit-temperature``, ``sweep-exponent`` and ``replay`` run on the same
-inputs, reruns give the same bytes, failures leave nothing, and it runs bare on the samples."""
+"""The main job end to end on small synthetic recordings whose true parameters are known.
+
+One full run (cold start, probe session, rig, grasp) is shared by the module: every file of the
+run folder, the calibration against the generator's truth and against the single commands,
+metrics.json, render from the run folder alone, the browser test. Runs with missing inputs
+check the "not calibrated" verdicts and that no built-in sample stands in for them.
+"""
 
 from __future__ import annotations
 
+import base64
 import contextlib
 import io
 import json
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -15,19 +21,16 @@ import pytest
 import yaml
 from builders import assert_error_last, run_cli, sha256_of, snapshot
 
-from biotac_calib.calibration import Calibration, alpha_for, load_calibration, save_calibration
-from biotac_calib.errors import FitError
-from biotac_calib.fit.sweep import SweepRun
+from biotac_calib.calibration import alpha_for, load_calibration
 from biotac_calib.ingest.recording import FINGERS
-from biotac_calib.sim import builtin, scenarios
+from biotac_calib.report.verdicts import STATUSES
+from biotac_calib.sim import scenarios
 from biotac_calib_cli.app import main
 
 EPOCH = "1700000000"
 """``SOURCE_DATE_EPOCH`` of the reproducible runs: 2023-11-14T22:13:20Z."""
 
-SWEEP_DEFAULTS = {"sensor": "ff", "n_min": 0.1, "n_max": 5.0, "n_step": 0.1, "min_force_n": 0.3,
-                  "max_offset_mm": 5.0, "folds": 5, "seed": 0}
-TEMPERATURE_DEFAULTS = {"sensors": None, "min_tdc_range": 30.0, "guard_samples": None}
+PARTS = ("temperature", "contact", "force", "grasp", "grasp_replay")
 
 
 @pytest.fixture(scope="module")
@@ -35,20 +38,21 @@ def recordings(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     root = tmp_path_factory.mktemp("report")
     cold = scenarios.coldstart(root / "cold.bag", seed=3, minutes=4.0)
     probe = scenarios.probe(root / "probe.mcap", fmt="mcap", seed=3, presses=40)
+    grasp = scenarios.grasp(root / "grasp.bag", seed=3, grasps=3)
     return {"cold": cold.recording, "cold_truth": cold.truth, "probe": probe.recording,
-            "rig": probe.rig, "root": root}
+            "rig": probe.rig, "grasp": grasp.recording, "root": root}
 
 
-def _argv(recordings: dict[str, Path]) -> list[str]:
-    """The report command of the reproducible runs: absolute inputs, a relative ``-o rep``, so
-    two runs from two folders have the same command line."""
+def _argv(recordings: dict[str, Path], *extra: str) -> list[str]:
+    """The report command of the reproducible runs: absolute inputs, a relative ``-o rep``."""
     return ["report", "--coldstart", str(recordings["cold"]), "--probe", str(recordings["probe"]),
-            "-o", "rep"]
+            "--grasp", str(recordings["grasp"]), "--grasp-seeds", "3", "-o", "rep", *extra]
 
 
 def _run_in(folder: Path, argv: list[str]) -> tuple[int, str, str]:
     """``main(argv)`` in ``folder`` with ``SOURCE_DATE_EPOCH`` set; (code, stdout, stderr)."""
     out, err = io.StringIO(), io.StringIO()
+    folder.mkdir(parents=True, exist_ok=True)
     with pytest.MonkeyPatch.context() as mp:
         mp.chdir(folder)
         mp.setenv("SOURCE_DATE_EPOCH", EPOCH)
@@ -61,269 +65,274 @@ def _run_in(folder: Path, argv: list[str]) -> tuple[int, str, str]:
 def first_run(recordings: dict[str, Path]) -> dict[str, Any]:
     """One report run (the slow part of this module), shared by the tests that read it."""
     cwd = recordings["root"] / "first"
-    cwd.mkdir()
-    code, stdout, stderr = _run_in(cwd, _argv(recordings))
+    code, stdout, stderr = _run_in(cwd, _argv(recordings, "--jobs", "2", "--json"))
     assert code == 0, stderr
     return {"folder": cwd / "rep", "stdout": stdout, "stderr": stderr}
 
 
-def _method_row(name: str, m: Any) -> str:
-    """A method's row of results.txt, formatted as the report formats it."""
-    return (f"  {name:<9} {m.best_n:>7.2f} {m.best_mean_mm:>8.3f} {m.best_median_mm:>10.3f} "
-            f"{m.best_p95_mm:>7.3f} {m.heldout_mean_mm:>16.3f}")
+def _only_figures(monkeypatch: pytest.MonkeyPatch, *keys: str) -> None:
+    """Draw only these figures (the full set is drawn and checked by the first run)."""
+    import biotac_calib.report.figures as figures
+
+    every = figures.figure_specs()
+    monkeypatch.setattr(figures, "figure_specs", lambda: [s for s in every if s.key in keys])
 
 
-def test_report_end_to_end(recordings: dict[str, Path], first_run: dict[str, Any], tmp_path: Path,
-                           capsys: pytest.CaptureFixture[str]) -> None:
+def test_the_run_folder_holds_every_file(first_run: dict[str, Any]) -> None:
     out: Path = first_run["folder"]
-    stdout: str = first_run["stdout"]
-    names = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
-    assert names == sorted([
-        "calibration.yaml", "results.txt", "report.html", "sweep.csv", "presses.csv",
-        "results.npz", "options.yaml", "lab/temperature_calibration.yaml",
-        "plots/alpha_layout.png", *(f"plots/compensation_{sid}.png" for sid in FINGERS),
-        "plots/error_vs_exponent.png", "plots/error_surface.png",
-        "plots/electrode_sum_histograms.png", "plots/replay_ff.png"])
+    top = sorted(p.name for p in out.iterdir())
+    assert top == sorted([
+        "calibration.yaml", "lab", "metrics.json", "results.txt", "sweep.csv", "presses.csv",
+        "electrodes_absolute.csv", "electrodes_partial.csv", "electrodes_minimum.csv",
+        "grasp_seeds.csv", "results.npz", "options.yaml", "plots", "run.log", "report.html",
+        "report.pdf"])
+    assert sorted(p.name for p in (out / "lab").iterdir()) == [
+        "force_calibration.yaml", "temperature_calibration.yaml"]
+    pngs = sorted(out.rglob("plots/**/*.png"))
+    # every thesis figure these inputs allow, each as PNG and SVG (fig. 3.4 needs a slide)
+    assert len(pngs) == 24
+    for png in pngs:
+        assert png.with_suffix(".svg").is_file(), png
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (out / "report.pdf").read_bytes()[:5] == b"%PDF-"
+    log = (out / "run.log").read_text()
+    for step in ("fit-temperature", "sweep-exponent", "fit-electrodes", "fit-pdc", "fit-learned",
+                 "evaluate", "simulate-grasp", "replay-grasp"):
+        assert step in log
+    assert "failed" not in log and "skipped" not in log
+
+
+def test_the_calibration_recovers_the_truth_and_matches_the_single_commands(
+        recordings: dict[str, Path], first_run: dict[str, Any], tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    out: Path = first_run["folder"]
     cal = load_calibration(out / "calibration.yaml")
     truth = yaml.safe_load(recordings["cold_truth"].read_text())
     for sid in FINGERS:
-        alpha = alpha_for(cal, sid)
-        assert alpha is not None
-        np.testing.assert_allclose(alpha, truth["sensors"][sid]["alpha"], atol=0.01)
-    lab = yaml.safe_load((out / "lab" / "temperature_calibration.yaml").read_text())
-    lab_rows = np.asarray(lab["temperature_calibration"])
-    assert lab_rows.shape == (5, 19)
-    for k, sid in enumerate(FINGERS):
-        np.testing.assert_allclose(lab_rows[k], alpha_for(cal, sid), rtol=1e-8)  # type: ignore[arg-type]
-
-    # provenance: the command line given to main(), every resolved option, every file read
+        np.testing.assert_allclose(alpha_for(cal, sid),  # type: ignore[arg-type]
+                                   truth["sensors"][sid]["alpha"], atol=0.01)
+    for section in ("contact", "pdc", "learned"):
+        assert cal.section("ff", section) is not None, section
     prov = cal.provenance
-    assert prov["command_line"] == ["biotac-calib", *_argv(recordings)]
-    assert prov["options"] == {"sensor": "ff", "min_tdc_range": 30.0, "min_force_n": 0.3,
-                               "temperature": TEMPERATURE_DEFAULTS, "sweep": SWEEP_DEFAULTS,
-                               "input": {"msg_dirs": [], "time_source": "header",
-                                         "tactile_topics": [], "wrench_topic": None,
-                                         "tag_topic": None}}
-    files = [recordings["cold"], recordings["probe"], recordings["rig"]]
+    assert prov["command_line"] == ["biotac-calib", *_argv(recordings, "--jobs", "2", "--json")]
+    files = [recordings["cold"], recordings["probe"], recordings["rig"], recordings["grasp"]]
     assert prov["inputs"] == [{"name": p.name, "size": p.stat().st_size, "sha256": sha256_of(p)}
                               for p in files]
-    assert prov["utc"] == "2023-11-14T22:13:20Z"  # SOURCE_DATE_EPOCH
-
-    # the same inputs through sweep-exponent, with the calibration the report's fit gave: the
-    # same exponents and errors, to the precision the report prints
-    sw = tmp_path / "sweep"
-    code, sweep_out, err = run_cli(["sweep-exponent", str(recordings["probe"]), "--rig",
-                                    str(recordings["rig"]), "--calibration",
-                                    str(out / "calibration.yaml"), "--no-plots", "-o", str(sw),
-                                    "--json"], capsys)
+    assert prov["utc"] == "2023-11-14T22:13:20Z"
+    assert prov["options"]["steps"]["sweep"]["folds"] == 5
+    # the same inputs through sweep-exponent with the report's calibration: the same sweep
+    code, _, err = run_cli(["sweep-exponent", str(recordings["probe"]), "--rig",
+                            str(recordings["rig"]), "--calibration", str(out / "calibration.yaml"),
+                            "--no-plots", "-o", str(tmp_path / "sw")], capsys)
     assert code == 0, err
-    sweep = SweepRun.load(sw)
-    assert sweep.temperature_compensated
-    assert (sw / "sweep.csv").read_text() == (out / "sweep.csv").read_text()  # 4 decimals, every n
-    assert (sw / "presses.csv").read_text() == (out / "presses.csv").read_text()
-    sweep_cal = load_calibration(sw / "calibration.yaml")
-    assert cal.section("ff", "contact") == sweep_cal.section("ff", "contact")
-    assert json.loads(sweep_out)["samples"] == sweep.result.samples
-    results = (out / "results.txt").read_text().splitlines()
-    res = sweep.result
-    for name, m in res.methods.items():
-        assert _method_row(name, m) in results, name
-        assert (f"contact ff {name}: best n = {m.best_n:g}, mean {m.best_mean_mm:.2f} mm "
-                f"(held-out {m.heldout_mean_mm:.2f} mm)") in stdout.splitlines()
-    assert f"chosen: {res.winner}, n = {res.methods[res.winner].best_n:g}" in results
-    contact = cal.section("ff", "contact")
-    assert contact is not None and res.winner == "improved" == contact["method"]
-    c = sweep.counts
-    assert (f"ground truth: {c['samples']} tactile samples, {sweep.presses} presses, "
-            f"{c['valid']} valid; scored {res.samples} samples in {res.presses} presses; "
-            "temperature compensated: True") in results
-
-    # ... through fit-temperature: the same per-electrode table
-    code, fit_out, err = run_cli(["fit-temperature", str(recordings["cold"]), "-o",
-                                  str(tmp_path / "cal.yaml"), "--json"], capsys)
-    assert code == 0, err
-    fits = json.loads(fit_out)["sensors"]
-    for sid in FINGERS:
-        f = fits[sid]
-        assert (f"sensor {sid}: idle {f['idle_samples']}/{f['samples']} samples, tdc range "
-                f"{f['tdc_range_counts']:.0f} counts") in results
-        for i in range(19):
-            assert (f"  {i + 1:>9} {f['alpha'][i]:>8.4f} {f['residual_counts'][i]:>9.3f} "
-                    f"{f['r2'][i]:>7.4f} {f['drift_before_counts'][i]:>13.2f} "
-                    f"{f['drift_after_counts'][i]:>12.2f}") in results, (sid, i)
-
-    # ... through replay with that calibration: the same contacts and offset resets
-    code, replay_out, err = run_cli(["replay", str(recordings["probe"]), "--calibration",
-                                     str(out / "calibration.yaml"), "--sensor", "ff", "--stage",
-                                     "raw", "-o", str(tmp_path / "r.csv"), "--json"], capsys)
-    assert code == 0, err
-    r = json.loads(replay_out)["sensors"]["ff"]
-    assert (f"sensor ff: {len(r['state_contacts_s'])} contact intervals, {r['offset_resets']} "
-            f"offset resets, idle pdc median {r['idle_pdc_median']:.2f} counts") in results
-    assert len(r["state_contacts_s"]) >= 40  # the generator's 40 presses (a few split in two)
-
-    # the header: the command line and each input's sha256
-    assert results[2] == "command: biotac-calib " + " ".join(_argv(recordings))
-    for p in files:
-        assert f"input: {p.name} {p.stat().st_size} bytes sha256 {sha256_of(p)}" in results
-    html = (out / "report.html").read_text()
-    for png in names:
-        if png.endswith(".png"):
-            assert f'<img src="{png}"' in html
-    assert f"report: {Path('rep') / 'report.html'}" in stdout
-    assert f"wrote {len(names)} files under rep" in first_run["stderr"]
+    assert (tmp_path / "sw" / "sweep.csv").read_text() == (out / "sweep.csv").read_text()
+    assert (tmp_path / "sw" / "presses.csv").read_text() == (out / "presses.csv").read_text()
+    sweep_cal = load_calibration(tmp_path / "sw" / "calibration.yaml")
+    assert sweep_cal.section("ff", "contact") == cal.section("ff", "contact")
+    lab = yaml.safe_load((out / "lab" / "force_calibration.yaml").read_text())
+    assert len(lab["pdc_calibration"]) == 19
 
 
-def test_report_bad_rig_leaves_nothing(recordings: dict[str, Path], tmp_path: Path,
-                                       capsys: pytest.CaptureFixture[str]) -> None:
-    bad = tmp_path / "bad.rig.yaml"
-    bad.write_text("biotac_tag_id: 1\n")
-    code = main(["report", "--coldstart", str(recordings["cold"]), "--probe", str(recordings["probe"]),
-                 "--rig", str(bad), "-o", str(tmp_path / "rep")])
-    _, err = capsys.readouterr()
-    assert code == 1
-    assert err.startswith("error: ") and len(err.strip().splitlines()) == 1
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.rig.yaml"]
+def test_metrics_json_has_every_headline_figure_and_the_verdicts(
+        first_run: dict[str, Any]) -> None:
+    from biotac_calib.report import ReportRun
+
+    out: Path = first_run["folder"]
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["format"] == "biotac-calib-metrics/1"
+    assert sorted(doc["verdicts"]) == sorted(PARTS)
+    assert all(v["status"] in STATUSES for v in doc["verdicts"].values())
+    m = doc["metrics"]
+    assert list(m) == sorted(m)
+    for key, entry in m.items():
+        assert set(entry) == {"value", "unit", "statistic", "better", "noise", "part", "label"}
+        assert entry["better"] in ("lower", "higher", None), key
+    run = ReportRun.load(out)
+    assert run.evaluate is not None
+    ev = run.evaluate.metrics
+    assert m["contact.improved.mean_error_mm"]["value"] == pytest.approx(
+        ev["contact"]["improved"]["mean_error_mm"], abs=1e-6)
+    assert m["force.idw_estimated_contact.mean_abs_error_n"]["value"] == pytest.approx(
+        ev["force"]["idw_estimated_contact"]["mean_abs_error_n"], abs=1e-6)
+    noise = m["contact.improved.mean_error_mm"]["noise"]
+    assert noise is not None and 0 < noise < 0.5 * m["contact.improved.mean_error_mm"]["value"]
+    assert m["grasp.success_rate"]["value"] == pytest.approx(
+        np.mean([s.calibration_ok for s in run.grasp_sims]))
+    # the --json the command printed is metrics.json plus the run folder
+    printed = json.loads(first_run["stdout"])
+    assert printed.pop("run_dir") == "rep"
+    assert printed == doc
+    # the verdict follows its figure and target
+    v = doc["verdicts"]["contact"]
+    assert v["value"] == m["contact.improved.mean_error_mm"]["value"]
+    assert (v["status"] == "pass") == (v["value"] <= 2.5)
 
 
-def test_report_output_checks_keeps_other_files_and_reruns_byte_identical(
-        recordings: dict[str, Path], first_run: dict[str, Any], tmp_path: Path,
+def test_a_loaded_run_saves_the_same_bytes_and_renders_the_same_figures(
+        first_run: dict[str, Any], tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
         capsys: pytest.CaptureFixture[str]) -> None:
-    args = ["report", "--coldstart", str(recordings["cold"]), "--probe", str(recordings["probe"])]
-    (tmp_path / "afile").write_text("x")
-    code = main([*args, "-o", str(tmp_path / "afile")])
-    _, err = capsys.readouterr()
-    assert code == 2 and "is a file" in err and len(err.strip().splitlines()) == 1
-    # the same command again, from another folder whose rep/ holds a file of the user's
-    folder = tmp_path / "rep"
-    folder.mkdir()
-    (folder / "canary.txt").write_text("keep me")
-    code, _, err = _run_in(tmp_path, _argv(recordings))
+    from biotac_calib.report import ReportRun
+
+    out: Path = first_run["folder"]
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    shutil.rmtree(copy / "plots")
+    (copy / "report.html").unlink()
+    (copy / "report.pdf").unlink()
+    ReportRun.load(copy).save(tmp_path / "again")
+    assert (tmp_path / "again" / "results.npz").read_bytes() == (out / "results.npz").read_bytes()
+
+    # no recording can be read while rendering: everything comes from the run folder
+    def no_recordings(*args: object, **kwargs: object) -> None:
+        raise AssertionError("render read a recording")
+
+    import biotac_calib.ingest
+
+    monkeypatch.setattr(biotac_calib.ingest, "read_recording", no_recordings)
+    # one figure of each part (all of them are drawn by the first run, with the same code)
+    shown = ("tdc_celsius", "all_pdc", "error_vs_exponent", "contacts_3d_improved",
+             "electrode_minima", "force_traces", "grasp", "grasp_replay")
+    _only_figures(monkeypatch, *shown)
+    code, stdout, err = run_cli(["render", str(copy), "--jobs", "2"], capsys)
     assert code == 0, err
-    assert (folder / "canary.txt").read_text() == "keep me"  # a report never deletes a folder
-    assert not [p for p in folder.iterdir() if p.name.startswith(".")]  # no staging left
-    # README: SOURCE_DATE_EPOCH fixes the provenance time, so the same inputs give the same
-    # bytes: the calibration file, and every other file of the report too
-    again = snapshot(folder)
-    assert again.pop("canary.txt") == b"keep me"
-    assert again == snapshot(first_run["folder"])
+    assert stdout.startswith("rendered ")
+    again = sorted(p.relative_to(copy) for p in copy.rglob("plots/**/*") if p.is_file())
+    assert len(again) == 2 * len(shown)
+    html = (copy / "report.html").read_text()
+    for rel in again:
+        # SVG holds every drawn series (fixed ids, no date): equal files, equal data
+        assert (copy / rel).read_bytes() == (out / rel).read_bytes(), rel
+        if rel.suffix == ".png":
+            assert base64.b64encode((out / rel).read_bytes()).decode() in html
+    code, _, err = run_cli(["render", str(copy), "-o", str(tmp_path / "pdf"), "--format", "pdf"],
+                           capsys)
+    assert code == 0, err
+    assert sorted(p.name for p in (tmp_path / "pdf").iterdir()) == ["plots", "report.pdf"]
 
 
-def test_report_late_failure_leaves_the_folder_as_it_was(
-        recordings: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str],
-        monkeypatch: pytest.MonkeyPatch) -> None:
-    # a report folder from an earlier run, with a file of the user's; the figures fail after
-    # the fits, the sweep, the calibration and the lab file were written to the staging folder
+def test_the_report_opens_in_chromium_with_every_figure(first_run: dict[str, Any],
+                                                        tmp_path: Path) -> None:
+    from chromium import find_chromium, inspect_page, screenshot
+
+    if find_chromium() is None:
+        pytest.skip("no Chromium: install Debian's chromium (.ci/run does) for the browser test")
+    page = first_run["folder"] / "report.html"
+    facts = inspect_page(page)
+    assert facts["verdicts"] == {"found": True, "rows": len(PARTS)}
+    images = facts["images"]
+    assert len(images) == 24
+    assert all(i["src_kind"] == "data-uri" and i["naturalWidth"] > 0 for i in images), images
+    shot = screenshot(page, tmp_path / "top.png")
+    assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_compare_two_seeds_and_a_worse_run(recordings: dict[str, Path],
+                                           first_run: dict[str, Any], tmp_path: Path,
+                                           monkeypatch: pytest.MonkeyPatch,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    _only_figures(monkeypatch)
+    code, _, err = _run_in(tmp_path / "seed1", _argv(recordings, "--seed", "1", "--jobs", "2"))
+    assert code == 0, err
+    base, other = first_run["folder"], tmp_path / "seed1" / "rep"
+    code, stdout, err = run_cli(["compare", str(other), str(base)], capsys)
+    assert code == 0, err
+    assert "contact.improved.mean_error_mm" in stdout
+    # a deliberately worse run: its contact error doubled
+    worse = tmp_path / "worse"
+    shutil.copytree(base, worse, ignore=shutil.ignore_patterns("plots", "*.npz", "*.pdf"))
+    doc = json.loads((worse / "metrics.json").read_text())
+    doc["metrics"]["contact.improved.mean_error_mm"]["value"] *= 2
+    (worse / "metrics.json").write_text(json.dumps(doc))
+    code, stdout, err = run_cli(["compare", str(worse), str(base), "--fail-if-worse"], capsys)
+    assert code == 1
+    assert "contact.improved.mean_error_mm" in stdout.splitlines()[-1]
+    code, _, err = run_cli(["compare", str(other), str(other), "--fail-if-worse"], capsys)
+    assert code == 0, err
+
+
+def test_only_a_cold_start_calibrates_what_it_can(recordings: dict[str, Path], tmp_path: Path,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    _only_figures(monkeypatch, "alpha_layout", "error_vs_exponent")
+    code, _, err = _run_in(tmp_path, ["report", "--coldstart", str(recordings["cold"]),
+                                           "-o", "rep", "--fail-on", "not-calibrated",
+                                           "--grasp-seeds", "1"])
+    # the run folder is whole, then --fail-on says a part is not calibrated
+    assert code == 1, err
+    assert "built-in" not in err  # no sample stands in for the missing probe session
     out = tmp_path / "rep"
-    (out / "plots").mkdir(parents=True)
-    save_calibration(Calibration().with_section("ff", "temperature", {"alpha": [0.1] * 19}),
-                     out / "calibration.yaml", provenance={"command_line": ["earlier"]})
-    (out / "results.txt").write_text("old results\n")
-    (out / "plots" / "mine.png").write_bytes(b"not a png")
-    before = snapshot(tmp_path)
+    doc = json.loads((out / "metrics.json").read_text())
+    status = {k: v["status"] for k, v in doc["verdicts"].items()}
+    assert status == {"temperature": "pass", "contact": "not calibrated",
+                      "force": "not calibrated", "grasp": status["grasp"]}
+    assert "probe session" in doc["verdicts"]["force"]["advice"]
+    cal = load_calibration(out / "calibration.yaml")
+    assert sorted(cal.sensors) == sorted(FINGERS)
+    assert cal.provenance["inputs"] == [{"name": "cold.bag",
+                                         "size": recordings["cold"].stat().st_size,
+                                         "sha256": sha256_of(recordings["cold"])}]
+    contact = cal.section("ff", "contact")
+    assert contact is not None and contact["exponent"] == 1.1 and "thesis" in contact["source"]
+    assert cal.section("ff", "pdc") is None
+    html = (out / "report.html").read_text()
+    assert "Figures not drawn for these inputs" in html and "fig. 3.18" in html
+    assert (out / "plots" / "temperature" / "alpha_layout.png").is_file()
+    assert (out / "report.pdf").is_file() and not (out / "sweep.csv").exists()
+    # the simulated grasp holds a pdc target without a force calibration
+    assert "pdc target" in html
+
+
+def test_an_existing_run_folder_needs_force_and_latest_points_to_the_run(
+        recordings: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    _only_figures(monkeypatch)  # figures are checked above; here only the folder handling
+    argv = ["report", "--coldstart", str(recordings["cold"]), "--grasp-seeds", "1"]
+    code, _, err = _run_in(tmp_path, argv)
+    assert code == 0, err
+    runs = [p for p in (tmp_path / "reports").iterdir() if p.name != "latest"]
+    assert len(runs) == 1 and runs[0].name.startswith("cold-")
+    assert (tmp_path / "reports" / "latest").resolve() == runs[0].resolve()
+    (runs[0] / "mine.txt").write_text("x")
+    code, _, err = _run_in(tmp_path, [*argv, "-o", str(runs[0])])
+    assert code == 2 and "exists; pass --force" in err
+    code, _, err = _run_in(tmp_path, [*argv, "-o", str(runs[0]), "--force"])
+    assert code == 0, err
+    assert not (runs[0] / "mine.txt").exists()  # replaced whole: no file of an earlier run
+    assert not [p for p in runs[0].parent.iterdir() if p.name.startswith(".")]
+
+
+def test_a_late_failure_leaves_nothing(recordings: dict[str, Path], tmp_path: Path,
+                                       monkeypatch: pytest.MonkeyPatch,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    from biotac_calib.errors import FitError
 
     def fail(*args: object, **kwargs: object) -> None:
         raise FitError("plotting failed (forced)")
 
-    import biotac_calib.plots.temperature
+    import biotac_calib.report.writer
 
-    monkeypatch.setattr(biotac_calib.plots.temperature, "plot_temperature_fit", fail)
-    code = main(["report", "--coldstart", str(recordings["cold"]), "--probe",
-                 str(recordings["probe"]), "-o", str(out)])
+    _only_figures(monkeypatch, "alpha_layout")
+    monkeypatch.setattr(biotac_calib.report.writer, "write_documents", fail)
+    before = snapshot(tmp_path)
+    code = main(["report", "--coldstart", str(recordings["cold"]), "--grasp-seeds", "1",
+                 "-o", str(tmp_path / "rep")])
     stdout, err = capsys.readouterr()
     assert code == 1 and stdout == ""
     assert_error_last(err)
-    assert "plotting failed (forced)" in err
-    assert snapshot(tmp_path) == before  # the old files as they were, no staging folder left
+    assert snapshot(tmp_path) == before
 
 
-def test_report_bare_runs_on_the_builtin_samples(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
-    # smaller samples than the shipped ones (a 4 min cold start of ff alone, 40 presses,
-    # instead of 15 min of five fingers and 100 presses) in a cache of this test's own: the
-    # command path is the same at a third of the run time (the figures of five fingers' warm-up
-    # are most of a report's time)
-    monkeypatch.setenv("BIOTAC_CALIB_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setitem(builtin.SAMPLE_SPECS, "coldstart",
-                        {"minutes": 4.0, "unplugged": ("mf", "rf", "lf", "th")})
-    monkeypatch.setitem(builtin.SAMPLE_SPECS, "probe", {"presses": 40})
-    monkeypatch.chdir(tmp_path)
-    code, stdout, err = run_cli(["report"], capsys)
-    assert code == 0, err
-    cold, _, cold_truth = builtin.sample_paths("coldstart")
-    probe, rig, _ = builtin.sample_paths("probe")
-    assert cold.parent == tmp_path / "cache" / cold.parent.name
-    notes = err.splitlines()
-    assert notes[:4] == [f"no recording given: using the built-in sample {cold}",
-                         "warning: unplugged sensor(s) left out: mf, rf, lf, th",
-                         f"no recording given: using the built-in sample {probe}",
-                         f"using the rig file beside the recording: {rig}"]
-    out = tmp_path / "reports" / "report"  # the default -o
-    files = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
-    assert files == sorted([
-        "calibration.yaml", "results.txt", "report.html", "sweep.csv", "presses.csv",
-        "results.npz", "options.yaml", "lab/temperature_calibration.yaml",
-        "plots/alpha_layout.png", "plots/compensation_ff.png", "plots/error_vs_exponent.png",
-        "plots/error_surface.png", "plots/electrode_sum_histograms.png", "plots/replay_ff.png"])
-    wrote = notes.index(f"wrote {len(files)} files under reports/report")
-    # then, the run done, what was read: the cold start and the probe session
-    assert len(notes) == wrote + 3
-    assert all(n.startswith("read ") and n.endswith(", skipped 0") for n in notes[wrote + 1:])
-    lab = (out / "lab" / "temperature_calibration.yaml").read_text()
-    assert "# no fit for mf, rf, lf, th: rows of zeros" in lab
-    lines = stdout.splitlines()
-    assert [line.split(":")[0] for line in lines] == [
-        "temperature ff", "contact ff original", "contact ff improved", "report"]
-    assert lines[-1] == "report: reports/report/report.html"
-    cal = load_calibration(out / "calibration.yaml")
-    assert cal.provenance["inputs"] == [
-        {"name": p.name, "size": p.stat().st_size, "sha256": sha256_of(p)}
-        for p in (cold, probe, rig)]
-    assert cal.provenance["command_line"] == ["biotac-calib", "report"]
-    truth = yaml.safe_load(cold_truth.read_text())
-    assert sorted(cal.sensors) == ["ff"]
-    np.testing.assert_allclose(alpha_for(cal, "ff"),  # type: ignore[arg-type]
-                               truth["sensors"]["ff"]["alpha"], atol=0.01)
-    contact = cal.section("ff", "contact")
-    assert contact is not None and contact["method"] == "improved"
-    assert f"contact ff improved: best n = {contact['exponent']:g}, " in stdout
-
-
-def test_report_refuses_an_unpressed_sensor(recordings: dict[str, Path], tmp_path: Path,
-                                            capsys: pytest.CaptureFixture[str]) -> None:
-    code = main(["report", "--coldstart", str(recordings["cold"]), "--probe", str(recordings["probe"]),
-                 "--sensor", "mf", "-o", str(tmp_path / "rep")])
+def test_bad_inputs_are_one_line_and_write_nothing(recordings: dict[str, Path], tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.rig.yaml"
+    bad.write_text("biotac_tag_id: 1\n")
+    code = main(["report", "--probe", str(recordings["probe"]), "--rig", str(bad), "-o",
+                 str(tmp_path / "rep")])
     _, err = capsys.readouterr()
-    assert code == 1 and "the probe pressed ff" in err
-    assert not (tmp_path / "rep").exists()
-
-
-def test_binary_rig_is_one_line(recordings: dict[str, Path], tmp_path: Path,
-                                capsys: pytest.CaptureFixture[str]) -> None:
-    (tmp_path / "rig.yaml").write_bytes(bytes(range(256)))
-    code = main(["report", "--probe", str(recordings["probe"]), "--rig", str(tmp_path / "rig.yaml"),
-                 "-o", str(tmp_path / "rep")])
+    assert code == 1 and len(err.strip().splitlines()) == 1 and err.startswith("error: ")
+    code = main(["report", "--coldstart", str(recordings["cold"]), "--sensor", "xx", "-o",
+                 str(tmp_path / "rep")])
     _, err = capsys.readouterr()
-    assert code == 1 and "not a text" in err and len(err.strip().splitlines()) == 1
-
-
-def test_run_report_names_its_steps(recordings: dict[str, Path], tmp_path: Path,
-                                    monkeypatch: pytest.MonkeyPatch) -> None:
-    import biotac_calib.plots.contact
-    import biotac_calib.plots.pipeline
-    import biotac_calib.plots.temperature
-    from biotac_calib.groundtruth import load_rig
-    from biotac_calib.ingest import read_recording
-    from biotac_calib.report import report_job, write_report_outputs
-
-    # the figures are drawn (and checked) by the other tests; here they would be 80 % of the time
-    monkeypatch.setattr(biotac_calib.plots.temperature, "plot_temperature_fit", lambda *a, **k: [])
-    monkeypatch.setattr(biotac_calib.plots.pipeline, "plot_replays", lambda *a, **k: [])
-    monkeypatch.setattr(biotac_calib.plots.contact, "plot_sweep", lambda *a, **k: {})
-    steps: list[str] = []
-    run = report_job(read_recording([recordings["cold"]]), read_recording([recordings["probe"]]),
-                     load_rig(recordings["rig"]), progress=steps.append)
-    written = write_report_outputs(run, tmp_path / "rep", provenance={"command_line": ["test"]},
-                                   progress=steps.append)
-    assert steps == ["temperature fit", "ground truth and exponent sweep", "calibration and plots"]
-    assert (tmp_path / "rep" / "report.html") in written.files
+    assert code == 2 and "--sensor" in err
+    code = main(["report", "--coldstart", str(recordings["cold"]), "--fail-on", "maybe"])
+    _, err = capsys.readouterr()
+    assert code == 2 and "--fail-on" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.rig.yaml"]

@@ -97,30 +97,6 @@ def test_replay_run_round_trip_redraws_the_same_figures(cold: Recording, tmp_pat
     assert np.any(np.abs(again.traces["ff"].reset_t_s - 5.0) < 0.011)
 
 
-def test_report_run_round_trip_keeps_every_figure_and_the_results_text(
-        cold: Recording, probe_rec: Recording, sessions: dict[str, Path], tmp_path: Path) -> None:
-    # The report's figures are the temperature, sweep and replay figures, whose redraw from a
-    # loaded run is checked above; here the report's own run: its parts and results.txt.
-    from biotac_calib.report import results_text
-
-    opts = jobs.ReportOptions(min_tdc_range=20.0)
-    run = jobs.report_job(cold, probe_rec, load_rig(sessions["rig"]), opts)
-    run.save(tmp_path)
-    again = jobs.ReportRun.load(tmp_path)
-    assert again.options == opts
-    prov = {"command_line": ["test"], "utc": "2026-01-01T00:00:00Z"}
-    assert results_text(again, prov) == results_text(run, prov)
-    a_t, a_m = again.temperature.to_arrays()
-    r_t, r_m = run.temperature.to_arrays()
-    assert a_m == r_m and sorted(a_t) == sorted(r_t)
-    assert all(np.array_equal(a_t[k], r_t[k]) for k in r_t)
-    a_s, _ = again.sweep.to_arrays()
-    r_s, _ = run.sweep.to_arrays()
-    assert sorted(a_s) == sorted(r_s) and all(np.array_equal(a_s[k], r_s[k]) for k in r_s)
-    run.save(tmp_path / "again")
-    assert (tmp_path / "again" / "results.npz").read_bytes() == (tmp_path / "results.npz").read_bytes()
-
-
 def test_options_yaml_holds_every_resolved_default(probe_rec: Recording, sessions: dict[str, Path],
                                                    tmp_path: Path) -> None:
     run = jobs.sweep_job(probe_rec, load_rig(sessions["rig"]), jobs.SweepOptions(n_step=0.5))
