@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: all test demo bench lint recordings clean
+.PHONY: all test demo calibrate bench lint recordings clean
 
 all: test
 
@@ -23,6 +23,15 @@ test: $(STAMP)
 
 demo: $(STAMP)
 	$(BLAS) MPLBACKEND=Agg bash recordings/demo.sh
+
+# make calibrate COLDSTART=cold.bag PROBE=probe.bag RIG=probe.rig.yaml [GRASP=grasp.bag]
+# [SENSOR=ff] [FAIL_ON=attention]: the whole calibration of your recordings into reports/
+# (reports/latest points to the run); with none given, on the built-in samples.
+calibrate: $(STAMP)
+	$(BLAS) MPLBACKEND=Agg $(BIN)/biotac-calib report \
+	  $(if $(COLDSTART),--coldstart $(COLDSTART)) $(if $(PROBE),--probe $(PROBE)) \
+	  $(if $(RIG),--rig $(RIG)) $(if $(GRASP),--grasp $(GRASP)) \
+	  $(if $(SENSOR),--sensor $(SENSOR)) $(if $(FAIL_ON),--fail-on $(FAIL_ON))
 
 bench: $(STAMP)
 	$(BLAS) MPLBACKEND=Agg PYTHONPATH=tests $(BIN)/python bench/bench.py

@@ -297,7 +297,7 @@ def _style(cell: str) -> str:
     return "green" if cell == "pass" else ""
 
 
-def print_table(header: list[str], rows: list[list[str]]) -> None:
+def print_table(header: list[str], rows: list[list[str]], *, fold_from: int = 2) -> None:
     """A rich table on a terminal; aligned plain text otherwise (logs, pipes, CI)."""
     from rich.console import Console
     from rich.table import Table
@@ -312,7 +312,7 @@ def print_table(header: list[str], rows: list[list[str]]) -> None:
     table = Table()
     for i, name in enumerate(header):
         # keys whole (what a user greps for); run names folded, never cut to one same prefix
-        table.add_column(name, no_wrap=i < 2, overflow="fold")
+        table.add_column(name, no_wrap=i < fold_from, overflow="fold")
     for r in rows:
         # Text, not markup: a key or unit holding [brackets] prints as it is
         table.add_row(*(Text(c, style=_style(c)) for c in r))

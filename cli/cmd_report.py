@@ -193,7 +193,8 @@ def report_cmd(
         written = write_report_outputs(run, staged.staging, provenance=prov, jobs=n_jobs,
                                        started_utc=started, notes=notes,
                                        progress=steps.figure)
-        steps.done("figures", f"{steps.figures} figures, report.html, report.pdf")
+        drawn = sum(p.suffix == ".png" for p in written.files)
+        steps.done("figures", f"{drawn} figures, report.html, report.pdf")
         staged.commit()
     if output is None:
         point_link(target.parent / "latest", target)
@@ -214,7 +215,7 @@ def _finish(run: Any, prov: dict[str, Any], target: Path, files: list[Path], *, 
     else:
         print_table(["part", "figure", "value", "target", "verdict"],
                     [[v["title"], v["figure"], _value(v), v["target"], v["status"]]
-                     for v in doc["verdicts"].values()])
+                     for v in doc["verdicts"].values()], fold_from=5)
         print(f"report: {target / 'report.html'} (and report.pdf)")
     info(f"wrote {len(files)} files under {target}")
     statuses = [v["status"] for v in doc["verdicts"].values()]

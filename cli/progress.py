@@ -68,8 +68,9 @@ class ReportSteps:
         self.t0[step] = time.perf_counter()
         self._set(step, "…", "running")
 
-    def done(self, step: str, count: str) -> None:
-        seconds = time.perf_counter() - self.t0.get(step, time.perf_counter())
+    def done(self, step: str, count: str, seconds: float | None = None) -> None:
+        if seconds is None:
+            seconds = time.perf_counter() - self.t0.get(step, time.perf_counter())
         self._set(step, "✓", f"{count} ({seconds:.1f} s)")
 
     def skip(self, step: str, reason: str) -> None:

@@ -1,15 +1,20 @@
 #!/usr/bin/env bash
 # make demo: the main job on the built-in sample recordings (generated on first use,
-# deterministically, into reports/.cache), leaving a report under reports/demo/.
+# deterministically, into reports/.cache), leaving a run folder under reports/ and
+# reports/latest pointing to it; prints how long the report took.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 cli=.venv/bin/biotac-calib
 export BIOTAC_CALIB_CACHE="${BIOTAC_CALIB_CACHE:-$PWD/reports/.cache}"
-probe="$(.venv/bin/python -c 'from biotac_calib.sim.builtin import sample_recording; print(sample_recording("probe"))')"
-echo "== the built-in probe session =="
-"$cli" inspect "$probe"
+echo "== the built-in sample recordings (made on first use) =="
+.venv/bin/python -c 'from biotac_calib.sim.builtin import sample_recording
+for kind in ("coldstart", "probe", "grasp"): print(sample_recording(kind))'
 echo
-echo "== calibration: temperature (cold start) + contact exponent (probe session) =="
-"$cli" report -o reports/demo
-echo
-echo "open reports/demo/report.html (calibration: reports/demo/calibration.yaml)"
+echo "== biotac-calib report: every fit, the grasp verification, the report =="
+start=$(date +%s%N)
+"$cli" report --force -o reports/demo
+end=$(date +%s%N)
+ln -sfn demo reports/latest
+ms=$(( (end - start) / 1000000 ))
+printf '\nreport took %d.%d s\n' $(( ms / 1000 )) $(( ms % 1000 / 100 ))
+echo "open reports/demo/report.html (or report.pdf); calibration: reports/demo/calibration.yaml"

@@ -65,7 +65,7 @@ def render_html(doc: Document) -> str:
     rows = "".join(
         f"<tr><td>{html.escape(v.title)}</td><td>{html.escape(v.figure)}</td>"
         f'<td class="num">{html.escape(verdict_value(v))}</td><td>{html.escape(v.target)}</td>'
-        f"<td>{_badge(v.status)}</td><td>{html.escape(v.advice)}</td></tr>"
+        f"<td>{_badge(v.status)}</td><td>{html.escape(v.advice or '-')}</td></tr>"
         for v in doc.verdicts)
     out.append('<table id="verdicts"><caption>Verdict per part</caption><thead><tr>'
                "<th>part</th><th>deciding figure</th><th>value</th><th>target</th>"

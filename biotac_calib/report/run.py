@@ -73,8 +73,9 @@ class ReportProgress(Protocol):
     def start(self, step: str) -> None:
         """``step`` begins."""
 
-    def done(self, step: str, count: str) -> None:
-        """``step`` ended; ``count`` is its own figure of work (``16,078 samples fitted``)."""
+    def done(self, step: str, count: str, seconds: float) -> None:
+        """``step`` ended after ``seconds``; ``count`` is its own figure of work (``16,078
+        samples fitted``)."""
 
     def skip(self, step: str, reason: str) -> None:
         """``step`` does not run for these inputs."""
@@ -342,10 +343,10 @@ class _Runner:
             if self.progress is not None:
                 self.progress.skip(step, f"failed: {message}")
             return None
-        text = count(result)
-        self.log.append(StepLog(step, "done", count=text, seconds=time.perf_counter() - t0))
+        text, seconds = count(result), time.perf_counter() - t0
+        self.log.append(StepLog(step, "done", count=text, seconds=seconds))
         if self.progress is not None:
-            self.progress.done(step, text)
+            self.progress.done(step, text, seconds)
         return result
 
 
@@ -386,7 +387,7 @@ class _Runner:
             text = t.count(result)
             self.log.append(StepLog(t.step, "done", count=text, seconds=seconds))
             if self.progress is not None:
-                self.progress.done(t.step, text)
+                self.progress.done(t.step, text, seconds)
             out[t.step] = result
         return out
 
