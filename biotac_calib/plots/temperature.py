@@ -80,8 +80,9 @@ def plot_alpha_layout(
                               linewidths=0.6)
         for i in range(N_ELECTRODES):
             shade = float(norm(a[i]))
-            ax.annotate(str(i + 1), (x[i], arc[i]), ha="center", va="center", fontsize=7,
-                        color="k" if shade > 0.55 else "w")
+            label = ax.text(x[i], arc[i], str(i + 1), ha="center", va="center", fontsize=7,
+                            color="k" if shade > 0.55 else "w")
+            label.set_in_layout(False)  # inside the axes: the layout need not measure 19 x 5
         ax.set_xlabel("x (mm, toward the tip)")
         ax.set_ylabel("arc (mm)")
         ax.set_aspect("equal")
