@@ -275,6 +275,10 @@ class StagedRunFolder:
     def commit(self) -> Path:
         """Move the staged folder into place (replacing an existing one); returns the target."""
         self.target.parent.mkdir(parents=True, exist_ok=True)
+        umask = os.umask(0)
+        os.umask(umask)
+        # mkdtemp made it private (0700); the run folder gets the permissions of any new one
+        os.chmod(self.staging, 0o777 & ~umask)
         old: Path | None = None
         if self.target.exists():
             old = self.staging.with_name(self.staging.name + ".old")

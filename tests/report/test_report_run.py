@@ -290,6 +290,7 @@ def test_an_existing_run_folder_needs_force_and_latest_points_to_the_run(
     runs = [p for p in (tmp_path / "reports").iterdir() if p.name != "latest"]
     assert len(runs) == 1 and runs[0].name.startswith("cold-")
     assert (tmp_path / "reports" / "latest").resolve() == runs[0].resolve()
+    assert runs[0].stat().st_mode & 0o755 == 0o755  # not the staging folder's private mode
     (runs[0] / "mine.txt").write_text("x")
     code, _, err = _run_in(tmp_path, [*argv, "-o", str(runs[0])])
     assert code == 2 and "exists; pass --force" in err
