@@ -124,12 +124,13 @@ def _inputs(coldstart: list[Path] | None, probe: list[Path] | None, grasp: list[
                          grasp_truth=truth, builtin=builtin), files, notes)
 
 
-def _default_output(inputs: list[Path], builtin: bool) -> Path:
+def _default_output(inputs: list[Path]) -> Path:
+    """``reports/<stem of the first input>-<UTC time>`` (``builtin-...`` on the samples)."""
     import datetime
 
     stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
     first = Path(inputs[0]) if inputs else None
-    stem = ("builtin" if builtin or first is None
+    stem = ("builtin" if first is None
             else first.name[: -len(first.suffix)] if first.suffix else first.name)
     return Path("reports") / f"{stem}-{stamp}"
 
@@ -177,8 +178,7 @@ def report_cmd(
     opts = options(ReportOptions, sensor=sensor, min_tdc_range=min_tdc_range,
                    min_force_n=min_force, seed=seed, grasp_seeds=grasp_seeds)
     n_jobs = _jobs(jobs)
-    target = output or _default_output(probe or coldstart or grasp or [],
-                                       not (coldstart or probe or grasp))
+    target = output or _default_output(probe or coldstart or grasp or [])
     check_not_inputs([("-o", target)], [coldstart, probe, grasp, rig])
     started = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
     topics = {"tactile_topic": tactile_topic, "msg_dir": msg_dir, "time_source": time_source,
@@ -193,8 +193,8 @@ def report_cmd(
         written = write_report_outputs(run, staged.staging, provenance=prov, jobs=n_jobs,
                                        started_utc=started, notes=notes,
                                        progress=steps.figure)
-        drawn = sum(p.suffix == ".png" for p in written.files)
-        steps.done("figures", f"{drawn} figures, report.html, report.pdf")
+        steps.done("figures", f"{sum(p.suffix == '.png' for p in written.files)} figures, "
+                   "report.html, report.pdf")
         staged.commit()
     if output is None:
         point_link(target.parent / "latest", target)

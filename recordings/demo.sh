@@ -6,9 +6,12 @@ set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 cli=.venv/bin/biotac-calib
 export BIOTAC_CALIB_CACHE="${BIOTAC_CALIB_CACHE:-$PWD/reports/.cache}"
-echo "== the built-in sample recordings (made on first use) =="
+echo "== the built-in sample recordings (made once, on first use) =="
+t0=$(date +%s%N)
 .venv/bin/python -c 'from biotac_calib.sim.builtin import sample_recording
 for kind in ("coldstart", "probe", "grasp"): print(sample_recording(kind))'
+t1=$(date +%s%N)
+printf 'samples ready in %d ms\n' $(( (t1 - t0) / 1000000 ))
 echo
 echo "== biotac-calib report: every fit, the grasp verification, the report =="
 start=$(date +%s%N)
