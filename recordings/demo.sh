@@ -8,8 +8,11 @@ cli=.venv/bin/biotac-calib
 export BIOTAC_CALIB_CACHE="${BIOTAC_CALIB_CACHE:-$PWD/reports/.cache}"
 echo "== the built-in sample recordings (made once, on first use) =="
 t0=$(date +%s%N)
-.venv/bin/python -c 'from biotac_calib.sim.builtin import sample_recording
-for kind in ("coldstart", "probe", "grasp"): print(sample_recording(kind))'
+# the three samples are independent (one lock each): made side by side
+for kind in coldstart probe grasp; do
+  .venv/bin/python -c "from biotac_calib.sim.builtin import sample_recording; print(sample_recording('$kind'))" &
+done
+wait
 t1=$(date +%s%N)
 printf 'samples ready in %d ms\n' $(( (t1 - t0) / 1000000 ))
 echo

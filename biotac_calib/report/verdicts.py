@@ -199,10 +199,11 @@ def _headline_metrics(run: ReportRun) -> dict[str, Metric]:
                      else None)
             put(f"contact.{method}.{key}", m.get(key), "mm", f"{stat}, held out", "lower",
                 "contact", f"contact error, {method}", noise)
-    if run.sweep is not None:
-        for method, ms in run.sweep.result.methods.items():
-            put(f"contact.{method}.best_n", ms.best_n, "", "exponent", None, "contact",
-                f"best exponent n, {method}")
+    swept = run.sweep.result.methods if run.sweep is not None else {}
+    for method in ("original", "improved"):  # every run has the keys (None without a sweep)
+        best = swept[method].best_n if method in swept else None
+        put(f"contact.{method}.best_n", best, "", "exponent", None, "contact",
+            f"best exponent n, {method}")
     for method in ("idw_estimated_contact", "idw_true_contact", "learned"):
         m = {} if ev is None else ev.metrics["force"].get(method, {})
         noise = mnoise = None

@@ -148,6 +148,9 @@ def test_metrics_json_has_every_headline_figure_and_the_verdicts(
         assert set(entry) == {"value", "unit", "statistic", "better", "noise", "part", "label"}
         assert entry["better"] in ("lower", "higher", None), key
     run = ReportRun.load(out)
+    from biotac_calib.report.verdicts import headline_metrics
+
+    assert list(m) == list(headline_metrics(ReportRun()))  # an empty run has the same keys
     assert run.evaluate is not None
     ev = run.evaluate.metrics
     assert m["contact.improved.mean_error_mm"]["value"] == pytest.approx(
