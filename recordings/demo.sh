@@ -8,11 +8,17 @@ cli=.venv/bin/biotac-calib
 export BIOTAC_CALIB_CACHE="${BIOTAC_CALIB_CACHE:-$PWD/reports/.cache}"
 echo "== the built-in sample recordings (made once, on first use) =="
 t0=$(date +%s%N)
-# the three samples are independent (one lock each): made side by side
-for kind in coldstart probe grasp; do
-  .venv/bin/python -c "from biotac_calib.sim.builtin import sample_recording; print(sample_recording('$kind'))" &
-done
-wait
+# one process; the samples still missing are made side by side (one lock each)
+.venv/bin/python - <<'PY'
+from concurrent.futures import ProcessPoolExecutor
+from biotac_calib.sim.builtin import SAMPLE_KINDS, sample_paths, sample_recording
+missing = [k for k in SAMPLE_KINDS if not sample_paths(k)[0].is_file()]
+if missing:
+    with ProcessPoolExecutor(max_workers=len(missing)) as pool:
+        list(pool.map(sample_recording, missing))
+for kind in SAMPLE_KINDS:
+    print(sample_recording(kind))
+PY
 t1=$(date +%s%N)
 printf 'samples ready in %d ms\n' $(( (t1 - t0) / 1000000 ))
 echo

@@ -21,7 +21,7 @@ if TYPE_CHECKING:
 PAGE_W, PAGE_H = 8.27, 11.69  # A4, inches
 MARGIN = 0.6
 LINE = 0.19  # inches per line of 8.5 pt text
-PDF_WIDTH_PX = 1050
+PDF_WIDTH_PX = 1000
 STATUS_COLOURS = {"pass": "#1a7f37", "attention": "#b35900", "not calibrated": "#57606a"}
 
 
@@ -103,11 +103,11 @@ class _Pages:
         from PIL import Image
 
         with Image.open(png) as im:
-            # opaque figures: RGB, no soft mask; at most PDF_WIDTH_PX wide (150 dpi on A4)
+            # opaque figures: RGB, no soft mask; at most PDF_WIDTH_PX wide (140 dpi on A4)
             rgb = im.convert("RGB")
             if rgb.width > PDF_WIDTH_PX:
                 rgb = rgb.resize((PDF_WIDTH_PX, round(rgb.height * PDF_WIDTH_PX / rgb.width)),
-                                 Image.Resampling.LANCZOS)
+                                 Image.Resampling.BILINEAR)
             img = np.asarray(rgb)
         h_px, w_px = img.shape[:2]
         width = PAGE_W - 2 * MARGIN
