@@ -8,10 +8,16 @@ from __future__ import annotations
 from pathlib import Path
 
 
+def recording_stem(path: Path | str) -> str:
+    """A recording's name without its last suffix (a ROS2 bag folder keeps its name)."""
+    p = Path(path)
+    return p.name[: -len(p.suffix)] if p.suffix else p.name
+
+
 def sidecar_paths(path: Path | str) -> tuple[Path, Path]:
     """``(<stem>.rig.yaml, <stem>.truth.yaml)`` beside a recording path."""
     p = Path(path)
-    stem = p.name[: -len(p.suffix)] if p.suffix else p.name
+    stem = recording_stem(p)
     return p.with_name(f"{stem}.rig.yaml"), p.with_name(f"{stem}.truth.yaml")
 
 

@@ -108,9 +108,8 @@ def _inputs(coldstart: list[Path] | None, probe: list[Path] | None, grasp: list[
         info("no recording given: using the built-in samples (cold start, probe session, "
              "grasp)")
     notes: list[str] = []
-    rig_path = rig
-    if probe and rig is None and rig_beside(probe[0]) is not None:
-        rig_path = rig_beside(probe[0])
+    rig_path = rig if rig is not None or not probe else rig_beside(probe[0])
+    if rig_path is not None and rig is None:
         notes.append(f"using the rig file beside the probe session: {rig_path}")
     rig_obj = load_rig(rig_path) if rig_path is not None else None  # a bad rig fails first
     wrench = {"wrench_topic": topics.pop("wrench_topic"), "tag_topic": topics.pop("tag_topic")}
@@ -128,10 +127,10 @@ def _default_output(inputs: list[Path]) -> Path:
     """``reports/<stem of the first input>-<UTC time>`` (``builtin-...`` on the samples)."""
     import datetime
 
+    from biotac_calib.sidecars import recording_stem
+
     stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
-    first = Path(inputs[0]) if inputs else None
-    stem = ("builtin" if first is None
-            else first.name[: -len(first.suffix)] if first.suffix else first.name)
+    stem = recording_stem(inputs[0]) if inputs else "builtin"
     return Path("reports") / f"{stem}-{stamp}"
 
 

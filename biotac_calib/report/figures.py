@@ -47,9 +47,6 @@ class DrawnFigures:
     files: dict[str, Path] = field(default_factory=dict)
     missing: dict[str, str] = field(default_factory=dict)
 
-    def spec(self, key: str) -> FigureSpec:
-        return SPECS[key]
-
 
 SURFACE_POINTS = 8000
 """Contacts fig. 3.19 scatters per method in the report (a seeded subset of the sweep's)."""

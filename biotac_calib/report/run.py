@@ -328,6 +328,20 @@ class _Runner:
         if self.progress is not None:
             self.progress.skip(step, reason)
 
+    def _failed(self, step: str, message: str, seconds: float) -> None:
+        self.failed[step] = message
+        self.log.append(StepLog(step, "failed", reason=message, seconds=seconds))
+        if self.progress is not None:
+            self.progress.skip(step, f"failed: {message}")
+
+    def _done(self, step: str, result: Any, count: Callable[[Any], str], seconds: float
+              ) -> Any:
+        text = count(result)
+        self.log.append(StepLog(step, "done", count=text, seconds=seconds))
+        if self.progress is not None:
+            self.progress.done(step, text, seconds)
+        return result
+
     def run(self, step: str, work: Callable[[], Any], count: Callable[[Any], str]) -> Any:
         """``work()``, or None when its fit refuses the inputs (the message is kept)."""
         if self.progress is not None:
@@ -336,19 +350,9 @@ class _Runner:
         try:
             result = work()
         except FitError as exc:
-            message = str(exc)
-            self.failed[step] = message
-            self.log.append(StepLog(step, "failed", reason=message,
-                                    seconds=time.perf_counter() - t0))
-            if self.progress is not None:
-                self.progress.skip(step, f"failed: {message}")
+            self._failed(step, str(exc), time.perf_counter() - t0)
             return None
-        text, seconds = count(result), time.perf_counter() - t0
-        self.log.append(StepLog(step, "done", count=text, seconds=seconds))
-        if self.progress is not None:
-            self.progress.done(step, text, seconds)
-        return result
-
+        return self._done(step, result, count, time.perf_counter() - t0)
 
     def run_many(self, tasks: Sequence[Task], *, jobs: int) -> dict[str, Any]:
         """Every task's result (None where its fit refused the inputs), in worker processes
@@ -377,18 +381,10 @@ class _Runner:
             if status == "error":
                 raise RecordingError(value)
             if status == "failed":
-                self.failed[t.step] = value
-                self.log.append(StepLog(t.step, "failed", reason=value, seconds=seconds))
-                if self.progress is not None:
-                    self.progress.skip(t.step, f"failed: {value}")
+                self._failed(t.step, value, seconds)
                 out[t.step] = None
-                continue
-            result = _from_plain(value)
-            text = t.count(result)
-            self.log.append(StepLog(t.step, "done", count=text, seconds=seconds))
-            if self.progress is not None:
-                self.progress.done(t.step, text, seconds)
-            out[t.step] = result
+            else:
+                out[t.step] = self._done(t.step, _from_plain(value), t.count, seconds)
         return out
 
 
@@ -559,8 +555,8 @@ def _simulate(cal: Calibration, options: ReportOptions, steps: _Runner) -> list[
     from biotac_calib.grasp.simulate import simulate_grasp_job
 
     sims: list[GraspSimRun] = []
-    force = all(cal.section(f, name) is not None
-                for f in ("ff",) for name in ("contact", "pdc"))
+    # in newtons when the first finger has a force calibration, else on a pdc target
+    force = cal.section("ff", "contact") is not None and cal.section("ff", "pdc") is not None
     if "ff" not in cal.sensors and "th" not in cal.sensors:
         steps.skip("simulate_grasp", "no calibration of the grasping fingers (ff, th): "
                    f"{RECORD_COLDSTART}")

@@ -237,23 +237,22 @@ def _headline_metrics(run: ReportRun) -> dict[str, Metric]:
         else None)
     put("grasp.contact_latency_ms", np.nanmax(lat) if k and np.isfinite(lat).any() else None,
         "ms", "max over seeds and fingers", "lower", "grasp", "contact detection latency")
-    gr = run.grasp_replay
-    onset = release = None
-    if gr is not None:
-        fingers = gr.summary["fingers"]
-        onset = max(f["onset_error_ms"]["median_abs"] for f in fingers.values()
-                    if f.get("onset_error_ms") and f["onset_error_ms"].get("median_abs")
-                    is not None) if any(f.get("onset_error_ms") for f in fingers.values()) \
-            else None
-        release = max(f["release_error_ms"]["median_abs"] for f in fingers.values()
-                      if f.get("release_error_ms")
-                      and f["release_error_ms"].get("median_abs") is not None) \
-            if any(f.get("release_error_ms") for f in fingers.values()) else None
+    fingers = run.grasp_replay.summary["fingers"] if run.grasp_replay is not None else {}
+    onset, release = _worst_median(fingers, "onset_error_ms"), _worst_median(
+        fingers, "release_error_ms")
     put("grasp_replay.onset_error_ms", onset, "ms", "median, worst finger", "lower",
         "grasp_replay", "contact onset error vs the truth")
     put("grasp_replay.release_error_ms", release, "ms", "median, worst finger", "lower",
         "grasp_replay", "release error vs the truth")
     return dict(sorted(out.items()))
+
+
+def _worst_median(fingers: Mapping[str, Any], key: str) -> float | None:
+    """The largest per-finger ``median_abs`` of ``key`` (None when no finger has one: no
+    truth to score against)."""
+    medians = [f[key]["median_abs"] for f in fingers.values()
+               if (f.get(key) or {}).get("median_abs") is not None]
+    return max(medians) if medians else None
 
 
 def verdicts(run: ReportRun, metrics: Mapping[str, Metric] | None = None) -> list[Verdict]:

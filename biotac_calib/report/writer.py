@@ -188,15 +188,8 @@ def render_report(run_dir: Path, out: Path, *, formats: Sequence[str] = FORMATS,
 
 
 def _provenance(run_dir: Path) -> dict[str, Any]:
-    """The provenance saved in the run's calibration file (empty when it has none)."""
-    import yaml
+    """The provenance saved in the run's calibration file (empty when there is none)."""
+    from biotac_calib.calibration import load_calibration
 
     path = run_dir / "calibration.yaml"
-    if not path.is_file():
-        return {}
-    try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
-    except (OSError, yaml.YAMLError):
-        return {}
-    prov = doc.get("provenance") if isinstance(doc, dict) else None
-    return dict(prov) if isinstance(prov, dict) else {}
+    return dict(load_calibration(path).provenance) if path.is_file() else {}
