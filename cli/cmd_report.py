@@ -240,13 +240,15 @@ def render_cmd(run_dir: RunDirArg, output: RenderOutOpt = None, fmt: FormatOpt =
     """Rebuild plots/ and the report of RUN_DIR from results.npz + options.yaml (no recording
     needed), into RUN_DIR or -o DIR."""
     from biotac_calib.errors import UsageError
-    from biotac_calib.files import check_folder_target
+    from biotac_calib.files import StagedOutputs
     from biotac_calib.report import render_report
 
     formats = {"html": ("html",), "pdf": ("pdf",), "both": ("html", "pdf")}.get(fmt)
     if formats is None:
         raise UsageError(f"--format must be html, pdf or both, not {fmt!r}")
     out = output or run_dir
-    check_folder_target(out, option="-o")
-    files = render_report(run_dir, out, formats=formats, jobs=_jobs(jobs))
+    with StagedOutputs() as staged:  # a failed render leaves the folder as it was
+        files = render_report(run_dir, staged.folder(out, option="-o"), formats=formats,
+                              jobs=_jobs(jobs))
+        staged.commit()
     print(f"rendered {len(files)} files into {out}")
