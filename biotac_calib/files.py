@@ -10,7 +10,7 @@ import contextlib
 import os
 import shutil
 import tempfile
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 
@@ -134,17 +134,21 @@ def check_not_inputs(outputs: Iterable[tuple[str, Path | None]],
 
 
 def check_targets(*targets: tuple[str, Path | None, str | None],
-                  inputs: Iterable[InputPaths] = ()) -> None:
+                  inputs: Iterable[InputPaths] = (), runs: Mapping[str, str] | None = None,
+                  force: bool = False) -> None:
     """Check output targets in order, before the slow part of a command: each is (name in the
     messages, path or None to skip, example file name for a file target or None for a
     folder), see ``check_file_target`` / ``check_folder_target``; none may be one of
-    ``inputs`` (``check_not_inputs``)."""
+    ``inputs`` (``check_not_inputs``). A folder named in ``runs`` (name -> the kind of run
+    saved there) must not hold another kind of run unless ``force`` (``check_run_folder``)."""
     check_not_inputs([(name, path) for name, path, _ in targets], inputs)
     for name, path, example in targets:
         if path is None:
             continue
         if example is None:
             check_folder_target(path, option=name)
+            if runs and name in runs:
+                check_run_folder(path, kind=runs[name], option=name, force=force)
         else:
             check_file_target(path, option=name, example=example)
 
@@ -241,28 +245,85 @@ class StagedOutputs:
         self._items = []
 
 
+OwnsFile = Callable[[Path], bool]
+"""Whether a file (its path relative to a run folder, POSIX) is one the run writes."""
+
+
+def _holds(folder: Path, path: Path) -> bool:
+    """Whether ``path`` is ``folder`` or lies inside it (links resolved)."""
+    try:
+        return path.resolve().is_relative_to(folder.resolve())
+    except OSError:
+        return False
+
+
 class StagedRunFolder:
     """A run folder written whole in a hidden staging folder beside it, then moved into place.
 
-    Unlike ``StagedOutputs.folder`` (which merges into the folder), the run folder is replaced
-    as a whole: with ``replace`` an existing one is moved aside, the new one renamed in and
-    the old one removed, so files of an earlier run never mix with this one's. A failed run
-    (an exception inside the ``with`` block) leaves the target as it was.
+    Unlike ``StagedOutputs.folder`` (which merges into the folder), the run folder is claimed
+    as a whole by one ``rename``: it succeeds only where the target is missing or an empty
+    folder, so two runs can never write into one folder. With ``replace`` an existing run
+    folder of ``kind`` is replaced, but only when every file in it is one the run writes
+    (``owns``): anything else, an input inside it, or the working folder is refused at
+    construction, before any work, naming what would be lost. With ``unique`` (a default
+    name the user did not choose) a taken name gets the next free ``-2``, ``-3`` ... suffix at
+    the final move. A failed run (an exception inside the ``with`` block) leaves the target
+    as it was.
     """
 
-    def __init__(self, target: Path, *, option: str, replace: bool) -> None:
-        self.target = Path(target)
-        if self.target.exists() and not replace:
-            raise UsageError(f"{option} {self.target} exists; pass {param('force')} to replace "
-                             "it, or choose a new folder")
+    def __init__(self, target: Path, *, option: str, replace: bool, kind: str, owns: OwnsFile,
+                 inputs: Iterable[InputPaths] = (), unique: bool = False) -> None:
+        target = Path(target)
+        # a link to a run folder (reports/latest) replaces the folder it points to, not itself
+        self.target = target.resolve() if target.is_symlink() else target
+        self.option, self.kind, self._owns, self._unique = option, kind, owns, unique
+        self._replace = False
+        self.notes: list[str] = []
+        cwd = Path.cwd()
+        if self.target.exists() and _holds(self.target, cwd):
+            raise UsageError(f"{option} {target} is the working folder or holds it; a run "
+                             "folder is replaced whole, so choose a new folder beside it")
+        for src in _flat(inputs):
+            if src.exists() and _holds(self.target, src):
+                raise UsageError(f"{option} {target} holds the input {src}; a run folder is "
+                                 "replaced whole, so choose a folder that holds no input")
+        if not unique and self.target.is_dir() and any(self.target.iterdir()):
+            if not replace:
+                raise UsageError(f"{option} {target} exists; pass {param('force')} to replace "
+                                 "it, or choose a new folder")
+            self._check_replaceable(self.target)
+            self._replace = True
         anchor = check_folder_target(self.target, option=option)
         try:
             self.staging = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.", suffix=".tmp",
                                                  dir=anchor))
         except OSError as exc:
-            raise UsageError(f"{option} {self.target}: cannot write in {anchor} "
+            raise UsageError(f"{option} {target}: cannot write in {anchor} "
                              f"({exc.strerror}); choose a writable folder") from None
         self._done = False
+
+    def _check_replaceable(self, folder: Path) -> None:
+        """Refuse (UsageError) replacing ``folder`` unless it is a ``kind`` run whose every file
+        the run writes and every folder can be emptied."""
+        opts = folder / "options.yaml"
+        found = _run_kind(opts)
+        if found != self.kind:
+            what = (f"holds a {found!r} run" if found else "is not a run folder (it has no "
+                    "options.yaml of a biotac-calib run)")
+            raise UsageError(f"{self.option} {folder} {what}; {param('force')} replaces only a "
+                             f"{self.kind} run folder, so choose a new folder")
+        for path in sorted(folder.rglob("*")):
+            rel = path.relative_to(folder)
+            if path.is_symlink() or (not path.is_dir() and not self._owns(rel)):
+                raise UsageError(f"{self.option} {folder}: replacing it would delete {path}, "
+                                 f"which a {self.kind} run does not write; move it away or "
+                                 "choose a new folder")
+            if path.is_dir() and not os.access(path, os.W_OK | os.X_OK):
+                raise UsageError(f"{self.option} {folder}: cannot empty {path} (not writable); "
+                                 "choose a new folder")
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise UsageError(f"{self.option} {folder}: cannot empty it (not writable); choose "
+                             "a new folder")
 
     def __enter__(self) -> StagedRunFolder:
         return self
@@ -272,27 +333,112 @@ class StagedRunFolder:
         if not self._done:
             shutil.rmtree(self.staging, ignore_errors=True)
 
+    def _claim(self, target: Path) -> bool:
+        """Rename the staging folder to ``target``: True, or False when it is taken (exists
+        and is not empty: another run got there first)."""
+        try:
+            os.rename(self.staging, target)  # atomic; replaces only a missing or empty folder
+        except OSError as exc:
+            if target.exists():
+                return False
+            raise BiotacCalibError(f"cannot move the run folder into {target}: "
+                                   f"{exc.strerror}") from None
+        return True
+
     def commit(self) -> Path:
-        """Move the staged folder into place (replacing an existing one); returns the target."""
+        """Move the staged folder into place; returns where it went (``target``, or with
+        ``unique`` the next free name)."""
         self.target.parent.mkdir(parents=True, exist_ok=True)
         umask = os.umask(0)
         os.umask(umask)
         # mkdtemp made it private (0700); the run folder gets the permissions of any new one
         os.chmod(self.staging, 0o777 & ~umask)
-        old: Path | None = None
-        if self.target.exists():
-            old = self.staging.with_name(self.staging.name + ".old")
-            os.replace(self.target, old)
-        os.replace(self.staging, self.target)
+        replacing = self._replace and self.target.is_dir()
+        final = self._replace_run() if replacing else self._claim_free()
         self._done = True
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+        return final
+
+    def _claim_free(self) -> Path:
+        candidates = [self.target]
+        if self._unique:
+            candidates += [self.target.with_name(f"{self.target.name}-{i}") for i in range(2, 100)]
+        for cand in candidates:
+            if self._claim(cand):
+                return cand
+        raise BiotacCalibError(f"{self.option} {self.target} was written by another run while "
+                               f"this one ran; pass {param('force')} to replace it, or choose "
+                               "a new folder (nothing was written)")
+
+    def _replace_run(self) -> Path:
+        """Move the old run aside, this one in, then delete the old run's own files only."""
+        self._check_replaceable(self.target)  # again: files may have appeared during the run
+        old = self.staging.with_name(self.staging.name + ".old")
+        os.rename(self.target, old)
+        try:
+            os.rename(self.staging, self.target)
+        except OSError as exc:
+            os.rename(old, self.target)
+            raise BiotacCalibError(f"cannot move the run folder into {self.target}: "
+                                   f"{exc.strerror}") from None
+        self._remove_old(old)
         return self.target
 
+    def _remove_old(self, old: Path) -> None:
+        for path in sorted(old.rglob("*"), key=lambda p: len(p.parts), reverse=True):
+            with contextlib.suppress(OSError):
+                if path.is_dir() and not path.is_symlink():
+                    path.rmdir()
+                elif self._owns(path.relative_to(old)):
+                    path.unlink()
+        with contextlib.suppress(OSError):
+            old.rmdir()
+        if old.exists():
+            self.notes.append(f"the replaced run's folder {old} could not be emptied (a file "
+                              "was added during the run, or removing failed); it is kept, "
+                              "look inside and remove it by hand")
 
-def point_link(link: Path, target: Path) -> None:
-    """Make ``link`` a relative symbolic link to ``target`` (replaced atomically); where links
-    cannot be made, nothing happens (the run folder is what matters)."""
+
+def _run_kind(options_file: Path) -> str | None:
+    """The ``kind`` in a biotac-calib ``options.yaml`` (None: missing, unreadable, not ours)."""
+    import yaml
+
+    try:
+        if options_file.stat().st_size > 1 << 20:
+            return None
+        doc = yaml.safe_load(options_file.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return None
+    if not isinstance(doc, dict) or doc.get("tool") != "biotac-calib":
+        return None
+    kind = doc.get("kind")
+    return kind if isinstance(kind, str) else None
+
+
+def check_run_folder(folder: Path | None, *, kind: str, option: str, force: bool) -> None:
+    """Refuse (UsageError) writing a ``kind`` run into a folder that holds another kind of run
+    (unless ``force``) or an ``options.yaml`` / ``results.npz`` biotac-calib did not write
+    (always): the run's files would replace them."""
+    if folder is None or not folder.is_dir():
+        return
+    opts, npz = folder / "options.yaml", folder / "results.npz"
+    found = _run_kind(opts)
+    if (opts.exists() or npz.exists()) and found is None:
+        name = opts if opts.exists() else npz
+        raise UsageError(f"{option} {folder}: {name} is not a file of a biotac-calib run; the "
+                         "run would replace it, so choose another folder")
+    if found is not None and found != kind and not force:
+        raise UsageError(f"{option} {folder} holds a {found!r} run; writing a {kind} run there "
+                         f"replaces its results.npz and options.yaml: choose another folder, or "
+                         f"pass {param('force')}")
+
+
+def point_link(link: Path, target: Path) -> str | None:
+    """Make ``link`` a relative symbolic link to ``target`` (replaced atomically), unless
+    ``link`` is a file or folder of the user's: then nothing happens and a note says so.
+    Where links cannot be made, nothing happens (the run folder is what matters)."""
+    if link.exists() and not link.is_symlink():
+        return (f"{link} is not a link biotac-calib made; left as it is (the run is "
+                f"{target})")
     tmp = link.with_name(f".{link.name}.{os.getpid()}.tmp")
     try:
         tmp.unlink(missing_ok=True)
@@ -300,3 +446,4 @@ def point_link(link: Path, target: Path) -> None:
         os.replace(tmp, link)
     except OSError:
         tmp.unlink(missing_ok=True)
+    return None

@@ -126,6 +126,9 @@ MaxOffsetOpt = Annotated[float, typer.Option(
     metavar="FLOAT", rich_help_panel=METHOD)]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object.", metavar="",
                                        rich_help_panel=OUTPUT)]
+RunForceOpt = Annotated[bool, typer.Option(
+    "--force", help="Write the run into a folder that holds another kind of run.", metavar="",
+    rich_help_panel=OUTPUT)]
 
 
 def examples(*lines: str) -> str:

@@ -17,6 +17,7 @@ from biotac_calib_cli._app import (
     MsgDirOpt,
     RecordingArg,
     RigOpt,
+    RunForceOpt,
     TactileTopicOpt,
     TagTopicOpt,
     TimeSourceOpt,
@@ -62,6 +63,7 @@ def evaluate_cmd(
     compare_electrode_methods: CompareOpt = EvaluateOptions.compare_electrode_methods,
     output: OutputOpt = Path("reports/evaluate"),
     json_out: JsonOpt = False,
+    force: RunForceOpt = False,
     msg_dir: MsgDirOpt = None,
     time_source: TimeSourceOpt = "header",
     tactile_topic: TactileTopicOpt = None,
@@ -78,7 +80,8 @@ def evaluate_cmd(
 
     opts = options(EvaluateOptions, sensor=sensor, folds=folds, seed=seed,
                    compare_electrode_methods=compare_electrode_methods)
-    jobs.check_targets(("-o", output, None), inputs=[recordings, rig, calibration])
+    jobs.check_targets(("-o", output, None), inputs=[recordings, rig, calibration],
+                       runs={"-o": "evaluate"}, force=force)
     cal = None if calibration is None else load_calibration(calibration)
     paths = recording_paths(recordings, default="probe")
     rig_obj, _, notes = jobs.rig_for(rig, paths[0])

@@ -19,6 +19,7 @@ from biotac_calib_cli._app import (
     ProbeCalibrationOpt,
     ProbedSensorOpt,
     RecordingArg,
+    RunForceOpt,
     TactileTopicOpt,
     TagTopicOpt,
     TimeSourceOpt,
@@ -80,6 +81,7 @@ def fit_electrodes_cmd(
     output: OutputOpt = Path("calibration.yaml"),
     plot: PlotOpt = None,
     json_out: JsonOpt = False,
+    force: RunForceOpt = False,
     msg_dir: MsgDirOpt = None,
     time_source: TimeSourceOpt = "header",
     tactile_topic: TactileTopicOpt = None,
@@ -98,7 +100,8 @@ def fit_electrodes_cmd(
     opts = options(ElectrodeOptions, method=method, sensor=sensor, degree=degree,
                    min_samples=min_samples, min_force_n=min_force, max_offset_mm=max_offset)
     jobs.check_targets(("-o", output, "calibration.yaml"), ("--plot", plot, None),
-                       inputs=[recordings, rig])
+                       inputs=[recordings, rig],
+                       runs={"--plot": "electrodes"}, force=force)
     jobs.check_calibration_target(output, folder=plot, names=("-o", "--plot"))
     rec, inputs = read_probe(recordings, rig=rig, sensor=sensor, calibration=calibration,
                              rig_needed=method != "minimum", msg_dir=msg_dir,

@@ -19,6 +19,7 @@ from biotac_calib_cli._app import (
     ProbedSensorOpt,
     RecordingArg,
     RigOpt,
+    RunForceOpt,
     TactileTopicOpt,
     TagTopicOpt,
     TimeSourceOpt,
@@ -82,6 +83,7 @@ def fit_learned_cmd(
     output: OutputOpt = Path("calibration.yaml"),
     plot: PlotOpt = None,
     json_out: JsonOpt = False,
+    force: RunForceOpt = False,
     msg_dir: MsgDirOpt = None,
     time_source: TimeSourceOpt = "header",
     tactile_topic: TactileTopicOpt = None,
@@ -101,7 +103,8 @@ def fit_learned_cmd(
                    degrees=tuple(degree or LearnedOptions.degrees),
                    ridge_alphas=tuple(ridge_alpha or LearnedOptions.ridge_alphas))
     jobs.check_targets(("-o", output, "calibration.yaml"), ("--plot", plot, None),
-                       inputs=[recordings, rig])
+                       inputs=[recordings, rig],
+                       runs={"--plot": "learned"}, force=force)
     jobs.check_calibration_target(output, names=("-o", "-o"))
     rec, inputs = read_probe(recordings, rig=rig, sensor=sensor, calibration=calibration,
                              msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,

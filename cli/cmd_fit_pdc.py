@@ -19,6 +19,7 @@ from biotac_calib_cli._app import (
     ProbedSensorOpt,
     RecordingArg,
     RigOpt,
+    RunForceOpt,
     TactileTopicOpt,
     TagTopicOpt,
     TimeSourceOpt,
@@ -87,6 +88,7 @@ def fit_pdc_cmd(
     export_lab: ExportLabOpt = None,
     plot: PlotOpt = None,
     json_out: JsonOpt = False,
+    force: RunForceOpt = False,
     msg_dir: MsgDirOpt = None,
     time_source: TimeSourceOpt = "header",
     tactile_topic: TactileTopicOpt = None,
@@ -104,7 +106,8 @@ def fit_pdc_cmd(
                    min_samples=min_samples, knee_min_n=knee_min_n, knee_max_n=knee_max_n,
                    knee_step_n=knee_step_n)
     jobs.check_targets(("-o", output, "calibration.yaml"), ("--export-lab", export_lab, None),
-                       ("--plot", plot, None), inputs=[recordings, rig])
+                       ("--plot", plot, None), inputs=[recordings, rig],
+                       runs={"--plot": "pdc"}, force=force)
     jobs.check_calibration_target(output, names=("-o", "-o"))
     rec, inputs = read_probe(recordings, rig=rig, sensor=sensor, calibration=calibration,
                              msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,

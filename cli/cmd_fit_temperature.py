@@ -15,6 +15,7 @@ from biotac_calib_cli._app import (
     JsonOpt,
     MsgDirOpt,
     RecordingArg,
+    RunForceOpt,
     TactileTopicOpt,
     TimeSourceOpt,
     app,
@@ -74,6 +75,7 @@ def fit_temperature_cmd(
     output: OutputOpt = Path("calibration.yaml"),
     plot: PlotOpt = None,
     json_out: JsonOpt = False,
+    force: RunForceOpt = False,
     export_lab: ExportLabOpt = None,
     sensor: SensorOpt = None,
     min_tdc_range: MinTdcRangeOpt = TemperatureOptions.min_tdc_range,
@@ -97,7 +99,8 @@ def fit_temperature_cmd(
     opts = options(TemperatureOptions, sensors=tuple(sensor) if sensor else None,
                    min_tdc_range=min_tdc_range)
     check_targets(("-o", output, "calibration.yaml"), ("--export-lab", export_lab, None),
-                  ("--plot", plot, None), inputs=[recordings])
+                  ("--plot", plot, None), inputs=[recordings],
+                  runs={"--plot": "temperature"}, force=force)
     base = load_calibration(output) if output.exists() else Calibration()
     rec = read(recordings, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
                default="coldstart")

@@ -16,6 +16,7 @@ from biotac_calib_cli._app import (
     JsonOpt,
     MsgDirOpt,
     RecordingArg,
+    RunForceOpt,
     TactileTopicOpt,
     TimeSourceOpt,
     app,
@@ -88,6 +89,7 @@ def replay_cmd(
     stage: StageOpt = None,
     plot: PlotOpt = None,
     json_out: JsonOpt = False,
+    force: RunForceOpt = False,
     sensor: SensorOpt = None,
     ema_alpha: EmaAlphaOpt = ReplayOptions.ema_alpha,
     skip: SkipOpt = ReplayOptions.skip,
@@ -115,7 +117,8 @@ def replay_cmd(
 
     if output.suffix.lower() not in (".parquet", ".csv"):
         raise UsageError(f"-o {output}: the output must end in .parquet or .csv")
-    check_targets(("-o", output, "replay.parquet"), ("--plot", plot, None))
+    check_targets(("-o", output, "replay.parquet"), ("--plot", plot, None),
+                  runs={"--plot": "replay"}, force=force)
     opts = options(ReplayOptions, sensors=tuple(sensor) if sensor else None,
                    stages=tuple(stage) if stage else ReplayOptions.stages, ema_alpha=ema_alpha,
                    skip=skip, history=history, pdc_threshold=pdc_threshold,

@@ -16,6 +16,7 @@ from biotac_calib_cli._app import (
     JsonOpt,
     MsgDirOpt,
     RecordingArg,
+    RunForceOpt,
     TactileTopicOpt,
     TimeSourceOpt,
     app,
@@ -54,6 +55,7 @@ def replay_grasp_cmd(
     estimator: EstimatorOpt = ReplayGraspOptions.estimator,
     output: OutputOpt = Path("reports/replay-grasp"),
     json_out: JsonOpt = False,
+    force: RunForceOpt = False,
     msg_dir: MsgDirOpt = None,
     time_source: TimeSourceOpt = "header",
     tactile_topic: TactileTopicOpt = None,
@@ -67,7 +69,8 @@ def replay_grasp_cmd(
 
     opts = options(ReplayGraspOptions, fingers=tuple(f.strip() for f in fingers.split(",")),
                    estimator=estimator)
-    jobs.check_targets(("-o", output, None))
+    jobs.check_targets(("-o", output, None),
+                       runs={"-o": "replay-grasp"}, force=force)
     if calibration is None and recordings:
         raise UsageError("give the calibration of this hand with --calibration (the built-in "
                          "sample calibration only goes with the built-in grasp sample)")

@@ -170,6 +170,7 @@ def report_cmd(
     from biotac_calib.errors import UsageError
     from biotac_calib.files import StagedRunFolder, check_not_inputs, point_link
     from biotac_calib.report import report_job, write_report_outputs
+    from biotac_calib.report.writer import owns_report_file
     from biotac_calib_cli.progress import ReportSteps
 
     if fail_on is not None and fail_on not in FAIL_ON:
@@ -177,12 +178,15 @@ def report_cmd(
     opts = options(ReportOptions, sensor=sensor, min_tdc_range=min_tdc_range,
                    min_force_n=min_force, seed=seed, grasp_seeds=grasp_seeds)
     n_jobs = _jobs(jobs)
+    given = [coldstart, probe, grasp, rig]
     target = output or _default_output(probe or coldstart or grasp or [])
-    check_not_inputs([("-o", target)], [coldstart, probe, grasp, rig])
+    check_not_inputs([("-o", target)], given)
     started = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
     topics = {"tactile_topic": tactile_topic, "msg_dir": msg_dir, "time_source": time_source,
               "wrench_topic": wrench_topic, "tag_topic": tag_topic}
-    with StagedRunFolder(target, option="-o", replace=force) as staged, ReportSteps() as steps:
+    with StagedRunFolder(target, option="-o", replace=force, kind="report",
+                         owns=owns_report_file, inputs=given, unique=output is None) as staged, \
+            ReportSteps() as steps:
         steps.start("read")
         inputs, files, notes = _inputs(coldstart, probe, grasp, rig, dict(topics))
         steps.done("read", f"{sum(r.counts.read for r in _recordings(inputs)):,} messages")
@@ -194,9 +198,10 @@ def report_cmd(
                                        progress=steps.figure)
         steps.done("figures", f"{sum(p.suffix == '.png' for p in written.files)} figures, "
                    "report.html, report.pdf")
-        staged.commit()
+        target = staged.commit()
+    notes += staged.notes
     if output is None:
-        point_link(target.parent / "latest", target)
+        notes += [n for n in [point_link(target.parent / "latest", target)] if n]
     print_notes(notes)
     _finish(run, prov, target, written.files, json_out=json_out, fail_on=fail_on)
 

@@ -14,6 +14,7 @@ from biotac_calib_cli._app import (
     METHOD,
     OUTPUT,
     JsonOpt,
+    RunForceOpt,
     app,
     examples,
     info,
@@ -67,6 +68,7 @@ def simulate_grasp_cmd(
     release_at: ReleaseOpt = None,
     output: OutputOpt = Path("reports/simulate-grasp"),
     json_out: JsonOpt = False,
+    force: RunForceOpt = False,
 ) -> None:
     """Close ffj3 and thj5 on an object, hold the target with the calibration's force estimate,
     and judge it: held force within 10 % of the target, object moved under 2 mm."""
@@ -79,7 +81,8 @@ def simulate_grasp_cmd(
                    else default_force, target_pdc=target_pdc, estimator=estimator,
                    object=grasp_object, cold_start=cold_start, seed=seed, duration_s=duration,
                    release_at_s=release_at)
-    jobs.check_targets(("-o", output, None))
+    jobs.check_targets(("-o", output, None),
+                       runs={"-o": "simulate-grasp"}, force=force)
     if calibration is None:
         from biotac_calib.sample_calibration import sample_calibration
 

@@ -19,6 +19,7 @@ from biotac_calib_cli._app import (
     ProbeCalibrationOpt,
     ProbedSensorOpt,
     RecordingArg,
+    RunForceOpt,
     TactileTopicOpt,
     TagTopicOpt,
     TimeSourceOpt,
@@ -104,6 +105,7 @@ def sweep_exponent_cmd(
     seed: SeedOpt = SweepOptions.seed,
     output: OutputOpt = Path("reports/sweep-exponent"),
     json_out: JsonOpt = False,
+    force: RunForceOpt = False,
     no_plots: NoPlotsOpt = False,
     camera_info: CameraInfoOpt = None,
     image_topic: ImageTopicOpt = None,
@@ -127,7 +129,8 @@ def sweep_exponent_cmd(
         tag_size_m=tag_size, family=tag_family)
     cal_path = calibration_out or output / "calibration.yaml"
     jobs.check_targets(("-o", output, None), ("--calibration-out", cal_path, "calibration.yaml"),
-                       inputs=[recordings, rig])
+                       inputs=[recordings, rig],
+                       runs={"-o": "sweep"}, force=force)
     jobs.check_calibration_target(cal_path, folder=output, names=("--calibration-out", "-o"))
     rec, inputs = read_probe(recordings, rig=rig, sensor=sensor, calibration=calibration,
                              camera=camera, msg_dir=msg_dir, time_source=time_source,

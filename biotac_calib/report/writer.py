@@ -20,6 +20,7 @@ leaves everything behind that shows how good it is)::
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -32,6 +33,17 @@ if TYPE_CHECKING:
     from biotac_calib.report.run import ReportRun
 
 FORMATS = ("html", "pdf")
+
+_OWN_FILES = re.compile(
+    r"(calibration\.yaml|metrics\.json|results\.txt|results\.npz|options\.yaml|run\.log"
+    r"|report\.html|report\.pdf|sweep\.csv|presses\.csv|grasp_seeds\.csv"
+    r"|electrodes_[a-z0-9_]+\.csv|lab/[a-z0-9_]+\.yaml|plots/[A-Za-z0-9_./-]+\.(png|svg))")
+
+
+def owns_report_file(rel: Path) -> bool:
+    """Whether ``rel`` (a path inside a run folder) is one of the files a report run writes:
+    what ``report --force`` may delete when it replaces a run folder."""
+    return _OWN_FILES.fullmatch(rel.as_posix()) is not None
 
 
 def results_text(run: ReportRun, provenance: Mapping[str, Any]) -> str:

@@ -298,8 +298,12 @@ def test_an_existing_run_folder_needs_force_and_latest_points_to_the_run(
     code, _, err = _run_in(tmp_path, [*argv, "-o", str(runs[0])])
     assert code == 2 and "exists; pass --force" in err
     code, _, err = _run_in(tmp_path, [*argv, "-o", str(runs[0]), "--force"])
+    assert code == 2 and "would delete" in err and "mine.txt" in err  # never a user's file
+    (runs[0] / "mine.txt").unlink()
+    (runs[0] / "sweep.csv").write_text("of an earlier run")
+    code, _, err = _run_in(tmp_path, [*argv, "-o", str(runs[0]), "--force"])
     assert code == 0, err
-    assert not (runs[0] / "mine.txt").exists()  # replaced whole: no file of an earlier run
+    assert not (runs[0] / "sweep.csv").exists()  # replaced whole: no file of an earlier run
     assert not [p for p in runs[0].parent.iterdir() if p.name.startswith(".")]
 
 
