@@ -31,7 +31,7 @@ import numpy.typing as npt
 
 from biotac_calib.errors import CalibrationFileError
 from biotac_calib.ingest.recording import FINGERS
-from biotac_calib.yamlio import dump_yaml, to_plain, yaml_error_text
+from biotac_calib.yamlio import dump_yaml, load_yaml, to_plain, yaml_error_text
 
 FORMAT = "biotac-calib/1"
 """The only format this version reads and writes."""
@@ -155,7 +155,7 @@ def load_calibration(path: str | Path) -> Calibration:
         raise CalibrationFileError(f"calibration file {p} does not exist; make one with fit-temperature")
     try:
         text = p.read_text(encoding="utf-8")
-        data = yaml.safe_load(text)
+        data = load_yaml(text)
     except (OSError, UnicodeDecodeError) as exc:
         raise CalibrationFileError(f"cannot read calibration file {p}: {exc}") from None
     except yaml.YAMLError as exc:

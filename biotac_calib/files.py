@@ -402,10 +402,12 @@ def _run_kind(options_file: Path) -> str | None:
     """The ``kind`` in a biotac-calib ``options.yaml`` (None: missing, unreadable, not ours)."""
     import yaml
 
+    from biotac_calib.yamlio import load_yaml
+
     try:
         if options_file.stat().st_size > 1 << 20:
             return None
-        doc = yaml.safe_load(options_file.read_text(encoding="utf-8"))
+        doc = load_yaml(options_file.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, yaml.YAMLError):
         return None
     if not isinstance(doc, dict) or doc.get("tool") != "biotac-calib":

@@ -3,6 +3,11 @@
 Two float styles: ``float_digits`` significant digits (the calibration file), or with
 ``fixed_point`` that many decimals, trailing zeros dropped (the synthetic truth and rig files).
 Non-finite floats are written the YAML way (``.nan``, ``.inf``, ``-.inf``).
+
+YAML in: ``load_yaml``, PyYAML's safe loader made strict for files a user hands the tool
+(calibration, rig, truth, options): no aliases (a few kilobytes of nested aliases expand to
+gigabytes), no duplicate keys (the last one would win without a word), at most
+``MAX_YAML_DEPTH`` levels of nesting (deeper input would overflow the recursive composer).
 """
 
 from __future__ import annotations
@@ -101,6 +106,72 @@ def json_floats(values: Any, digits: int = 9) -> list[float | None]:
             for v in values]
 
 
+MAX_YAML_DEPTH = 64
+"""Nesting levels a loaded YAML document may have (the calibration file needs 6)."""
+
+
+def load_yaml(text: str) -> Any:
+    """``yaml.safe_load`` that refuses aliases, duplicate keys and nesting deeper than
+    ``MAX_YAML_DEPTH`` with a ``yaml.MarkedYAMLError`` naming the line (see
+    ``yaml_error_text``)."""
+    import yaml
+
+    return yaml.load(text, Loader=_strict_loader())  # a SafeLoader subclass: no tag runs
+
+
+class StrictYAMLError(Exception):
+    """Marker mixin of the strict loader's refusals (their ``problem`` is the message)."""
+
+
+_LOADER: Any = None
+
+
+def _strict_loader() -> Any:
+    global _LOADER
+    if _LOADER is not None:
+        return _LOADER
+    import yaml
+
+    class RefusedError(StrictYAMLError, yaml.MarkedYAMLError):
+        pass
+
+    class StrictLoader(yaml.SafeLoader):
+        _depth = 0
+
+        def compose_node(self, parent: Any, index: Any) -> Any:
+            if self.check_event(yaml.AliasEvent):
+                event = self.peek_event()
+                raise RefusedError(problem=f"has an alias (*{event.anchor}); YAML aliases are not "
+                                      "allowed, write the values out",
+                              problem_mark=event.start_mark)
+            self._depth += 1
+            try:
+                if self._depth > MAX_YAML_DEPTH:
+                    raise RefusedError(problem=f"nests deeper than {MAX_YAML_DEPTH} levels",
+                                  problem_mark=self.peek_event().start_mark)
+                return super().compose_node(parent, index)
+            finally:
+                self._depth -= 1
+
+        def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+            seen: set[Any] = set()
+            for key_node, _ in node.value:
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    dup = key in seen
+                    seen.add(key)
+                except TypeError:  # an unhashable key: the base class says so
+                    break
+                if dup:
+                    raise RefusedError(problem=f"has the key {key!r} twice (a duplicate key); keep "
+                                          "one of them",
+                                  problem_mark=key_node.start_mark)
+            return super().construct_mapping(node, deep=deep)
+
+    _LOADER = StrictLoader
+    return StrictLoader
+
+
 def yaml_error_text(exc: Exception, *, way_out: str | None = None) -> str:
     """Why PyYAML's safe loader refused a text: the end of a one-line message that starts with
     the file's name (``f"rig file {path}{yaml_error_text(exc)}"``).
@@ -114,6 +185,8 @@ def yaml_error_text(exc: Exception, *, way_out: str | None = None) -> str:
     mark = getattr(exc, "problem_mark", None)
     line = f" (line {mark.line + 1})" if mark is not None else ""
     problem = str(getattr(exc, "problem", "") or "")
+    if isinstance(exc, StrictYAMLError):
+        return f" {problem}{line}"
     if isinstance(exc, yaml.constructor.ConstructorError) and "for the tag " in problem:
         tag = problem.rsplit("for the tag ", 1)[1].strip().strip("'")
         tag = tag.replace("tag:yaml.org,2002:", "!!", 1)

@@ -356,7 +356,9 @@ def grasp_truth(recording: Path) -> dict[str, Any] | None:
     from biotac_calib.errors import RecordingError
 
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        from biotac_calib.yamlio import load_yaml
+
+        data = load_yaml(path.read_text(encoding="utf-8"))
     except UnicodeDecodeError:
         raise RecordingError(f"{path}: not a text truth file; remove it or write it again with "
                              "biotac-calib synth") from None

@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.errors import RigError, param
-from biotac_calib.yamlio import format_float, yaml_error_text
+from biotac_calib.yamlio import format_float, load_yaml, yaml_error_text
 
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation
@@ -239,7 +239,7 @@ def load_rig(path: str | Path) -> Rig:
         raise RigError(f"rig file {p} is not a text (YAML) file; pass the rig with "
                        f"{param('rig')}") from None
     try:
-        data = yaml.safe_load(text)
+        data = load_yaml(text)
     except yaml.YAMLError as exc:
         raise RigError(f"rig file {p}{yaml_error_text(exc, way_out='fix the syntax')}") from None
     return rig_from_dict(data, source=p)

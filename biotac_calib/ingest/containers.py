@@ -79,9 +79,10 @@ def storage_files(path: Path, container: str) -> tuple[list[Path], str] | None:
         return [path], "mcap"
     if container == "sqlite3":
         return [path], "sqlite3"
-    import yaml
 
-    meta = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    from biotac_calib.yamlio import load_yaml
+
+    meta = load_yaml((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     if meta.get("compression_mode"):
         return None
     files = [path / f for f in meta.get("relative_file_paths", [])]

@@ -99,6 +99,17 @@ def test_with_section_is_a_copy_and_checks_known_sections() -> None:
     ("format: biotac-calib/1\nsensors: !!python/object/apply:os.getcwd []\n",
      r": YAML tag !!python/object/apply:os\.getcwd is not allowed \(line 2\)"),
     ("format: biotac-calib/1\nsensors: !lab_tag {}\n", "YAML tag !lab_tag is not allowed"),
+    # aliases would expand a small file into gigabytes: refused where they are used
+    ("format: biotac-calib/1\nextra: &a [1, 2]\nmore: [*a, *a]\nsensors: {}\n",
+     r"has an alias \(\*a\); YAML aliases are not allowed, write the values out \(line 3\)"),
+    ("format: biotac-calib/1\nsensors: &s [*s]\n", r"has an alias \(\*s\).*\(line 2\)"),
+    # the last of two keys would win without a word
+    ("format: biotac-calib/1\nsensors:\n  ff:\n    pdc: {newtons_per_count: 0.01}\n"
+     "    pdc: {newtons_per_count: 0.02}\n", r"has the key 'pdc' twice.*\(line 5\)"),
+    ("format: biotac-calib/1\nsensors:\n  ff: {temperature: {alpha: [0]}}\n  ff: {}\n",
+     r"has the key 'ff' twice.*\(line 4\)"),
+    # deeper than any calibration: refused before the recursive composer overflows
+    ("format: biotac-calib/1\nx: " + "[" * 3000 + "]" * 3000 + "\n", "nests deeper than 64"),
 ])
 def test_bad_files_give_one_line_errors(tmp_path: Path, text: str, match: str) -> None:
     path = tmp_path / "bad.yaml"

@@ -253,3 +253,36 @@ def test_fit_temperature_into_any_calibration_file_is_a_result_or_one_line(
         assert_error_last(err.getvalue())
         assert path.read_text(encoding="utf-8") == text  # left as it was
     assert sorted(p.name for p in folder.iterdir()) == ["calibration.yaml"]  # no staging left
+
+
+@pytest.mark.parametrize(("text", "match"), [
+    ("biotac_tag_id: 1\nbiotac_tag_id: 2\n", "has the key 'biotac_tag_id' twice"),
+    ("a: &x {translation: [0, 0, 0]}\nb: *x\n", "has an alias"),
+    ("x: " + "{a: " * 2000 + "1" + "}" * 2000 + "\n", "nests deeper than 64"),
+])
+def test_a_rig_file_with_aliases_duplicates_or_depth_is_one_line(
+        text: str, match: str, inputs: dict[str, Path], tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    rig = tmp_path / "bad.rig.yaml"
+    rig.write_text(text)
+    code, _, err = run_cli(["fit-pdc", str(inputs["rec"]), "--rig", str(rig), "-o",
+                            str(tmp_path / "cal.yaml")], capsys)
+    assert code == 1 and match in err and str(rig) in err
+    assert_error_last(err)
+    assert not (tmp_path / "cal.yaml").exists()
+
+
+def test_an_alias_bomb_calibration_is_refused_fast_and_writes_nothing(
+        inputs: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # five levels of 20 aliases each: 3.2 million nodes if expanded (issue 19: 14 MB out, 870 MB)
+    lines = ["format: biotac-calib/1", "sensors: {}", "unknown:", "  l0: &l0 [0.1, 0.2, 0.3]"]
+    for lvl in range(1, 6):
+        lines.append(f"  l{lvl}: &l{lvl} [" + ", ".join([f"*l{lvl - 1}"] * 20) + "]")
+    cal = tmp_path / "bomb.yaml"
+    cal.write_text("\n".join(lines) + "\n")
+    before = cal.read_bytes()
+    code, _, err = run_cli(["fit-electrodes", str(inputs["rec"]), "--method", "minimum",
+                            "--calibration", str(cal), "-o", str(cal)], capsys)
+    assert code == 1 and "has an alias (*l0)" in err and "(line 5)" in err
+    assert_error_last(err)
+    assert cal.read_bytes() == before
