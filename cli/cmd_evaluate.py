@@ -92,8 +92,10 @@ def evaluate_cmd(
     if sensor is None:
         notes.append(f"probed sensor found from the data: {run.sensor}")
     notes += quality_notes(rec, [run.sensor])
-    print_notes(notes + ([f"{calibration} was fitted on this recording: every figure is held "
-                          "out per press fold"] if cal is not None and here else []))
+    print_notes(notes + ([f"{calibration} was fitted on this recording, so its stored contact, "
+                          "pdc and learned values were not scored: every model was refitted "
+                          "per press fold (held out); evaluate it on another probe session to "
+                          "score the stored values"] if cal is not None and here else []))
     with jobs.StagedOutputs() as staged:
         files = staged.commit_all(write_evaluate_outputs(run, staged.folder(output, option="-o")))
     if json_out:

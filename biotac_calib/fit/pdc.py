@@ -323,8 +323,16 @@ def pdc_section(fit: PdcFit) -> dict[str, Any]:
     }
 
 
+PLAUSIBLE_NEWTONS_PER_COUNT = 1.0
+"""Largest pdc gain a file may hold: 1 N per count is 4095 N over the 12-bit range, far past
+any BioTac (the thesis' gains are about 0.01 N/count); a larger one is a damaged file."""
+PLAUSIBLE_INTERCEPT_NEWTON = 100.0
+"""Largest |intercept| of a pdc line (N): the sensor's range is a few newtons."""
+
+
 def _number_list(value: Any, *, where: str, key: str, positive: bool = False,
-                 nullable: bool = False, integer: bool = False) -> None:
+                 nullable: bool = False, integer: bool = False,
+                 max_abs: float | None = None) -> None:
     if not isinstance(value, list) or len(value) != N_ELECTRODES:
         raise CalibrationFileError(f"{where}.{key} must be a list of {N_ELECTRODES} numbers")
     for i, x in enumerate(value):
@@ -336,6 +344,10 @@ def _number_list(value: Any, *, where: str, key: str, positive: bool = False,
             need = ("an integer >= 0" if integer else "a number > 0" if positive
                     else "a finite number")
             raise CalibrationFileError(f"{where}.{key}: E{i + 1} is {x!r}, must be {need}")
+        if max_abs is not None and abs(x) > max_abs:
+            raise CalibrationFileError(f"{where}.{key}: E{i + 1} is {x!r}, beyond any BioTac "
+                                       f"(at most {max_abs:g} in magnitude); fit it again "
+                                       "with biotac-calib fit-pdc")
 
 
 def check_pdc_section(value: Any, *, where: str) -> None:
@@ -350,8 +362,10 @@ def check_pdc_section(value: Any, *, where: str) -> None:
     for key in ("newtons_per_count", "intercept_newton", "linear_max_newton"):
         if key not in value:
             raise CalibrationFileError(f"{where} has no {key}; write it with biotac-calib fit-pdc")
-    _number_list(value["newtons_per_count"], where=where, key="newtons_per_count", positive=True)
-    _number_list(value["intercept_newton"], where=where, key="intercept_newton")
+    _number_list(value["newtons_per_count"], where=where, key="newtons_per_count", positive=True,
+                 max_abs=PLAUSIBLE_NEWTONS_PER_COUNT)
+    _number_list(value["intercept_newton"], where=where, key="intercept_newton",
+                 max_abs=PLAUSIBLE_INTERCEPT_NEWTON)
     for key in ("linear_max_newton", "fit_max_newton", "min_force_n"):
         x = value.get(key, 1.0)
         if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0 \

@@ -212,3 +212,21 @@ def test_fit_temperature_rerun_with_source_date_epoch_is_byte_identical(
     # without it the time is now's (a second-resolution UTC stamp)
     monkeypatch.delenv("SOURCE_DATE_EPOCH")
     assert make_provenance(command_line=[], inputs=[])["utc"] != "2023-11-14T22:13:20Z"
+
+
+@pytest.mark.parametrize(("key", "value", "match"), [
+    ("newtons_per_count", 1e300, r"newtons_per_count \(line \d+\): E4 is 1e\+300, beyond any BioTac"),
+    ("intercept_newton", -500.0, r"intercept_newton \(line \d+\): E4 is -500.0, beyond any BioTac"),
+])
+def test_an_absurd_pdc_line_is_refused_like_a_malformed_one(tmp_path: Path, key: str,
+                                                           value: float, match: str) -> None:
+    sec = {"newtons_per_count": [0.01] * 19, "intercept_newton": [0.0] * 19,
+           "linear_max_newton": 2.0}
+    sec[key] = [*sec[key][:3], value, *sec[key][4:]]  # type: ignore[index]
+    path = tmp_path / "cal.yaml"
+    path.write_text(yaml.safe_dump({"format": FORMAT, "sensors": {"ff": {"pdc": sec}}}))
+    with pytest.raises(CalibrationFileError, match=match):
+        load_calibration(path)
+    sec[key] = [0.01 if key == "newtons_per_count" else 0.0] * 19
+    path.write_text(yaml.safe_dump({"format": FORMAT, "sensors": {"ff": {"pdc": sec}}}))
+    assert load_calibration(path).section("ff", "pdc") is not None  # the plausible one loads

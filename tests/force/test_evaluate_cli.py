@@ -103,3 +103,24 @@ def test_bad_options_are_usage_errors(session: dict[str, Path], tmp_path: Path,
     # the learned estimators choose on the other folds' own folds: 3 at least, refused early
     assert code == 2 and err.startswith("error: --folds must be an integer >= 3")
     assert not (tmp_path / "o").exists()
+
+
+def test_a_calibration_of_this_recording_says_its_values_were_not_scored(
+        session: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    cal = tmp_path / "cal.yaml"
+    code, _, err = run_cli(["fit-pdc", str(session["recording"]), "--rig", str(session["rig"]),
+                            "-o", str(cal)], capsys)
+    assert code == 0, err
+    code, _, err = run_cli(["evaluate", str(session["recording"]), "--rig", str(session["rig"]),
+                            "--calibration", str(cal), "-o", str(tmp_path / "o")], capsys)
+    assert code == 0, err
+    assert "its stored contact, pdc and learned values were not scored" in err
+    # the stored numbers are still checked like any other file's, scored or not
+    text = cal.read_text()
+    gain = text.split("newtons_per_count:", 1)[1].split("[", 1)[1].split(",", 1)[0]
+    cal.write_text(text.replace(f"[{gain},", "[1.0e+300,", 1))
+    code, _, err = run_cli(["evaluate", str(session["recording"]), "--rig", str(session["rig"]),
+                            "--calibration", str(cal), "-o", str(tmp_path / "o2")], capsys)
+    assert code == 1 and "beyond any BioTac" in err and str(cal) in err
+    assert_one_line_error(err)
+    assert not (tmp_path / "o2").exists()
