@@ -151,8 +151,11 @@ def load_calibration(path: str | Path) -> Calibration:
     if p.is_dir():
         raise CalibrationFileError(
             f"{p} is a folder; give the calibration file, e.g. {p / 'calibration.yaml'}")
-    if not p.is_file():
+    if not p.exists():
         raise CalibrationFileError(f"calibration file {p} does not exist; make one with fit-temperature")
+    if not p.is_file():  # a device or a FIFO: reading it would never end or block
+        raise CalibrationFileError(f"calibration file {p} is not a regular file; give a "
+                                   "calibration file")
     try:
         text = p.read_text(encoding="utf-8")
         data = load_yaml(text)
@@ -257,7 +260,9 @@ def input_record(path: Path) -> dict[str, Any]:
             h.update(f"{f.relative_to(p).as_posix()}\0{digest}\n".encode())
         return {"name": p.name, "size": total, "sha256": h.hexdigest(), "folder": True}
     if not p.is_file():
-        raise CalibrationFileError(f"input {p} does not exist")
+        raise CalibrationFileError(f"input {p} " + ("is not a regular file; give a recording "
+                                                   "file or bag folder" if p.exists()
+                                                   else "does not exist"))
     size, digest = _file_digest(p)
     return {"name": p.name, "size": size, "sha256": digest}
 
@@ -357,39 +362,78 @@ def alpha_for(cal: Calibration, sensor_id: str) -> npt.NDArray[np.float64] | Non
     return _alpha_array(section["alpha"], where=f"sensors.{sensor_id}.temperature.alpha")
 
 
-def alphas_for_sensors(
-    cal: Calibration, sensor_ids: Sequence[str], *, source: str = "the calibration file"
-) -> dict[str, npt.NDArray[np.float64] | None]:
-    """Alpha per sensor for a recording's sensors; refuses a file made for other sensors.
+NO_TEMPERATURE = ("the temperature stage passes the data through (run fit-temperature on this "
+                  "hand's cold start and pass the file with `calibration`)")
+"""What a command says for sensors it processes without temperature alphas: the same words
+whether no file was given or the file has no temperature section."""
+
+
+def _section_electrodes(name: str, value: Any) -> int | None:
+    """How many electrodes a section was made for (None: it does not say)."""
+    if not isinstance(value, Mapping):
+        return None
+    key = {"temperature": "alpha", "pdc": "newtons_per_count", "electrodes": "calibrated"}.get(name)
+    if key is not None and isinstance(value.get(key), list):
+        return len(value[key])
+    return None
+
+
+def check_electrode_counts(cal: Calibration, sensor_id: str, n_electrodes: int, *,
+                           source: str = "the calibration file") -> None:
+    """Refuse a section of ``sensor_id`` made for another electrode count (a BioTac SP's 24
+    against a BioTac's 19).
 
     Raises:
-        CalibrationFileError: None of ``sensor_ids`` has a temperature section.
+        CalibrationFileError: Naming the section and both counts.
     """
-    out = {sid: alpha_for(cal, sid) for sid in sensor_ids}
-    if sensor_ids and all(a is None for a in out.values()):
-        have = ", ".join(sid for sid in cal.sensors if cal.section(sid, "temperature")) or "none"
-        raise CalibrationFileError(
-            f"{source} has temperature coefficients for sensors {have}, but the recording has "
-            f"{', '.join(sensor_ids)}; fit them with fit-temperature on this hand's cold start"
-        )
-    return out
+    for name, value in sorted(cal.sensors.get(sensor_id, {}).items()):
+        n = _section_electrodes(name, value)
+        if n is not None and n != n_electrodes:
+            raise CalibrationFileError(
+                f"{source}: the {name} section of sensor {sensor_id} is for {n} electrodes, "
+                f"but the recording's {sensor_id} has {n_electrodes}; fit it again on this "
+                "sensor")
 
 
-def alpha_for_stream(cal: Calibration, sensor_id: str, n_electrodes: int, *,
-                     source: str = "the calibration file") -> npt.NDArray[np.float64] | None:
-    """The alpha of ``sensor_id`` checked against the recording's electrode count (or None).
+def temperature_alphas(cal: Calibration | None, electrodes: Mapping[str, int], *,
+                       source: str = "the calibration file", subject: str = "the recording has"
+                       ) -> tuple[dict[str, npt.NDArray[np.float64] | None], list[str]]:
+    """The one rule for the temperature stage of a calibration given to any command.
+
+    Args:
+        cal: The calibration given (None: none).
+        electrodes: The sensors the command processes -> their electrode counts.
+        source: How messages name the file.
+        subject: How messages introduce ``electrodes``' sensors.
+
+    Returns:
+        The alpha per sensor (None: passed through) and the notes to show: a file without
+        any temperature section behaves exactly as no file (same alphas, same note), and
+        sensors missing from a file that has some are named.
 
     Raises:
-        CalibrationFileError: The file has another number of alphas than the sensor has
-            electrodes.
+        CalibrationFileError: The file has temperature sections, but for other sensors only
+            (another hand: both lists named), or a section of these sensors is for another
+            electrode count.
     """
-    a = alpha_for(cal, sensor_id)
-    if a is not None and a.shape[0] != n_electrodes:
+    ids = list(electrodes)
+    fitted = sorted(sid for sid in (cal.sensors if cal else {}) if cal and
+                    cal.section(sid, "temperature") is not None)
+    if cal is not None:
+        for sid in ids:
+            check_electrode_counts(cal, sid, electrodes[sid], source=source)
+    if cal is None or not fitted:
+        return ({sid: None for sid in ids},
+                [f"no temperature alpha for {', '.join(ids)}: {NO_TEMPERATURE}"] if ids else [])
+    if ids and not set(ids) & set(fitted):
         raise CalibrationFileError(
-            f"{source}: sensor {sensor_id} has {a.shape[0]} alphas but the recording has "
-            f"{n_electrodes} electrodes; fit this sensor again"
-        )
-    return a
+            f"{source} has temperature coefficients for sensors {', '.join(fitted)}, but "
+            f"{subject} {', '.join(ids)}: it is another hand's file; fit this hand's with "
+            "fit-temperature on its cold start")
+    alphas = {sid: alpha_for(cal, sid) for sid in ids}
+    missing = [sid for sid, a in alphas.items() if a is None]
+    return alphas, ([f"no temperature alpha for {', '.join(missing)} in {source}: "
+                     f"{NO_TEMPERATURE}"] if missing else [])
 
 
 def lab_prefix(cal: Calibration) -> str:

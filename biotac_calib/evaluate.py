@@ -264,15 +264,14 @@ def evaluate_job(
     Raises:
         FitError, RigError, RecordingError: From the ground truth and the fits.
     """
-    from biotac_calib.calibration import alpha_for_stream
+    from biotac_calib.calibration import temperature_alphas
     from biotac_calib.evaluate_stats import probed_sensor
     from biotac_calib.fit.samples import probe_samples
 
     step = progress or (lambda _name: None)
     sensor = options.sensor or probed_sensor(recording)
     stream = recording.sensor(sensor)
-    alpha = (alpha_for_stream(calibration, sensor, stream.n_electrodes)
-             if calibration is not None else None)
+    alpha = temperature_alphas(calibration, {sensor: stream.n_electrodes})[0][sensor]
     step("ground truth")
     samples = probe_samples(recording, rig, sensor_id=sensor, alpha=alpha,
                             min_force_n=options.min_force_n, max_offset_mm=options.max_offset_mm)

@@ -114,16 +114,15 @@ def probe_inputs(
     notes: list[str] = []
     base = alpha = None
     files = [s.path for s in recording.sources] + ([rig_path] if rig_path is not None else [])
-    if calibration is not None:
-        from biotac_calib.calibration import alpha_for_stream, alphas_for_sensors, load_calibration
+    from biotac_calib.calibration import load_calibration, temperature_alphas
 
+    if calibration is not None:
         base = load_calibration(calibration)
-        alphas_for_sensors(base, [sensor], source=str(calibration))  # refuses foreign files
-        alpha = alpha_for_stream(base, sensor, stream.n_electrodes, source=str(calibration))
         files.append(calibration)
-    if alpha is None:
-        notes.append(f"no temperature alpha for {sensor}: the pipeline skipped the temperature "
-                     f"stage (run fit-temperature and pass {param('calibration')})")
+    alphas, alpha_notes = temperature_alphas(base, {sensor: stream.n_electrodes},
+                                             source=str(calibration))
+    alpha = alphas[sensor]
+    notes += alpha_notes
     tags = None
     if camera is not None:
         from biotac_calib.ingest.tags import tag_poses_from_camera

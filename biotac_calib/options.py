@@ -422,6 +422,15 @@ MAX_GRASP_DURATION_S = 120.0
 """Longest simulated grasp (s): the 1 kHz loop keeps every cycle's state in memory."""
 
 
+def _two_fingers(value: Any) -> tuple[str, str]:
+    """The (first finger, thumb) pair of the grasp options, checked."""
+    fingers = tuple(str(f) for f in value)
+    if len(fingers) != 2 or fingers[0] == fingers[1] or not all(fingers):
+        raise OptionError("fingers", f"must be two different sensor ids such as ff,th, not "
+                                     f"{','.join(fingers) or '(none)'}")
+    return fingers[0], fingers[1]
+
+
 @dataclass(frozen=True)
 class SimulateGraspOptions:
     """Options of ``simulate_grasp_job`` (``biotac-calib simulate-grasp``).
@@ -446,6 +455,8 @@ class SimulateGraspOptions:
         idle_within_s: See ``release_at_s`` (s).
         tolerance_rel: Band around the target that counts as settled (fraction).
         max_displacement_mm: Object displacement that fails the verification (mm).
+        fingers: The calibration's sensors that the simulated first finger and thumb use
+            (a Penn hand's ``bt1``, ``bt2``, say).
     """
 
     target_force_n: float | None = 1.0
@@ -461,8 +472,10 @@ class SimulateGraspOptions:
     idle_within_s: float = 3.0
     tolerance_rel: float = 0.10
     max_displacement_mm: float = 2.0
+    fingers: tuple[str, str] = ("ff", "th")
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "fingers", _two_fingers(self.fingers))
         if (self.target_force_n is None) == (self.target_pdc is None):
             raise OptionError("target_force_n", f"and {param('target_pdc')} exclude each other: "
                                                 "give exactly one")
@@ -536,11 +549,7 @@ class ReplayGraspOptions:
     hold_band_rel: float = 0.05
 
     def __post_init__(self) -> None:
-        fingers = tuple(str(f) for f in self.fingers)
-        if len(fingers) != 2 or fingers[0] == fingers[1] or not all(fingers):
-            raise OptionError("fingers", f"must be two different sensor ids such as ff,th, not "
-                                         f"{','.join(fingers) or '(none)'}")
-        object.__setattr__(self, "fingers", fingers)
+        object.__setattr__(self, "fingers", _two_fingers(self.fingers))
         if self.estimator not in GRASP_ESTIMATORS:
             raise OptionError("estimator", f"must be one of {', '.join(GRASP_ESTIMATORS)}, not "
                                            f"{self.estimator!r}")

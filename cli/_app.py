@@ -142,9 +142,13 @@ def options(cls: Any, **values: Any) -> Any:
     return cls(**values)
 
 
-def print_notes(notes: list[str]) -> None:
-    for note in notes:
-        info(flags_in(note))
+def print_notes(notes: list[str]) -> list[str]:
+    """Say each note on stderr, with flags for parameter names; returns them as said (for the
+    ``notes`` of ``--json``)."""
+    said = [flags_in(n) for n in notes]
+    for note in said:
+        info(note)
+    return said
 
 
 def recording_paths(recordings: list[Path] | None, *, default: str | None = None) -> list[Path]:

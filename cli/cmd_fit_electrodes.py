@@ -108,7 +108,7 @@ def fit_electrodes_cmd(
                              time_source=time_source, tactile_topic=tactile_topic,
                              wrench_topic=wrench_topic, tag_topic=tag_topic)
     run = fit_electrodes_job(rec, inputs.rig, opts, alpha=inputs.alpha)
-    print_notes(inputs.notes + run.notes() + quality_notes(rec, [sensor], wrench=method != "minimum"))
+    said = print_notes(inputs.notes + run.notes() + quality_notes(rec, [sensor], wrench=method != "minimum"))
     with jobs.StagedOutputs() as staged:
         folder = staged.folder_or_none(plot, option="--plot")
         written = write_electrode_outputs(
@@ -119,7 +119,7 @@ def fit_electrodes_cmd(
         files = staged.commit_all(written.files)
     print_notes(written.notes)
     if json_out:
-        print(json.dumps(run.json_summary(outputs=files), indent=2, sort_keys=True))
+        print(json.dumps({**run.json_summary(outputs=files), "notes": said}, indent=2, sort_keys=True))
         info(f"wrote: {', '.join(map(str, files))}")
         return
     print("\n".join([*run.summary_lines(), f"wrote: {', '.join(map(str, files))}"]))

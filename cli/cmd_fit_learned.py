@@ -110,7 +110,7 @@ def fit_learned_cmd(
                              msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
                              wrench_topic=wrench_topic, tag_topic=tag_topic)
     run = fit_learned_job(rec, inputs.rig, opts, alpha=inputs.alpha)
-    print_notes(inputs.notes + run.notes() + quality_notes(rec, [sensor]))
+    said = print_notes(inputs.notes + run.notes() + quality_notes(rec, [sensor]))
     with jobs.StagedOutputs() as staged:
         plots = staged.folder_or_none(plot, option="--plot")
         written = write_learned_outputs(
@@ -120,7 +120,7 @@ def fit_learned_cmd(
             provenance=inputs.provenance(command_line(), opts))
         files = staged.commit_all(written.files)
     if json_out:
-        print(json.dumps(run.json_summary(outputs=files), indent=2, sort_keys=True))
+        print(json.dumps({**run.json_summary(outputs=files), "notes": said}, indent=2, sort_keys=True))
         return
     print("\n".join([*run.summary_lines(), run.calibration_line(output),
                      f"wrote: {', '.join(map(str, files))}"]))

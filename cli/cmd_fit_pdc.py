@@ -114,7 +114,7 @@ def fit_pdc_cmd(
                              wrench_topic=wrench_topic, tag_topic=tag_topic)
     contact = None if inputs.base is None else inputs.base.section(sensor, "contact")
     run = fit_pdc_job(rec, inputs.rig, opts, alpha=inputs.alpha, contact=contact)
-    print_notes(inputs.notes + run.notes() + quality_notes(rec, [sensor]))
+    said = print_notes(inputs.notes + run.notes() + quality_notes(rec, [sensor]))
     with jobs.StagedOutputs() as staged:
         plots = staged.folder_or_none(plot, option="--plot")
         written = write_pdc_outputs(
@@ -126,6 +126,6 @@ def fit_pdc_cmd(
         files = staged.commit_all(written.files)
     print_notes(written.notes)
     if json_out:
-        print(json.dumps(run.json_summary(outputs=files), indent=2, sort_keys=True))
+        print(json.dumps({**run.json_summary(outputs=files), "notes": said}, indent=2, sort_keys=True))
         return
     print("\n".join([*run.summary_lines(), f"wrote: {', '.join(map(str, files))}"]))

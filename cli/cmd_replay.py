@@ -23,6 +23,7 @@ from biotac_calib_cli._app import (
     examples,
     info,
     options,
+    print_notes,
     read,
 )
 
@@ -129,15 +130,14 @@ def replay_cmd(
                tactile_topic=tactile_topic, default="coldstart")
     alphas, notes = checked_alphas(rec, opts, cal, source=str(calibration))
     run = replay_job(rec, opts, alphas=alphas, calibration=cal)
-    for note in [*notes, *run.notes()]:
-        info(note)
+    said = print_notes(notes + run.notes())
     with StagedOutputs() as staged:
         written = write_replay_outputs(
             run, table=staged.file(output, option="-o", example="replay.parquet"),
             plots=staged.folder_or_none(plot, option="--plot"))
         files = staged.commit_all(written.files)
     if json_out:
-        print(json.dumps({"sensors": run.summary}, indent=2, sort_keys=True))
+        print(json.dumps({"sensors": run.summary, "notes": said}, indent=2, sort_keys=True))
         info(f"wrote: {', '.join(map(str, files))}")
         return
     print(summary_text(run.summary), end="")

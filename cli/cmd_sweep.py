@@ -137,7 +137,7 @@ def sweep_exponent_cmd(
                              tactile_topic=tactile_topic, wrench_topic=wrench_topic,
                              tag_topic=tag_topic)
     run = jobs.sweep_job(rec, inputs.rig, opts, alpha=inputs.alpha, tags=inputs.tags)
-    print_notes(inputs.notes + run.notes() + quality_notes(rec, [sensor]))
+    said = print_notes(inputs.notes + run.notes() + quality_notes(rec, [sensor]))
     with jobs.StagedOutputs() as staged:
         cal_file = staged.file(cal_path, option="--calibration-out", example="calibration.yaml",
                                copy_existing=True)
@@ -146,6 +146,6 @@ def sweep_exponent_cmd(
                                            provenance=inputs.provenance(command_line(), opts),
                                            plots=None if no_plots else folder)
         files = staged.commit_all(written.files)
-    print(json.dumps(run.json_summary(outputs=files), indent=2, sort_keys=True) if json_out else
-          "\n".join([*run.summary_lines(), run.calibration_line(cal_path),
-                     f"wrote: {', '.join(map(str, files))}"]))
+    doc = {**run.json_summary(outputs=files), "notes": said}
+    print(json.dumps(doc, indent=2, sort_keys=True) if json_out else "\n".join([
+        *run.summary_lines(), run.calibration_line(cal_path), f"wrote: {', '.join(map(str, files))}"]))

@@ -239,7 +239,7 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
     Raises:
         UnknownSensorError: A finger the recording does not have.
     """
-    from biotac_calib.calibration import alpha_for
+    from biotac_calib.calibration import temperature_alphas
     from biotac_calib.errors import UnknownSensorError, param
     from biotac_calib.estimators import ForceEstimator
     from biotac_calib.pipeline.calibrate import steps_from_sections
@@ -259,7 +259,6 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
     t_ns = np.asarray(streams[0].t_ns, dtype=np.int64)
     t_s = ((t_ns - t0) * 1e-9).astype(np.float64)
     m = t_s.size
-    notes: list[str] = []
     cols: dict[str, FloatArray] = {k: np.full((m, 2), np.nan) for k in ("pdc", "force", "true")}
     contact = np.zeros((m, 2), bool)
     state = np.zeros((m, 2), bool)
@@ -267,12 +266,12 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
     needs = ("contact", "pdc") if opts.estimator == "idw" else ("learned",)
     # the truth's times count from its own recording start
     shift = ((int(truth.get("recording_start_t_ns", t0)) - t0) * 1e-9) if truth else 0.0
+    alphas, notes = temperature_alphas(calibration, {f: s.n_electrodes for f, s in
+                                                     zip(opts.fingers, streams, strict=True)},
+                                       source="the calibration")
     for i, (f, s) in enumerate(zip(opts.fingers, streams, strict=True)):
         sections = calibration.sensors.get(f, {})
-        alpha = alpha_for(calibration, f)
-        if alpha is None:
-            notes.append(f"{f}: no temperature section, the electrodes are not temperature "
-                         "compensated")
+        alpha = alphas[f]
         r = replay(s, alpha=alpha, config=DEFAULT_CONFIG,
                    calibration_steps=steps_from_sections(sections))
         # the thumb's samples matched to the first finger's clock (same rate on one bus)

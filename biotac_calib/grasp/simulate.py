@@ -172,30 +172,30 @@ class _Finger:
 
 def _fingers(calibration: Calibration, options: SimulateGraspOptions
              ) -> tuple[list[_Finger], list[str]]:
-    from biotac_calib.calibration import alpha_for
+    from biotac_calib.calibration import temperature_alphas
     from biotac_calib.estimators import ForceEstimator
+    from biotac_calib.geometry import N_ELECTRODES
     from biotac_calib.pipeline.contact import ContactDetector
     from biotac_calib.pipeline.stream import StreamingPipeline, sample_steps_from_sections
     from biotac_calib.sim.model import sample_hand
     from biotac_calib.sim.sensor_stream import SensorStepper
 
     hand = sample_hand(options.hand_seed)
-    notes: list[str] = []
     out = []
     t0 = 0.0 if options.cold_start else ON_BEFORE_WARM_S
     needs = ("contact", "pdc") if options.estimator == "idw" else ("learned",)
-    for i, sid in enumerate(FINGERS):
-        sections = calibration.sensors.get(sid, {})
-        alpha = alpha_for(calibration, sid)
-        if alpha is None:
-            notes.append(f"{sid}: no temperature section, the electrodes are not "
-                         "temperature compensated")
+    alphas, notes = temperature_alphas(calibration, dict.fromkeys(options.fingers, N_ELECTRODES),
+                                       source="the calibration",
+                                       subject="the simulated grasp uses")
+    for i, (sid, cal_id) in enumerate(zip(FINGERS, options.fingers, strict=True)):
+        sections = calibration.sensors.get(cal_id, {})
+        alpha = alphas[cal_id]
         estimator = None
         if options.force_mode:
             missing = [s for s in needs if sections.get(s) is None]
             if missing:
-                notes.append(f"{sid}: no {' or '.join(missing)} section, so no force estimate "
-                             "(the grip is estimated from the other finger)")
+                notes.append(f"{cal_id}: no {' or '.join(missing)} section, so no force "
+                             "estimate (the grip is estimated from the other finger)")
             else:
                 estimator = ForceEstimator.from_calibration(
                     sections, kind="learned" if options.estimator == "learned" else "idw")
@@ -211,8 +211,8 @@ def _fingers(calibration: Calibration, options: SimulateGraspOptions
         what = "contact and pdc sections (sweep-exponent, fit-pdc)" if options.estimator == \
             "idw" else "learned section (fit-learned)"
         raise CalibrationFileError(
-            f"the calibration has no {what} for ff or th, so the grip cannot be held in "
-            f"newtons; fit them, or hold a pdc target (`target_pdc`)")
+            f"the calibration has no {what} for {' or '.join(options.fingers)}, so the grip "
+            "cannot be held in newtons; fit them, or hold a pdc target (`target_pdc`)")
     return out, notes
 
 

@@ -281,17 +281,11 @@ def checked_alphas(
         CalibrationFileError: A file for other sensors, or alphas for another electrode count.
         UnknownSensorError: A sensor id the recording does not have.
     """
-    from biotac_calib.calibration import alpha_for_stream, alphas_for_sensors
+    from biotac_calib.calibration import temperature_alphas
 
     ids = list(options.sensors) if options.sensors else list(recording.sensors)
     streams = {sid: recording.sensor(sid) for sid in ids}
-    if calibration is None:
-        return {}, ["no calibration: the temperature stage passes the data through (run "
-                    "fit-temperature for the alphas)"]
-    alphas_for_sensors(calibration, ids, source=source)  # refuses a file for other sensors
-    alphas = {sid: alpha_for_stream(calibration, sid, s.n_electrodes, source=source)
-              for sid, s in streams.items()}
-    missing = [sid for sid, a in alphas.items() if a is None]
-    notes = ([f"no temperature alpha for {', '.join(missing)} in {source}: their temperature "
-              "stage passes the data through"] if missing else [])
+    alphas, notes = temperature_alphas(calibration, {sid: s.n_electrodes
+                                                     for sid, s in streams.items()},
+                                       source=source)
     return alphas, notes

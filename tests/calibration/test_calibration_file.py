@@ -15,14 +15,15 @@ from builders import run_cli, snapshot, write_cold_start
 from biotac_calib import __version__
 from biotac_calib.calibration import (
     FORMAT,
+    NO_TEMPERATURE,
     Calibration,
     alpha_for,
-    alphas_for_sensors,
     export_lab_temperature,
     input_record,
     load_calibration,
     make_provenance,
     save_calibration,
+    temperature_alphas,
 )
 from biotac_calib.errors import CalibrationFileError
 
@@ -154,15 +155,31 @@ def test_provenance_hashes_files_and_bag_folders(tmp_path: Path) -> None:
         input_record(tmp_path / "missing.bag")
 
 
-def test_alphas_for_a_recording_of_other_sensors_is_refused() -> None:
+def test_the_one_temperature_rule_for_every_command() -> None:
     cal = Calibration().with_section("ff", "temperature", {"alpha": ALPHA})
-    got = alphas_for_sensors(cal, ["ff", "mf"])
-    assert got["mf"] is None
+    got, notes = temperature_alphas(cal, {"ff": 19, "mf": 19}, source="cal.yaml")
+    assert got["mf"] is None and notes == [f"no temperature alpha for mf in cal.yaml: "
+                                           f"{NO_TEMPERATURE}"]
     ff_alpha = got["ff"]
     assert ff_alpha is not None
     np.testing.assert_allclose(ff_alpha, ALPHA)
-    with pytest.raises(CalibrationFileError, match="sensors ff, but the recording has bt1, bt2"):
-        alphas_for_sensors(cal, ["bt1", "bt2"])
+    # another hand's file: both lists named
+    with pytest.raises(CalibrationFileError,
+                       match="sensors ff, but the recording has bt1, bt2: it is another hand"):
+        temperature_alphas(cal, {"bt1": 19, "bt2": 19})
+    # no temperature section at all is exactly no file: same alphas, same note
+    contact_only = Calibration().with_section("ff", "contact", {"method": "improved"})
+    assert temperature_alphas(contact_only, {"ff": 19}) == temperature_alphas(None, {"ff": 19})
+    assert temperature_alphas(None, {"ff": 19})[1] == [
+        f"no temperature alpha for ff: {NO_TEMPERATURE}"]
+    # a BioTac SP's 24 electrodes against a file for 19
+    with pytest.raises(CalibrationFileError, match="for 19 electrodes, but the recording's ff "
+                                                   "has 24"):
+        temperature_alphas(cal, {"ff": 24})
+    with pytest.raises(CalibrationFileError, match="pdc section of sensor ff is for 19"):
+        temperature_alphas(Calibration().with_section("ff", "pdc", {
+            "newtons_per_count": [0.01] * 19, "intercept_newton": [0.0] * 19,
+            "linear_max_newton": 2.0}), {"ff": 24})
 
 
 def test_lab_export_rows_in_finger_order_with_zeros_for_missing(tmp_path: Path) -> None:

@@ -13,9 +13,11 @@ import pandas as pd
 import pytest
 from builders import assert_error_last, assert_one_line_error, run_cli, snapshot, write_hand
 
+from biotac_calib.calibration import NO_TEMPERATURE
 from biotac_calib.errors import FitError
 from biotac_calib.ingest import read_recording
 from biotac_calib.sim import builtin
+from biotac_calib_cli._app import flags_in
 
 
 @pytest.fixture()
@@ -133,8 +135,8 @@ def test_replay_bare_runs_on_the_builtin_cold_start(
     assert rec.parent.parent == sample_cache
     assert err.splitlines() == [
         f"no recording given: using the built-in sample {rec}",
-        "no calibration: the temperature stage passes the data through (run fit-temperature "
-        "for the alphas)", "read 90000 messages, used 90000, skipped 0"]
+        f"no temperature alpha for ff: {flags_in(NO_TEMPERATURE)}",
+        "read 90000 messages, used 90000, skipped 0"]
     out = Path("reports") / "replay.parquet"
     table = pd.read_parquet(tmp_path / out)
     minutes = builtin.SAMPLE_SPECS["coldstart"]["minutes"]

@@ -115,8 +115,14 @@ def test_cli_json_and_the_calibration_rule(grasp_path: Path, tmp_path: Path,
 def test_a_real_recording_replays_with_its_own_finger_names(tmp_path: Path,
                                                            capsys: pytest.CaptureFixture[str]
                                                            ) -> None:
-    cal = sample_calibration()  # temperature of the Shadow fingers only: none for bt1, bt2
+    shadow = sample_calibration()  # temperature of the Shadow fingers only: another hand's
     rec = str(PENN / "cork_01.bag")
+    code, _, err = run_cli(["replay-grasp", rec, "--calibration", str(shadow), "--fingers",
+                            "bt1,bt2", "-o", str(tmp_path / "x")], capsys)
+    assert code == 1 and "sensors ff, lf, mf, rf, th, but the recording has bt1, bt2" in err
+    assert_one_line_error(err)
+    cal = tmp_path / "penn.yaml"  # this hand's file, without a cold start: no temperature
+    cal.write_text("format: biotac-calib/1\nsensors:\n  bt1: {}\n  bt2: {}\n")
     code, out, err = run_cli(["replay-grasp", rec, "--calibration", str(cal), "--fingers",
                               "bt1,bt2", "-o", str(tmp_path / "a"), "--json"], capsys)
     assert code == 0, err
@@ -125,7 +131,8 @@ def test_a_real_recording_replays_with_its_own_finger_names(tmp_path: Path,
     for f in ("bt1", "bt2"):
         onsets = data["fingers"][f]["contact_onsets_s"]
         assert any(13.5 < t < 14.5 for t in onsets) and any(38.0 < t < 38.8 for t in onsets)
-    assert "bt1: no temperature section" in err and "no force estimate" in err
+    assert "no temperature alpha for bt1, bt2: the temperature stage passes" in err
+    assert "no force estimate" in err
     code, _, err = run_cli(["replay-grasp", rec, "--calibration", str(cal), "-o",
                             str(tmp_path / "b")], capsys)
     assert code == 2 and "--fingers" in err and "bt1, bt2" in err

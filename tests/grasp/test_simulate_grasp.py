@@ -131,7 +131,8 @@ def test_no_temperature_compensation_on_a_cold_start_leaves_the_grasp_as_it_is(
         s: {k: v for k, v in secs.items() if k != "temperature"} for s, secs in cal.sensors.items()})
     opts = SimulateGraspOptions(cold_start=True, duration_s=20.0, release_at_s=15.0)
     with_t, without = simulate_grasp_job(cal, opts), simulate_grasp_job(plain, opts)
-    assert any("not temperature compensated" in n for n in without.notes)
+    assert any("no temperature alpha for ff, th: the temperature stage passes" in n
+               for n in without.notes)
     assert without.metrics["steady_state_force_n"] == pytest.approx(
         with_t.metrics["steady_state_force_n"], rel=0.01)
     assert without.calibration_ok == with_t.calibration_ok
