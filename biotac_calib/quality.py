@@ -120,10 +120,18 @@ def _channel_list(channels: Sequence[str]) -> str:
     return ", ".join(out)
 
 
-def saturation_notes(stream: SensorStream, *, t0_ns: int | None = None) -> list[str]:
+LEFT_OUT = "are left out of the fits"
+"""What happens to saturated samples in a fit (the last line of ``saturation_notes``)."""
+REPLAYED = "are replayed as recorded (their true values are unknown)"
+"""What happens to them in a replay."""
+
+
+def saturation_notes(stream: SensorStream, *, t0_ns: int | None = None,
+                     consequence: str = LEFT_OUT) -> list[str]:
     """Warnings for one sensor's saturated channels: which, at which rail, how many samples,
     when (seconds from ``t0_ns``, default the stream's first sample); channels with the same
-    spans share a line."""
+    spans share a line; the last line says what the command does with them
+    (``consequence``)."""
     spans = saturation_spans(stream)
     if not spans:
         return []
@@ -147,8 +155,25 @@ def saturation_notes(stream: SensorStream, *, t0_ns: int | None = None) -> list[
         notes.append(f"warning: sensor {stream.id} {_channel_list(rest)} saturated too, in "
                      "other spans")
     notes.append(f"warning: sensor {stream.id}: {left_out} samples with a saturated count "
-                 "are left out of the fits")
+                 f"{consequence}")
     return notes
+
+
+def saturation_summary(recording: Recording) -> list[dict[str, object]]:
+    """Every sensor's saturated channels for ``inspect``: per channel and rail, its spans
+    (seconds from the recording's start) and its samples; sorted by sensor, channel, rail."""
+    t0 = recording.start_ns
+    out: list[dict[str, object]] = []
+    for sid in sorted(recording.sensors):
+        stream = recording.sensors[sid]
+        spans = saturation_spans(stream)
+        for ch, level in dict.fromkeys((s.channel, s.level) for s in spans):
+            mine = [s for s in spans if s.channel == ch and s.level == level]
+            out.append({"sensor": sid, "channel": ch, "level": level,
+                        "samples": sum(s.samples for s in mine), "of": len(stream),
+                        "spans_s": [[round((s.start_ns - t0) / 1e9, 3),
+                                     round((s.stop_ns - t0) / 1e9, 3)] for s in mine]})
+    return out
 
 
 def nonfinite_wrench(wrench: Wrench) -> BoolArray:
@@ -176,14 +201,16 @@ def wrench_notes(wrench: Wrench | None, *, t0_ns: int | None = None) -> list[str
 
 
 def quality_notes(recording: Recording, sensors: Iterable[str] | None = None, *,
-                  wrench: bool = True) -> list[str]:
+                  wrench: bool = True, consequence: str = LEFT_OUT) -> list[str]:
     """The warnings a command prints about ``recording``: saturated counts of ``sensors``
-    (default every sensor; unknown ids are skipped, the job names them) and, with ``wrench``,
-    non-finite F/T samples. Times are seconds from the recording's start."""
+    (default every sensor; unknown ids are skipped, the job names them; ``consequence`` says
+    what the command does with them) and, with ``wrench``, non-finite F/T samples. Times are
+    seconds from the recording's start."""
     t0 = recording.start_ns
     ids = list(recording.sensors) if sensors is None else [s for s in sensors
                                                            if s in recording.sensors]
-    notes = [n for sid in ids for n in saturation_notes(recording.sensors[sid], t0_ns=t0)]
+    notes = [n for sid in ids for n in saturation_notes(recording.sensors[sid], t0_ns=t0,
+                                                        consequence=consequence)]
     if wrench:
         notes += wrench_notes(recording.wrench, t0_ns=t0)
     return notes

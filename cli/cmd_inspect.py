@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -39,12 +39,13 @@ def inspect_cmd(
     """Show container, topics, BioTac sensors, wrench and tag streams and gaps."""
     from biotac_calib.errors import UsageError
     from biotac_calib.ingest.summary import summarize
+    from biotac_calib.quality import saturation_summary
 
     if not recordings:
         raise UsageError("inspect needs a recording: biotac-calib inspect RECORDING")
     rec = read(recordings, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
                wrench_topic=wrench_topic, tag_topic=tag_topic, require_tactile=False)
-    summary = summarize(rec)
+    summary = {**summarize(rec), "saturated": saturation_summary(rec)}
     if json_out:
         print(json.dumps(summary, indent=2, sort_keys=True))
         return
@@ -76,6 +77,17 @@ def inspect_cmd(
             print(f"gap: {g['topic']} {g['duration_s']:.3f} s at {g['at_s']:.3f} s")
     else:
         print("gaps: none")
+    _print_saturated(summary["saturated"])
+
+
+def _print_saturated(rows: list[dict[str, Any]]) -> None:
+    """One line per saturated channel: sensor, channel, rail, samples, the first spans."""
+    print("saturated:" if rows else "saturated: none")
+    for r in rows:
+        spans = ", ".join(f"{a:.3f}..{b:.3f} s" for a, b in r["spans_s"][:3])
+        more = f" and {len(r['spans_s']) - 3} more spans" if len(r["spans_s"]) > 3 else ""
+        print(f"  {r['sensor']:<6} {r['channel']:<4} at {r['level']:<4} {r['samples']:>8} of "
+              f"{r['of']} samples in {len(r['spans_s'])} spans: {spans}{more}")
 
 
 @app.command("export", short_help="Write one tidy table (time, sensor, channels) as CSV or "

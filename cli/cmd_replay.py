@@ -115,6 +115,7 @@ def replay_cmd(
     from biotac_calib.files import StagedOutputs, check_targets
     from biotac_calib.outputs import write_replay_outputs
     from biotac_calib.pipeline.job import checked_alphas, replay_job, summary_text
+    from biotac_calib.quality import REPLAYED, quality_notes
 
     if output.suffix.lower() not in (".parquet", ".csv"):
         raise UsageError(f"-o {output}: the output must end in .parquet or .csv")
@@ -130,7 +131,8 @@ def replay_cmd(
                tactile_topic=tactile_topic, default="coldstart")
     alphas, notes = checked_alphas(rec, opts, cal, source=str(calibration))
     run = replay_job(rec, opts, alphas=alphas, calibration=cal)
-    said = print_notes(notes + run.notes())
+    said = print_notes(notes + run.notes() + quality_notes(rec, list(run.traces), wrench=False,
+                                                           consequence=REPLAYED))
     with StagedOutputs() as staged:
         written = write_replay_outputs(
             run, table=staged.file(output, option="-o", example="replay.parquet"),

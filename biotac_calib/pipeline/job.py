@@ -288,4 +288,13 @@ def checked_alphas(
     alphas, notes = temperature_alphas(calibration, {sid: s.n_electrodes
                                                      for sid, s in streams.items()},
                                        source=source)
+    if calibration is not None:
+        applied = {sid: calibration.section(sid, "electrodes") for sid in ids}
+        done = [f"{sid} electrodes ({sec.get('method', '?')})" for sid, sec in applied.items()
+                if isinstance(sec, Mapping)]
+        with_alpha = [sid for sid, a in alphas.items() if a is not None]
+        notes.append(f"{source} applied: temperature for {', '.join(with_alpha) or 'none'}; "
+                     "calibration stage: " + (", ".join(done) if done else
+                                              "none (no electrodes section: the normalized "
+                                              "values pass through)"))
     return alphas, notes

@@ -199,3 +199,37 @@ def test_replay_resets_a_stuck_offset_with_a_warning_unless_told_not_to(
     assert "(1 of a stuck offset)" in lines[0]
     assert lines[1:3] == ["    contact     3.000 s ..     5.040 s",
                           f"    state       3.240 s .. {at - 0.01:9.3f} s"]
+
+
+def test_replay_says_which_sections_it_applied_and_the_json_has_the_notes(
+        hand: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from biotac_calib.calibration import Calibration, save_calibration
+
+    cal = tmp_path / "cal.yaml"
+    minima = [-100.0] * 19
+    save_calibration(Calibration()
+                     .with_section("ff", "temperature", {"alpha": [0.1] * 19})
+                     .with_section("ff", "electrodes", {
+                         "method": "minimum", "degree": 1, "min_samples": 1,
+                         "calibrated": [True] * 19, "samples": [10] * 19,
+                         "residual": [None] * 19, "domain": [None] * 19, "coef": [None] * 19,
+                         "minima": minima}), cal, provenance={"tool": "test"})
+    code, out, err = run_cli(["replay", str(hand), "--calibration", str(cal), "-o",
+                              str(tmp_path / "r.parquet"), "--json"], capsys)
+    assert code == 0, err
+    applied = f"{cal} applied: temperature for ff; calibration stage: ff electrodes (minimum)"
+    missing = f"no temperature alpha for mf, rf, lf, th in {cal}: {flags_in(NO_TEMPERATURE)}"
+    assert applied in err.splitlines() and missing in err.splitlines()
+    assert json.loads(out)["notes"][:2] == [missing, applied]
+    # a file with no temperature section: exactly as no file, for that stage
+    bare = tmp_path / "bare.yaml"
+    save_calibration(Calibration().with_section("ff", "contact", {"method": "improved"}), bare,
+                     provenance={"tool": "test"})
+    notes = []
+    for extra in (["--calibration", str(bare)], []):
+        code, out, err = run_cli(["replay", str(hand), *extra, "-o",
+                                  str(tmp_path / "b.parquet"), "--json"], capsys)
+        assert code == 0, err
+        notes.append(json.loads(out)["notes"][0])
+    assert notes[0] == notes[1] == (f"no temperature alpha for ff, mf, rf, lf, th: "
+                                    f"{flags_in(NO_TEMPERATURE)}")

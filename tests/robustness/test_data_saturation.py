@@ -82,6 +82,40 @@ def test_probe_fits_leave_saturated_samples_out_counted(
     assert f"warning: sensor ff e17, pdc saturated (at 4095) in {STUCK} of" in err
 
 
+def test_replay_warns_the_same_spans_and_says_what_it_does_with_them(
+        recordings: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    cold = recordings["cold"]
+    code, _, err = run_cli(["replay", str(cold), "--sensor", "ff", "-o",
+                            str(tmp_path / "r.parquet")], capsys)
+    assert code == 0, err
+    assert re.search(rf"warning: sensor ff e5, pdc saturated \(at 4095\) in {STUCK} of \d+ "
+                     r"samples, 60\.000\.\.63\.990 s", err), err
+    assert f"{STUCK} samples with a saturated count are replayed as recorded" in err
+    code, _, err = run_cli(["replay", str(cold), "--sensor", "mf", "-o",
+                            str(tmp_path / "m.parquet")], capsys)
+    assert code == 0 and "saturated" not in err  # a clean sensor: no word about it
+
+
+def test_inspect_lists_every_saturated_channel_with_spans_and_count(
+        recordings: dict[str, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    cold = recordings["cold"]
+    code, out, err = run_cli(["inspect", str(cold), "--json"], capsys)
+    assert code == 0, err
+    rows = json.loads(out)["saturated"]
+    assert [(r["sensor"], r["channel"], r["level"], r["samples"]) for r in rows] == [
+        ("ff", "e5", 4095, STUCK), ("ff", "e9", 0, STUCK), ("ff", "pdc", 4095, STUCK)]
+    assert all(r["spans_s"] == [[60.0, 63.99]] for r in rows)
+    code, out, _ = run_cli(["inspect", str(cold)], capsys)
+    assert code == 0
+    assert re.search(rf"ff +e5 +at 4095 +{STUCK} of \d+ samples in 1 spans: 60\.000\.\.63\.990 s",
+                     out), out
+    code, out, _ = run_cli(["inspect", str(recordings["probe"]), "--json"], capsys)
+    assert [(r["channel"], r["samples"]) for r in json.loads(out)["saturated"]] == [
+        ("e17", STUCK), ("pdc", STUCK)]
+
+
 # ---------------------------------------------------------------------------- any span
 
 @settings(max_examples=80, deadline=None, derandomize=True)
