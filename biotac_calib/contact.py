@@ -14,6 +14,15 @@ and are counted by ``undefined_mask``.
 The weights are computed as ``exp(n * log(|e_i| / max_j |e_j|))``: the per-sample scale
 cancels in the average, keeps every weight in [0, 1] (no overflow for large n) and lets one
 ``log`` serve every exponent.
+
+The weighted sums are one float32 product and one float32 addition per electrode, in electrode
+order, element by element (``weighted_sums``), not a BLAS product: IEEE arithmetic rounds each
+of those operations alike on every CPU and for any number of samples, where a BLAS kernel sums
+in an order (and with FMAs) that depends on the CPU and on the shape (one row goes through
+gemv, many through gemm). So a sample's sums are the same bits alone or among many, and
+``estimators.IdwEstimator`` repeats them for one sample to the bit. What still differs between
+machines is numpy's float32 ``log`` and ``exp`` (its SIMD loops or libm, a few ulp apart): see
+"Across machines" in ``docs/guarantees.md``.
 """
 
 from __future__ import annotations
@@ -88,10 +97,41 @@ def log_ratios(electrodes_norm: npt.ArrayLike, *, method: Method = "original"
         return np.log(r.astype(np.float32))
 
 
-def _positions4(positions_mm: npt.ArrayLike) -> npt.NDArray[np.float32]:
+def positions4(positions_mm: npt.ArrayLike = ELECTRODE_POSITIONS_MM) -> npt.NDArray[np.float32]:
+    """19 x 4 float32: the electrode centres and a column of ones (the weights' own sum)."""
     p4 = np.ones((19, 4), dtype=np.float32)
     p4[:, :3] = np.asarray(positions_mm, dtype=np.float32)
     return p4
+
+
+def weighted_sums(weights_t: npt.NDArray[np.float32], p4: npt.NDArray[np.float32], *,
+                  out: npt.NDArray[np.float32] | None = None,
+                  work: npt.NDArray[np.float32] | None = None) -> npt.NDArray[np.float32]:
+    """``sum_i w_i p4_i`` of every sample, in a fixed order of float32 operations.
+
+    ``s = w_0 p_0``, then ``s = s + w_i p_i`` for i = 1..18: each one IEEE float32 multiply or
+    add per element, which every CPU rounds alike whatever the number of samples or the SIMD
+    width (a BLAS product sums in the order of its CPU's kernel and of the shape). One sample's
+    sums are the same bits as ``np.add.accumulate(w[:, None] * p4, axis=0)[-1]``.
+
+    Args:
+        weights_t: 19 x m float32 weights (electrodes along the first axis).
+        p4: 19 x 4 from ``positions4``.
+        out: 4 x m float32 to write into.
+        work: 4 x m float32 scratch.
+
+    Returns:
+        4 x m: sum(w x), sum(w y), sum(w z), sum(w) (``out`` when given).
+    """
+    m = weights_t.shape[1]
+    acc = np.empty((4, m), dtype=np.float32) if out is None else out
+    tmp = np.empty((4, m), dtype=np.float32) if work is None else work
+    cols = p4[:, :, None]  # 19 x 4 x 1: electrode i's row broadcast over the samples
+    np.multiply(cols[0], weights_t[0], out=acc)
+    for i in range(1, weights_t.shape[0]):
+        np.multiply(cols[i], weights_t[i], out=tmp)
+        np.add(acc, tmp, out=acc)
+    return acc
 
 
 def iter_weighted_sums(
@@ -105,8 +145,9 @@ def iter_weighted_sums(
 
     The weights ``exp(n_k L)`` are updated as ``w_k = w_{k-1} * exp((n_k - n_{k-1}) L)``: on an
     evenly spaced grid that is one multiply per exponent instead of one ``exp`` (the step factor
-    is computed once per distinct step). Every ``reanchor`` exponents the weights are taken
-    afresh with ``exp``, which bounds the float32 drift to ~``reanchor`` ulp.
+    is computed once per distinct step). Every ``reanchor`` exponents, and always for the first,
+    the weights are taken afresh as ``exp(n L)``, which bounds the float32 drift to
+    ~``reanchor`` ulp. The sums are ``weighted_sums``'.
 
     Args:
         log_ratio: n x 19 from ``log_ratios``.
@@ -119,24 +160,25 @@ def iter_weighted_sums(
         of a C-contiguous 4 x n array, so each column is contiguous).
     """
     ns = _as_exponents(exponents)
-    p4 = _positions4(positions_mm)
-    w = np.empty_like(log_ratio)
-    step_factor = np.empty_like(log_ratio)
+    p4 = positions4(positions_mm)
+    # 19 x n: each electrode's weights contiguous, as weighted_sums reads them
+    lr = np.ascontiguousarray(np.asarray(log_ratio, dtype=np.float32).T)
+    w = np.empty_like(lr)
+    step_factor = np.empty_like(lr)
+    work = np.empty((4, lr.shape[1]), dtype=np.float32)
     last_step = np.nan
     for k, n in enumerate(ns):
         step = n - ns[k - 1] if k else np.nan
         if k % reanchor == 0 or not step > 0:
-            np.multiply(log_ratio, np.float32(n), out=w)
+            np.multiply(lr, np.float32(n), out=w)
             np.exp(w, out=w)
         else:
             if not abs(step - last_step) <= 1e-9 * step:
-                np.multiply(log_ratio, np.float32(step), out=step_factor)
+                np.multiply(lr, np.float32(step), out=step_factor)
                 np.exp(step_factor, out=step_factor)
                 last_step = step
             w *= step_factor
-        # n x 19 @ 19 x 4 (BLAS' fast shape; 4 x 19 @ 19 x n runs at half its speed), then
-        # laid out 4 x n so each column of the view is contiguous
-        yield np.ascontiguousarray((w @ p4).T).T
+        yield weighted_sums(w, p4, work=work).T
 
 
 def _finish(sums: npt.NDArray[np.float32], undefined: BoolArray, radius_mm: float,

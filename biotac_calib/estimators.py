@@ -11,11 +11,14 @@ Two kinds, from a sensor's calibration sections (``Calibration.sensors[<id>]``):
 ``estimate_many`` is the array functions themselves (``force.estimated_contact`` and
 ``force.normal_force_idw``, or ``LearnedModel.predict_force`` / ``predict_contact``).
 ``estimate`` gives the same numbers for one sample without their per-call set-up: the
-section's arrays are parsed once, eq. 3.8/3.11 repeats the float32 arithmetic of
-``contact.contact_points`` operation for operation (so the weighted sums are the array path's
-to the bit; only the projection's ``hypot`` may round the last bit differently: measured
-2e-15 mm, and eq. 3.14 follows), and the learned models' coefficients are folded into
-per-power blocks (their sums are ordered differently: measured 2e-15 N, 2e-14 mm).
+section's arrays are parsed once, eq. 3.8/3.11 repeats the arithmetic of
+``contact.contact_points`` operation for operation (the float32 ``log`` and ``exp`` of the same
+values, the weighted sums in ``contact.weighted_sums``' order, the projection's float64
+operations and numpy's ``hypot``), so the contact point is the array path's to the bit, on any
+machine; eq. 3.14 is the same float64 formula with its operations ordered differently
+(measured 7e-16 N), and the learned models' coefficients are folded into per-power blocks
+(their sums are ordered differently: measured 2e-15 N, 2e-14 mm). See "Across machines" in
+``docs/guarantees.md``.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.calibration import WRITERS, Calibration, require_section
+from biotac_calib.contact import positions4
 from biotac_calib.errors import CalibrationFileError, OptionError
 from biotac_calib.force import EXACT_HIT_MM, estimated_contact, normal_force_idw
 from biotac_calib.geometry import (
@@ -118,14 +122,16 @@ def _one_sample(electrodes: npt.ArrayLike) -> FloatArray:
 
 
 def _projected(x: float, y: float, z: float, radius: float) -> tuple[float, float, float]:
-    """``geometry.project_to_surface`` of one point, in scalars (its operations)."""
+    """``geometry.project_to_surface`` of one point, in scalars (its operations, bit for bit:
+    the same float64 operations in the same order, and numpy's ``hypot``, not ``math.hypot``,
+    which rounds otherwise in ~0.6 % of points)."""
     if x >= 0:
         norm = math.sqrt(x * x + y * y + z * z)
         if norm == 0:
             return _NAN3
         s = radius / norm
         return x * s, y * s, z * s
-    norm = math.hypot(y, z)  # numpy's hypot may round the last bit otherwise
+    norm = float(np.hypot(y, z))
     if norm == 0 or math.isnan(norm):
         return _NAN3 if norm == 0 else (x, math.nan, math.nan)
     s = radius / norm
@@ -158,9 +164,7 @@ class IdwEstimator(ForceEstimator):
         self._improved = str(contact_section["method"]) == "improved"
         self._radius = float(contact_section.get("radius_mm", SKIN_RADIUS_MM))
         self._n32 = np.float32(exponent)
-        p4 = np.ones((N_ELECTRODES, 4), dtype=np.float32)  # as contact.iter_weighted_sums
-        p4[:, :3] = ELECTRODE_POSITIONS_MM.astype(np.float32)
-        self._p4 = p4
+        self._p4 = positions4(ELECTRODE_POSITIONS_MM)  # as contact.iter_weighted_sums
         npc, intercept, top = transfer_arrays(pdc_section)
         self._npc = npc.tolist()
         self._intercept = intercept.tolist()
@@ -176,7 +180,8 @@ class IdwEstimator(ForceEstimator):
         self._w = np.empty(N_ELECTRODES, dtype=np.float32)
         self._unpressed = np.empty(N_ELECTRODES, dtype=bool)
         self._zero32 = np.zeros(N_ELECTRODES, dtype=np.float32)
-        self._sums = np.empty(4, dtype=np.float32)
+        self._products = np.empty((N_ELECTRODES, 4), dtype=np.float32)
+        self._partial = np.empty((N_ELECTRODES, 4), dtype=np.float32)
 
     def _contact(self, e: FloatArray) -> tuple[float, float, float]:
         """``force.estimated_contact`` of one row, as floats (NaNs without an estimate)."""
@@ -203,8 +208,10 @@ class IdwEstimator(ForceEstimator):
         w *= self._n32
         np.exp(w, out=w)
         w -= unpressed
-        np.dot(w, self._p4, out=self._sums)
-        sx, sy, sz, sw = self._sums.tolist()
+        # contact.weighted_sums of one sample: w_0 p_0, then + w_i p_i in electrode order
+        np.multiply(w[:, None], self._p4, out=self._products)
+        np.add.accumulate(self._products, axis=0, out=self._partial)
+        sx, sy, sz, sw = self._partial[-1].tolist()
         return _projected(sx / sw, sy / sw, sz / sw, self._radius)
 
     def _force(self, p: float, x: float, y: float, z: float) -> float:

@@ -1,7 +1,9 @@
 """The runtime estimators: one sample at a time equals the array functions on every sample of a
 synthetic probe session (150 presses; sections fitted by fit_pdc, sweep_exponent and
-fit_learned), for both kinds and both contact methods; models of other degrees; samples without
-an estimate; missing and malformed sections."""
+fit_learned), for both kinds and both contact methods, the idw contact point to the bit at any
+number of samples; models of other degrees; samples without an estimate; missing and malformed
+sections; the idw estimate under another machine's float32 log and exp (docs/guarantees.md,
+"Across machines")."""
 
 from __future__ import annotations
 
@@ -28,10 +30,19 @@ from biotac_calib.learned import LearnedModel, fit_learned, learned_section, n_f
 from biotac_calib.options import LearnedOptions
 
 SINGLE_TOL = 1e-9
-"""Single-sample path against the array path (N and mm). Measured: eq. 3.14 at eq. 3.8/3.11
-7e-16 N, 2e-15 mm (the float32 steps are the array path's; the projection's hypot may round
-the last bit differently); the learned models, whose sums are ordered differently, 2e-15 N,
-2e-14 mm."""
+"""Single-sample path against the array path where both are float64 sums in another order (N
+and mm): eq. 3.14 (measured 7e-16 N) and the learned models (2e-15 N, 2e-14 mm). Such a sum
+of p terms is off by at most ~p x 1.1e-16 x the sum of the terms' sizes, on any CPU's BLAS:
+below 1e-11 here. The idw contact point is not among them: it is the same float32 and float64
+operations in the same order on both paths, and compared to the bit."""
+
+OTHER_MACHINE_ULP = 8
+"""How far another machine's float32 log or exp may be from this one's: each within 4 ulp of
+the exact value (numpy's SIMD loops: 3.83 ulp log, 2.52 ulp exp; glibc's logf/expf under 1
+ulp; ``tests/contact/test_across_machines.py`` checks this machine's), so 8 ulp apart."""
+FORCE_ACROSS_MACHINES_N = 1e-5
+"""Eq. 3.14 on two machines, where the contact's three nearest electrodes are the same on both
+(measured 6e-7 N on the probe session with simulated 8-ulp log and exp differences)."""
 
 
 @pytest.fixture(scope="module")
@@ -64,7 +75,10 @@ def _assert_single_equals_many(est: ForceEstimator, electrodes: np.ndarray, pdc:
     np.testing.assert_array_equal(np.isnan(f1), np.isnan(force))
     np.testing.assert_array_equal(np.isnan(c1), np.isnan(contact))
     np.testing.assert_allclose(f1, force, rtol=0, atol=SINGLE_TOL)
-    np.testing.assert_allclose(c1, contact, rtol=0, atol=SINGLE_TOL)
+    if isinstance(est, IdwEstimator):
+        np.testing.assert_array_equal(c1, contact)  # the same operations: the same bits
+    else:
+        np.testing.assert_allclose(c1, contact, rtol=0, atol=SINGLE_TOL)
 
 
 def test_idw_is_evaluates_estimated_contact_force(samples: ProbeSamples,
@@ -93,6 +107,133 @@ def test_idw_single_sample_equals_the_array_path(samples: ProbeSamples,
         contact.update(method=method, exponent=contact["methods"][method]["exponent"])
     est = ForceEstimator.from_calibration({**sections, "contact": contact}, kind="idw")
     _assert_single_equals_many(est, samples.electrodes, samples.pdc)
+
+
+LENGTHS = (1, 2, 3, 7, 8, 9, 15, 16, 17, 31, 32, 33, 64, 1000, 1001)
+"""Numbers of samples around the SIMD widths (4, 8 and 16 float32 lanes) and their tails, and
+one row (which a BLAS product takes through gemv, many rows through gemm)."""
+
+
+@pytest.mark.parametrize("method", ["original", "improved"])
+def test_idw_contact_is_the_same_bits_at_any_number_of_samples(
+        samples: ProbeSamples, sections: dict[str, Any], method: str) -> None:
+    """A sample's contact point alone, among 1001 or among all 25,000, at any offset: with
+    the weighted sums as a BLAS product this failed on an AMD EPYC (7e-7 mm, one row against
+    many) and passed on the machine the tolerance was measured on."""
+    contact = {**sections["contact"], "method": method,
+               "exponent": sections["contact"]["methods"][method]["exponent"]}
+    est = ForceEstimator.from_calibration({**sections, "contact": contact}, kind="idw")
+    assert isinstance(est, IdwEstimator)
+    every = estimated_contact(samples.electrodes, contact)
+    assert np.isfinite(every).all(axis=1).mean() > 0.95
+    for k, length in enumerate(LENGTHS):
+        start = (37 * k) % (len(samples) - length)  # any alignment within the SIMD blocks
+        rows = slice(start, start + length)
+        part = estimated_contact(samples.electrodes[rows], contact)
+        np.testing.assert_array_equal(part, every[rows], err_msg=f"{length} samples")
+        np.testing.assert_array_equal(est.estimate_many(samples.electrodes[rows],
+                                                        samples.pdc[rows])[1], part)
+        for i in range(start, start + min(length, 40)):
+            np.testing.assert_array_equal(est.contact(samples.electrodes[i]), every[i],
+                                          err_msg=f"sample {i} of {length}")
+
+
+def _shift_ulps(x: np.ndarray, ulps: np.ndarray) -> np.ndarray:
+    """``x`` (float32) moved by ``ulps`` units in the last place each, with the values every
+    implementation gives exactly kept: log(1) = 0, exp(0) = 1, log(0) = -inf, exp(-inf) = 0."""
+    out = x.copy()
+    moves = np.isfinite(x) & (x != 0) & (x != 1)
+    for step in range(1, int(np.abs(ulps).max()) + 1):
+        out = np.where(moves & (ulps >= step), np.nextafter(out, np.float32(np.inf)), out)
+        out = np.where(moves & (-ulps >= step), np.nextafter(out, np.float32(-np.inf)), out)
+    return out
+
+
+def _raw_average(electrodes: np.ndarray, contact: dict[str, Any],
+                 rng: np.random.Generator | None = None) -> np.ndarray:
+    """Eq. 3.8/3.11 before the projection, as ``contact.contact_points`` computes it, with
+    another machine's float32 log and exp: each result up to ``OTHER_MACHINE_ULP`` ulp from this
+    machine's, drawn by ``rng`` (without it, this machine's)."""
+    from biotac_calib.contact import log_ratios, positions4, undefined_mask, weighted_sums
+
+    def there(x: np.ndarray) -> np.ndarray:
+        if rng is None:
+            return x
+        return _shift_ulps(x, rng.integers(-OTHER_MACHINE_ULP, OTHER_MACHINE_ULP + 1, x.shape))
+
+    method = contact["method"]
+    w = there(np.exp(there(log_ratios(electrodes, method=method))
+                     * np.float32(contact["exponent"])))
+    sums = weighted_sums(np.ascontiguousarray(w.T), positions4()).T.astype(np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = sums[:, :3] / sums[:, 3:]
+    c[undefined_mask(electrodes, method=method)] = np.nan
+    return c
+
+
+def contact_bound_mm(raw_average_mm: np.ndarray, radius_mm: float) -> np.ndarray:
+    """How far one sample's contact point may move between two machines whose float32 log and
+    exp are each within 4 ulp of the exact value (u = 2^-24), at one exponent n:
+
+    - a weight w = exp(n L) moves by at most 16u w (two exps 8 ulp apart) plus w |n L| 18u (two
+      logs 8 ulp = 16u |L| apart, and n L rounded), below 23u as w |n L| <= 1/e; the largest
+      weight is exactly 1 on both (log 1 = 0, exp 0 = 1), so the weights sum to W >= 1;
+    - the weighted average c then moves by sum_i |dw_i| |p_i - c| / W <= 19 x 23u x D, D = 18.9
+      mm the widest pair of electrode centres (c lies in their hull): 4.9e-4 mm;
+    - each machine's float32 sums (20 roundings) are within 20u of the exact ones relative to
+      sum_i w_i |p_i|, so c within 20u (max |p| + |c|) <= 40u max |p| of its exact value, 14.5 mm
+      the largest |p|: 3.5e-5 mm, twice for two machines;
+    - the projection on the skin magnifies a move by at most max(1, R / rho), rho the average's
+      distance from the x axis (the cylinder) or the centre (the sphere).
+
+    Returns:
+        The bound per sample (mm; NaN without an estimate): 5.6e-4 mm x max(1, R / rho).
+    """
+    from biotac_calib.geometry import ELECTRODE_POSITIONS_MM as P
+
+    u = 2.0**-24
+    widest = np.linalg.norm(P[:, None] - P[None], axis=2).max()
+    raw = 19 * 23 * u * widest + 2 * 40 * u * np.linalg.norm(P, axis=1).max()
+    c = raw_average_mm
+    rho = np.where(c[:, 0] >= 0, np.linalg.norm(c, axis=1), np.hypot(c[:, 1], c[:, 2]))
+    with np.errstate(invalid="ignore", divide="ignore"):  # an average on the axis: none
+        magnified = np.where(rho > raw, np.maximum(1.0, radius_mm / (rho - raw)), np.inf)
+    return raw * magnified + 1e-12  # + the float64 steps
+
+
+@pytest.mark.parametrize("exponent", ["fitted", 0.3, 5.0])
+@pytest.mark.parametrize("method", ["original", "improved"])
+def test_idw_estimate_under_another_machines_log_and_exp(
+        samples: ProbeSamples, sections: dict[str, Any], method: str, exponent: Any) -> None:
+    """What another CPU (AVX-512, AVX2 or neither, or another numpy) changes: its float32 log
+    and exp, a few ulp from these. The contact point stays within ``contact_bound_mm`` (below
+    3e-3 mm on this session at these exponents; measured 7e-6 mm), and eq. 3.14 within
+    ``FORCE_ACROSS_MACHINES_N`` wherever the three nearest electrodes stay the same."""
+    from biotac_calib.force import idw_neighbours
+    from biotac_calib.geometry import project_to_surface
+
+    n = sections["contact"]["methods"][method]["exponent"] if exponent == "fitted" else exponent
+    contact = {**sections["contact"], "method": method, "exponent": n}
+    radius = contact["radius_mm"]
+    here = estimated_contact(samples.electrodes, contact)
+    raw = _raw_average(samples.electrodes, contact)
+    np.testing.assert_array_equal(project_to_surface(raw, radius), here)  # the real thing
+    bound = contact_bound_mm(raw, radius)
+    ok = np.isfinite(bound)
+    assert ok.mean() > 0.95 and bound[ok].max() < 3e-3
+    force_here = normal_force_idw(samples.pdc, here, sections["pdc"])
+    near_here = np.sort(idw_neighbours(here)[0], axis=1)
+    rng = np.random.default_rng(7)
+    for _ in range(2):
+        there = project_to_surface(_raw_average(samples.electrodes, contact, rng), radius)
+        np.testing.assert_array_equal(np.isnan(there), np.isnan(here))
+        moved = np.linalg.norm(there - here, axis=1)[ok]
+        assert 0 < moved.max() < 1e-4 and np.all(moved <= bound[ok])
+        same = np.all(np.sort(idw_neighbours(there)[0], axis=1) == near_here, axis=1) & ok
+        assert same.sum() > 0.999 * ok.sum()
+        force_there = normal_force_idw(samples.pdc, there, sections["pdc"])
+        np.testing.assert_allclose(force_there[same], force_here[same], rtol=0,
+                                   atol=FORCE_ACROSS_MACHINES_N)
 
 
 def test_learned_single_sample_equals_the_array_path(samples: ProbeSamples,
