@@ -5,8 +5,14 @@ Each run folder holds the ``metrics.json`` that ``biotac-calib report`` writes (
 noise. The last folder given is the baseline; every figure of every other run is compared with
 it, and it got *worse* when it moved in its worse direction by more than
 ``sigma * sqrt(noise_run^2 + noise_baseline^2)`` (unknown noise counts as 0) plus a float floor
-(``1e-9 + 1e-6 |baseline|``), so two equal runs never differ. A figure missing in a run (absent,
-or null: not computed there) is shown as missing and is never worse.
+(``1e-9 + 1e-6 |baseline|``), so two equal runs never differ.
+
+Two more changes fail ``--fail-if-worse``, for a figure with a direction (``better`` lower or
+higher) whose baseline value is a finite number: the run *lost* it (absent, null, NaN or
+infinite there: a broken run must not pass for "nothing got worse"), or its *unit changed*
+(``mN`` against ``N``: the numbers are not compared at all, both units are named). A figure
+the baseline does not have, or has not computed, is never a failure: there is nothing to
+hold the run to.
 """
 
 from __future__ import annotations
@@ -27,6 +33,9 @@ COMPARE_FORMAT = "biotac-calib-compare/1"
 """The ``format`` of ``CompareResult.to_json()``."""
 BETTER = ("lower", "higher")
 """Directions a figure can improve in; a figure with ``better`` null is shown, never worse."""
+WORSE, LOST, UNIT_CHANGED = "worse", "lost", "unit changed"
+"""What fails ``--fail-if-worse`` (``Cell.regression``): moved the wrong way beyond the noise;
+finite in the baseline but absent, null, NaN or infinite in the run; another unit."""
 SIGNIFICANT = 6
 """Significant digits of every float in ``to_json`` (same runs, same JSON)."""
 WAY_OUT = "give a run folder `biotac-calib report` wrote (it holds metrics.json)"
@@ -47,6 +56,8 @@ class Metric:
     noise: float = 0.0
     part: str = ""
     label: str = ""
+    nonfinite: str = ""
+    """``inf``, ``-inf`` or ``nan`` when the file held that (``value`` is None then)."""
 
 
 @dataclass(frozen=True)
@@ -84,10 +95,14 @@ def _metric(path: Path, key: str, entry: Any) -> Metric:
     noise = _number(path, f"metrics.{key}.noise", entry.get("noise"), optional=True)
     if noise is not None and noise < 0:
         raise _bad(path, f"metrics.{key}.noise must be >= 0, not {noise:g}")
-    return Metric(value=_number(path, f"metrics.{key}.value", entry["value"], optional=True),
-                  unit=str(entry.get("unit") or ""), statistic=str(entry.get("statistic") or ""),
-                  better=better, noise=noise or 0.0, part=str(entry.get("part") or ""),
-                  label=str(entry.get("label") or ""))
+    raw = entry["value"]
+    value = _number(path, f"metrics.{key}.value", raw, optional=True)
+    # kept apart from null: NaN or infinity is what a broken run writes, and the table says so
+    nonfinite = "" if value is not None or raw is None else str(float(raw))
+    return Metric(value=value, unit=str(entry.get("unit") or ""),
+                  statistic=str(entry.get("statistic") or ""), better=better,
+                  noise=noise or 0.0, part=str(entry.get("part") or ""),
+                  label=str(entry.get("label") or ""), nonfinite=nonfinite)
 
 
 def read_run_metrics(folder: Path, *, name: str | None = None) -> RunMetrics:
@@ -124,25 +139,46 @@ class Cell:
 
     Attributes:
         value: The run's value, None when missing.
-        state: ``ok``, ``absent`` (no such figure in the run) or ``not computed`` (null).
-        delta: value - baseline, None when either is missing.
-        ratio: value / baseline, None when either is missing or the baseline is 0 (1 when both
-            are 0).
+        state: ``ok``, ``absent`` (no such figure in the run), ``not computed`` (null) or the
+            value that is not a number: ``nan``, ``inf``, ``-inf``.
+        unit: The run's unit of the figure ("" when absent).
+        delta: value - baseline, None when either is missing or the units differ.
+        ratio: value / baseline, None when either is missing, the units differ or the
+            baseline is 0 (1 when both are 0).
         threshold: How far the figure may move in its worse direction before it is worse.
-        worse: Whether it moved farther than ``threshold`` in its worse direction.
+        regression: Why it fails ``--fail-if-worse``: ``WORSE``, ``LOST`` or
+            ``UNIT_CHANGED``; None when it does not.
     """
 
     value: float | None
     state: str
+    unit: str = ""
     delta: float | None = None
     ratio: float | None = None
     threshold: float | None = None
-    worse: bool = False
+    regression: str | None = None
+
+    @property
+    def worse(self) -> bool:
+        """Whether it fails ``--fail-if-worse`` (got worse, was lost or changed its unit)."""
+        return self.regression is not None
 
     def to_json(self) -> dict[str, Any]:
-        return {"value": _round(self.value), "state": self.state, "delta": _round(self.delta),
-                "ratio": _round(self.ratio), "threshold": _round(self.threshold),
-                "worse": self.worse}
+        return {"value": _round(self.value), "state": self.state, "unit": self.unit,
+                "delta": _round(self.delta), "ratio": _round(self.ratio),
+                "threshold": _round(self.threshold), "worse": self.worse,
+                "regression": self.regression}
+
+    def text(self) -> str:
+        """The value as the table and the plot show it (``missing`` when absent)."""
+        if self.value is None:
+            return "missing" if self.state == "absent" else self.state
+        return f"{self.value:.4g}"
+
+
+def _unit_changed(cell: Cell, base: Cell) -> bool:
+    """Both have a value, in different units (then they are not compared)."""
+    return cell.value is not None and base.value is not None and cell.unit != base.unit
 
 
 @dataclass(frozen=True)
@@ -157,18 +193,31 @@ class CompareRow:
     cells: tuple[Cell, ...]
 
 
+def _state(m: Metric | None) -> str:
+    if m is None:
+        return "absent"
+    return "ok" if m.value is not None else (m.nonfinite or "not computed")
+
+
 def _cell(run: Metric | None, base: Metric | None, sigma: float) -> Cell:
+    # only a figure with a direction and a finite baseline holds the run to anything
+    held = base is not None and base.value is not None and base.better in BETTER
     if run is None or run.value is None:
-        return Cell(value=None, state="absent" if run is None else "not computed")
+        return Cell(value=None, state=_state(run), unit="" if run is None else run.unit,
+                    regression=LOST if held else None)
     if base is None or base.value is None:
-        return Cell(value=run.value, state="ok")
+        return Cell(value=run.value, state="ok", unit=run.unit)
+    if run.unit != base.unit:
+        # 1200 mN against 1.2 N: any delta would be a made-up number, so none is given
+        return Cell(value=run.value, state="ok", unit=run.unit,
+                    regression=UNIT_CHANGED if held else None)
     b, v = base.value, run.value
     delta = v - b
     ratio = v / b if b != 0 else (1.0 if v == 0 else None)
     threshold = max(sigma * math.hypot(run.noise, base.noise), 1e-9 + 1e-6 * abs(b))
     worse_by = {"lower": delta, "higher": -delta}.get(base.better or "", -math.inf)
-    return Cell(value=v, state="ok", delta=delta, ratio=ratio, threshold=threshold,
-                worse=worse_by > threshold)
+    return Cell(value=v, state="ok", unit=run.unit, delta=delta, ratio=ratio,
+                threshold=threshold, regression=WORSE if worse_by > threshold else None)
 
 
 @dataclass(frozen=True)
@@ -189,9 +238,26 @@ class CompareResult:
         return self.runs[-1].name
 
     def worse(self) -> list[tuple[str, str]]:
-        """(run, metric key) of every figure that got worse, in row then run order."""
-        return [(self.runs[i].name, row.key) for row in self.rows
+        """(run, metric key) of every figure that fails ``--fail-if-worse`` (got worse, was
+        lost or changed its unit), in row then run order."""
+        return [(run, row.key) for run, row, _ in self.regressions()]
+
+    def regressions(self) -> list[tuple[str, CompareRow, Cell]]:
+        """(run, row, cell) of every figure that fails ``--fail-if-worse``, in row then run
+        order."""
+        return [(self.runs[i].name, row, c) for row in self.rows
                 for i, c in enumerate(row.cells) if c.worse]
+
+    def why(self, row: CompareRow, cell: Cell, run: str) -> str:
+        """How a failing figure of ``run`` fails, for people: ``worse``, ``lost (was 2, now
+        inf)``, ``unit changed (N in base, mN in run)``."""
+        base = row.cells[-1]
+        if cell.regression == LOST:
+            return f"lost (was {base.text()}, now {cell.text()})"
+        if _unit_changed(cell, base):
+            return (f"unit changed ({base.unit or 'no unit'} in {self.baseline}, "
+                    f"{cell.unit or 'no unit'} in {run})")
+        return str(cell.regression)
 
     def table_header(self) -> list[str]:
         """The table's columns: the metric, its unit, then one per run (the baseline marked)."""
@@ -199,17 +265,23 @@ class CompareResult:
 
     def table_rows(self) -> list[list[str]]:
         """One row per metric: key, unit, then per run its value, the delta to the baseline
-        and ``worse`` when it got worse; ``missing`` / ``not computed`` when it has none."""
+        and ``worse`` when it got worse; ``missing`` / ``not computed`` / ``nan`` / ``inf``
+        when it has none (``(lost) worse`` when the baseline has one); its own unit and
+        ``(unit changed)`` when that differs from the baseline's."""
         out = []
         for row in self.rows:
             cells = []
             for i, c in enumerate(row.cells):
-                if c.value is None:
-                    cells.append("missing" if c.state == "absent" else c.state)
-                    continue
-                text = f"{c.value:.4g}"
-                if i < len(row.cells) - 1 and c.delta is not None:
-                    text += f" ({c.delta:+.3g})" + (" worse" if c.worse else "")
+                text = c.text()
+                if i < len(row.cells) - 1:
+                    # every failing cell ends in " worse" (what a terminal shows in red)
+                    if c.delta is not None:
+                        text += f" ({c.delta:+.3g})" + (" worse" if c.worse else "")
+                    elif c.regression == LOST:
+                        text += " (lost) worse"
+                    elif _unit_changed(c, row.cells[-1]):
+                        text += f" {c.unit or '(no unit)'} (unit changed)" + (
+                            " worse" if c.worse else "")
                 cells.append(text)
             out.append([row.key, row.unit, *cells])
         return out
@@ -220,7 +292,9 @@ class CompareResult:
         if not worse:
             return f"nothing got worse than {self.baseline} (sigma {self.options.sigma:g})"
         return (f"worse than {self.baseline} (sigma {self.options.sigma:g}): "
-                + ", ".join(f"{key} in {run}" for run, key in worse))
+                + ", ".join(f"{row.key} in {run}"
+                            + ("" if c.regression == WORSE else f" {self.why(row, c, run)}")
+                            for run, row, c in self.regressions()))
 
     def to_json(self) -> dict[str, Any]:
         """Stable keys, floats at ``SIGNIFICANT`` significant digits, runs baseline last."""
@@ -235,7 +309,8 @@ class CompareResult:
                          "label": row.label,
                          "runs": {n: c.to_json() for n, c in zip(names, row.cells, strict=True)}}
                         for row in self.rows],
-            "worse": [{"run": run, "metric": key} for run, key in self.worse()],
+            "worse": [{"run": run, "metric": row.key, "regression": c.regression,
+                       "why": self.why(row, c, run)} for run, row, c in self.regressions()],
         }
 
 
@@ -272,9 +347,8 @@ def compare_job(run_dirs: Sequence[Path], options: CompareOptions | None = None,
         cells = [_cell(r.metrics.get(key), base.metrics.get(key), options.sigma)
                  for r in runs[:-1]]
         b = base.metrics.get(key)
-        cells.append(Cell(value=None, state="absent") if b is None
-                     else Cell(value=b.value, state="ok" if b.value is not None
-                               else "not computed"))
+        cells.append(Cell(value=b.value if b is not None else None, state=_state(b),
+                          unit=b.unit if b is not None else ""))
         rows.append(CompareRow(key=key, unit=about.unit, better=about.better, label=about.label,
                                cells=tuple(cells)))
     return CompareResult(runs=tuple(runs), rows=tuple(rows), options=options)
@@ -302,10 +376,15 @@ def write_compare_plot(result: CompareResult, path: Path) -> Path:
         for j, cell in enumerate(row.cells[:-1]):
             yy = y + (j - (n_runs - 1) / 2) * height
             if cell.ratio is None:
-                why = (("missing" if cell.state == "absent" else cell.state) if cell.value is None
-                       else f"{cell.value:.3g}, no baseline value to divide by")
+                if cell.regression == LOST or _unit_changed(cell, row.cells[-1]):
+                    why = result.why(row, cell, others[j])
+                elif cell.value is None:
+                    why = cell.text()
+                else:  # a baseline of 0
+                    why = (f"{cell.value:.3g}{' worse' if cell.worse else ''}, no baseline "
+                           "value to divide by")
                 ax.text(1.0, yy, f"  {others[j]}: {why}", va="center", ha="left", fontsize=7,
-                        color="0.4", style="italic")
+                        color="#d62728" if cell.worse else "0.4", style="italic")
                 continue
             color = "#d62728" if cell.worse else greys(0.45 + 0.4 * j / max(1, n_runs - 1))
             ax.barh(yy, cell.ratio - 1.0, left=1.0, height=height * 0.9, color=color)

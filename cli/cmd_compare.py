@@ -27,7 +27,9 @@ PlotOpt = Annotated[Path | None, typer.Option(
     "--plot", help="Also draw each run's metrics over the baseline's into this PNG.",
     metavar="FILE", rich_help_panel=OUTPUT)]
 FailOpt = Annotated[bool, typer.Option(
-    "--fail-if-worse", help="Exit 1 when any metric got worse (after printing).", metavar="",
+    "--fail-if-worse", help="Exit 1 (after printing) when any metric got worse, or was lost "
+                            "(finite in the baseline; missing, null, NaN or inf now) or changed "
+                            "its unit.", metavar="",
     rich_help_panel=OUTPUT)]
 SigmaOpt = Annotated[float, typer.Option(
     "--sigma", help="Worse: moved the wrong way by more than this many combined noises.",
@@ -46,7 +48,8 @@ def compare_cmd(
     sigma: SigmaOpt = CompareOptions.sigma,
 ) -> None:
     """Compare every metric of each run's metrics.json with the last run's: a metric got worse
-    when it moved in its worse direction by more than sigma * sqrt(noise_a^2 + noise_b^2)."""
+    when it moved in its worse direction by more than sigma * sqrt(noise_a^2 + noise_b^2), or
+    when a run lost it or gave it in another unit."""
     from biotac_calib.compare import compare_job, write_compare_plot
     from biotac_calib.errors import UsageError
     from biotac_calib.files import check_targets

@@ -190,8 +190,125 @@ def test_cli_json_is_stable_and_parseable(runs: dict[str, Path],
     assert [r["name"] for r in data["runs"]] == ["a", "b", "base"]
     assert [m["key"] for m in data["metrics"]] == sorted(m["key"] for m in data["metrics"])
     contact = next(m for m in data["metrics"] if m["key"] == "contact.err_mm")
-    assert contact["runs"]["a"] == {"value": 2.5, "state": "ok", "delta": 0.5, "ratio": 1.25,
-                                    "threshold": 0.282843, "worse": True}
+    assert contact["runs"]["a"] == {"value": 2.5, "state": "ok", "unit": "mm", "delta": 0.5,
+                                    "ratio": 1.25, "threshold": 0.282843, "worse": True,
+                                    "regression": "worse"}
     assert {(w["run"], w["metric"]) for w in data["worse"]} == {
         ("a", "contact.err_mm"), ("a", "force.err_n"), ("b", "grasp.success_rate")}
     assert data["runs"][0]["verdicts"] == {"contact": "pass"}
+
+
+# ------------------------------------------------------------------ what the CI gate must catch
+# A figure finite in the baseline that a run lost (NaN, inf, null, gone) or gave in another
+# unit fails --fail-if-worse: a broken run must never read "nothing got worse".
+
+
+def _gate(tmp_path: Path, capsys: pytest.CaptureFixture[str], run_metric: dict[str, Any] | None,
+          *, raw: str | None = None) -> tuple[int, str, dict[str, Any]]:
+    """``compare new base --fail-if-worse`` (table and --json) where ``base`` holds
+    ``force.err_n`` = 1.0 N (lower better) and ``new`` holds ``run_metric`` for it (None:
+    the key is gone), or ``raw`` as the JSON text of its value (NaN, Infinity)."""
+    other = {"contact.err_mm": metric(2.0, noise=0.1)}
+    base = write_run(tmp_path / "base", {**other, "force.err_n": metric(1.0, unit="N")})
+    new_metrics = dict(other)
+    if run_metric is not None:
+        new_metrics["force.err_n"] = run_metric
+    new = write_run(tmp_path / "new", new_metrics)
+    if raw is not None:  # json.dumps writes float('nan') as NaN; the text is set by hand
+        text = (new / "metrics.json").read_text(encoding="utf-8")
+        (new / "metrics.json").write_text(text.replace('"value": 0.5', f'"value": {raw}'),
+                                          encoding="utf-8")
+    args = ["compare", str(new), str(base), "--fail-if-worse"]
+    code, out, err = run_cli(args, capsys)
+    assert "Traceback" not in err
+    jcode, jout, _ = run_cli([*args, "--json"], capsys)
+    assert jcode == code
+    return code, out, json.loads(jout)
+
+
+@pytest.mark.parametrize(("raw", "state"), [("Infinity", "inf"), ("-Infinity", "-inf"),
+                                            ("NaN", "nan")])
+def test_a_figure_that_became_inf_or_nan_fails_the_gate(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], raw: str, state: str) -> None:
+    code, out, data = _gate(tmp_path, capsys, metric(0.5, unit="N"), raw=raw)
+    assert code == 1
+    last = out.strip().splitlines()[-1]
+    assert last == f"worse than base (sigma 2): force.err_n in new lost (was 1, now {state})"
+    row = next(line for line in out.splitlines() if line.startswith("force.err_n"))
+    assert f"{state} (lost) worse" in row
+    assert data["worse"] == [{"run": "new", "metric": "force.err_n", "regression": "lost",
+                              "why": f"lost (was 1, now {state})"}]
+    cell_json = next(m for m in data["metrics"] if m["key"] == "force.err_n")["runs"]["new"]
+    assert cell_json["state"] == state and cell_json["value"] is None and cell_json["worse"]
+
+
+def test_a_figure_that_became_null_fails_the_gate(tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, data = _gate(tmp_path, capsys, metric(None, unit="N"))
+    assert code == 1
+    assert out.strip().splitlines()[-1].endswith(
+        "force.err_n in new lost (was 1, now not computed)")
+    assert [(w["metric"], w["regression"]) for w in data["worse"]] == [("force.err_n", "lost")]
+
+
+def test_a_figure_that_disappeared_fails_the_gate(tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, data = _gate(tmp_path, capsys, None)
+    assert code == 1
+    assert out.strip().splitlines()[-1].endswith("force.err_n in new lost (was 1, now missing)")
+    row = next(line for line in out.splitlines() if line.startswith("force.err_n"))
+    assert "missing (lost) worse" in row
+    assert [(w["metric"], w["regression"]) for w in data["worse"]] == [("force.err_n", "lost")]
+
+
+def test_a_changed_unit_is_not_compared_and_fails_the_gate(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # 900 mN is less than 1 N: compared as numbers it would even be "better"
+    code, out, data = _gate(tmp_path, capsys, metric(900.0, unit="mN"))
+    assert code == 1
+    assert out.strip().splitlines()[-1].endswith(
+        "force.err_n in new unit changed (N in base, mN in new)")
+    row = next(line for line in out.splitlines() if line.startswith("force.err_n"))
+    assert "900 mN (unit changed) worse" in row
+    assert data["worse"] == [{"run": "new", "metric": "force.err_n", "regression": "unit changed",
+                              "why": "unit changed (N in base, mN in new)"}]
+    cell_json = next(m for m in data["metrics"] if m["key"] == "force.err_n")["runs"]["new"]
+    assert cell_json["unit"] == "mN" and cell_json["delta"] is None and cell_json["ratio"] is None
+
+
+def test_what_the_baseline_lacks_or_cannot_rank_never_fails_the_gate(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    base = write_run(tmp_path / "base", {
+        "gone.no_direction": metric(3.0, None, unit=""),    # neither better nor worse
+        "base.null": metric(None),                          # not computed in the baseline
+        "base.nan": metric(1.0),                            # NaN in the baseline (set below)
+        "unit.no_direction": metric(1.0, None, unit="N"),
+        "kept": metric(1.0),
+    })
+    text = (base / "metrics.json").read_text(encoding="utf-8")
+    (base / "metrics.json").write_text(
+        text.replace('"base.nan": {"value": 1.0', '"base.nan": {"value": NaN'), encoding="utf-8")
+    new = write_run(tmp_path / "new", {
+        "base.null": metric(None), "base.nan": metric(float("inf")),
+        "unit.no_direction": metric(1000.0, None, unit="mN"), "kept": metric(1.0),
+        "only.new": metric(5.0),                            # not in the baseline at all
+    })
+    result = compare_job([new, base], CompareOptions())
+    assert result.worse() == []
+    assert cell(result, "base.nan", "base").state == "nan"
+    assert cell(result, "unit.no_direction", "new").delta is None
+    code, out, _ = run_cli(["compare", str(new), str(base), "--fail-if-worse"], capsys)
+    assert code == 0 and out.strip().splitlines()[-1].startswith("nothing got worse")
+
+
+def test_the_plot_names_lost_and_changed_figures(tmp_path: Path) -> None:
+    base = write_run(tmp_path / "base", {"a.err": metric(1.0), "b.err": metric(2.0, unit="N"),
+                                         "c.err": metric(3.0)})
+    new = write_run(tmp_path / "new", {"a.err": metric(float("nan")),
+                                       "b.err": metric(2000.0, unit="mN"), "c.err": metric(3.0)})
+    result = compare_job([new, base], CompareOptions())
+    assert sorted(result.worse()) == [("new", "a.err"), ("new", "b.err")]
+    from biotac_calib.compare import write_compare_plot
+
+    png = write_compare_plot(result, tmp_path / "cmp.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
