@@ -42,6 +42,11 @@ def atomic_path(target: str | os.PathLike[str]) -> Iterator[Path]:
     try:
         yield tmp_path
         os.replace(tmp_path, target)
+    except OSError as exc:
+        if exc.filename is not None:
+            raise
+        # a write through an open file names none ("File too large", "No space left")
+        raise OSError(exc.errno, exc.strerror or str(exc), str(target)) from exc
     finally:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
@@ -170,7 +175,13 @@ class StagedOutputs:
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
+        staged = Path(exc.filename) if isinstance(exc, OSError) and isinstance(
+            exc.filename, str) else None
+        final = None if staged is None else self.final(staged)
         self.discard()
+        if isinstance(exc, OSError) and final is not None and final != staged:
+            # name the output the user asked for, not its staging copy (removed by now)
+            raise OSError(exc.errno, exc.strerror, str(final)) from exc
 
     def _mkdtemp(self, target: Path, anchor: Path, *, option: str) -> Path:
         try:

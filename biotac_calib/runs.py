@@ -23,7 +23,7 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.errors import RecordingError
+from biotac_calib.errors import OptionError, RecordingError
 from biotac_calib.options import options_dict
 
 RESULTS_FILE = "results.npz"
@@ -94,31 +94,107 @@ def save_run(
     return [out / RESULTS_FILE, out / OPTIONS_FILE]
 
 
+COMMANDS = {"temperature": "fit-temperature", "sweep": "sweep-exponent",
+            "electrodes": "fit-electrodes", "pdc": "fit-pdc", "learned": "fit-learned"}
+"""The command that writes a run of each kind whose command is not named like the kind."""
+
+DAMAGE = (KeyError, IndexError, ValueError, TypeError, AttributeError)
+"""What rebuilding a result from a damaged ``results.npz`` raises (an entry missing, of
+another shape, empty or all NaN, meta of another layout); ``damaged`` turns it into a
+``RecordingError``."""
+
+
+def damaged(folder: str | Path, kind: str, exc: BaseException) -> RecordingError:
+    """The error of a run folder whose ``results.npz`` does not rebuild the run: names the
+    file, what failed, and the way out."""
+    if isinstance(exc, KeyError) and exc.args:
+        detail = f"no entry {exc.args[0]!r}"
+    else:
+        first = (str(exc).splitlines() or [""])[0]
+        detail = f"{type(exc).__name__}: {first}" if first else type(exc).__name__
+    if len(detail) > 160:  # one line, whatever numpy or matplotlib said
+        detail = detail[:157] + "..."
+    return RecordingError(
+        f"{Path(folder) / RESULTS_FILE}: the run folder is damaged or from another version "
+        f"({detail}); re-run `biotac-calib {COMMANDS.get(kind, kind)}` to write it again")
+
+
+def _read_npz(npz: Path, way_out: str) -> dict[str, np.ndarray]:
+    """Every array of ``npz``; a RecordingError naming it when it is not a zip of arrays.
+
+    numpy's own messages are not shown: for a file that is no zip it tells to load it with
+    ``pickle.load()``, which would run whatever the file holds.
+    """
+    import zlib
+
+    not_ours = RecordingError(f"{npz} is not a biotac-calib results.npz (not a numpy zip of "
+                              f"arrays); {way_out}")
+    try:
+        data = np.load(npz, allow_pickle=False)
+    except (ValueError, EOFError, zipfile.BadZipFile):
+        raise not_ours from None
+    except OSError as exc:
+        raise RecordingError(f"{npz} cannot be read ({exc.strerror or exc}); {way_out}") from None
+    if not isinstance(data, np.lib.npyio.NpzFile):  # a lone .npy array under that name
+        raise not_ours
+    try:
+        with data:
+            return {k: data[k] for k in data.files}
+    except (ValueError, EOFError, zipfile.BadZipFile, zlib.error):
+        # an entry of Python objects, truncated, or failing its CRC
+        raise not_ours from None
+    except OSError as exc:
+        raise RecordingError(f"{npz} cannot be read ({exc.strerror or exc}); {way_out}") from None
+
+
 def load_run(folder: str | Path, *, kind: str) -> tuple[dict[str, np.ndarray], dict[str, Any],
                                                           dict[str, Any]]:
     """Read a run folder written by ``save_run``: (arrays, meta, options).
 
     Raises:
-        RecordingError: Missing or unreadable files, or a run of another kind.
+        RecordingError: Missing or unreadable files, or a run of another kind; the message
+            names the file.
     """
     import yaml
 
+    from biotac_calib.yamlio import yaml_error_text
+
     base = Path(folder)
     npz, opts = base / RESULTS_FILE, base / OPTIONS_FILE
+    way_out = "give a run folder a biotac-calib command wrote"
+    if base.exists() and not base.is_dir():
+        raise RecordingError(f"{base} is not a folder; {way_out}")
     for p in (npz, opts):
-        if not p.is_file():
-            raise RecordingError(f"{p} does not exist; give a run folder a biotac-calib "
-                                 "command wrote")
+        if not p.exists():
+            raise RecordingError(f"{p} does not exist; {way_out}")
+        if not p.is_file():  # a folder, a device, a FIFO: reading it could block or never end
+            raise RecordingError(f"{p} is not a regular file; {way_out}")
+    # options.yaml first: it is small, and a refused YAML costs no unzipping
     try:
-        with np.load(npz, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-        options_doc = yaml.safe_load(opts.read_text(encoding="utf-8")) or {}
-    except (OSError, ValueError, zipfile.BadZipFile, yaml.YAMLError) as exc:
-        raise RecordingError(f"cannot read the run in {base}: {exc}") from None
-    meta = json.loads(str(arrays.pop(_META_KEY, np.array("{}"))))
+        options_doc = yaml.safe_load(opts.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise RecordingError(f"{opts} cannot be read ({exc.strerror or exc}); {way_out}") from None
+    except UnicodeDecodeError:
+        raise RecordingError(f"{opts} is not a text (YAML) file; {way_out}") from None
+    except yaml.YAMLError as exc:
+        raise RecordingError(f"{opts}{yaml_error_text(exc, way_out=way_out)}") from None
+    options_doc = {} if options_doc is None else options_doc
+    if not isinstance(options_doc, Mapping):
+        raise RecordingError(f"{opts} holds a {type(options_doc).__name__}, not a mapping of "
+                             f"kind, version and options; {way_out}")
+    if not isinstance(options_doc.get("options") or {}, Mapping):
+        raise RecordingError(f"{opts}: options is a {type(options_doc['options']).__name__}, "
+                             f"not a mapping of option names to values; {way_out}")
+    arrays = _read_npz(npz, way_out)
+    try:
+        meta = json.loads(str(arrays.pop(_META_KEY, np.array("{}"))))
+    except ValueError:
+        meta = None
+    if not isinstance(meta, dict):
+        raise RecordingError(f"{npz} has no readable meta entry (its JSON); {way_out}")
     found = meta.get("kind")
     if found != kind:
-        raise RecordingError(f"{base} holds a {found!r} run, not {kind!r}; give the folder of "
+        raise RecordingError(f"{npz} holds a {found!r} run, not {kind!r}; give the folder of "
                              f"a {kind} run")
     return arrays, meta, dict(options_doc.get("options") or {})
 
@@ -173,5 +249,20 @@ class SavedRun:
 
     @classmethod
     def load(cls: type[RunT], folder: str | Path) -> RunT:
-        """A run saved with ``save``."""
-        return cls.from_arrays(*load_run(folder, kind=cls.KIND))
+        """A run saved with ``save``.
+
+        Raises:
+            RecordingError: Unreadable files (``load_run``), or arrays that do not rebuild the
+                run (missing, of another shape: ``damaged``).
+        """
+        arrays, meta, options = load_run(folder, kind=cls.KIND)
+        try:
+            return cls.from_arrays(arrays, meta, options)
+        except DAMAGE as exc:
+            raise damaged(folder, cls.KIND, exc) from exc
+        except OptionError as exc:
+            # a saved option, not a flag of this command: a data error naming the files
+            raise RecordingError(
+                f"{Path(folder) / OPTIONS_FILE} (or the options in {RESULTS_FILE}): option "
+                f"{str(exc).replace('`', '')}; re-run `biotac-calib "
+                f"{COMMANDS.get(cls.KIND, cls.KIND)}` to write it again") from exc

@@ -229,6 +229,9 @@ def load_rig(path: str | Path) -> Rig:
     import yaml
 
     p = Path(path)
+    if p.exists() and not p.is_dir() and not p.is_file():
+        # a device or a FIFO: /dev/zero would be read until memory runs out
+        raise RigError(f"rig file {p} is not a regular file; pass the rig with {param('rig')}")
     try:
         text = p.read_text(encoding="utf-8")
     except FileNotFoundError:

@@ -59,6 +59,8 @@ def detect_container(path: Path) -> str:
         inner = sorted(p.name for p in path.iterdir() if p.suffix in (".mcap", ".db3", ".bag"))
         hint = f" (it holds {', '.join(inner)}: pass that file)" if inner else ""
         raise RecordingError(f"{path} is a folder but not a ROS2 bag: no metadata.yaml{hint}")
+    if not path.is_file():  # a device or a FIFO: reading it would never end or block
+        raise RecordingError(f"{path} is not a regular file; give a recording file or bag folder")
     suffix = path.suffix.lower()
     if suffix == ".bag":
         return "ros1"

@@ -113,6 +113,11 @@ def sample_recording(kind: str) -> Path:
             os.replace(tmp / rig.name, rig)
             os.replace(tmp / truth.name, truth)
             os.replace(tmp / rec.name, rec)
+        except OSError as exc:
+            if exc.filename is not None:
+                raise
+            # the bag writer's own writes name no file ("File too large", "No space left")
+            raise OSError(exc.errno, exc.strerror or str(exc), str(rec)) from exc
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
     return rec
