@@ -44,7 +44,7 @@ def exponent_grid(n_min: float = 0.1, n_max: float = 5.0, n_step: float = 0.1) -
         )
     check_exponent_count(n_min, n_max, n_step)
     count = exponent_count(n_min, n_max, n_step)
-    return np.round(n_min + n_step * np.arange(count), 9)
+    return np.round(n_min + n_step * np.arange(count, dtype=np.float64), 9)
 
 
 @dataclass(frozen=True)

@@ -315,7 +315,7 @@ def normalize(
     seg_start = np.concatenate([[0], np.asarray(starts_l, dtype=np.int64)]).astype(np.int64)
     contact = _contact_state(n, p, e, cp, pc, ec, rm, seg_offset, seg_start, resets, config)
 
-    counts = np.diff(np.append(seg_offset, n))
+    counts = np.diff(np.append(seg_offset, n)).astype(np.int64)
     offset_index = np.repeat(seg_offset, counts)
     # k x n, C order: fast when e is the transposed view of a channel-major array.
     out_e = np.repeat(e[seg_offset].T, counts, axis=1)
