@@ -7,10 +7,11 @@ here once; every file read is named in ``files`` for the provenance.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -23,6 +24,8 @@ if TYPE_CHECKING:
     from biotac_calib.groundtruth import Rig
     from biotac_calib.ingest.recording import Recording, TagPoses
     from biotac_calib.ingest.tags import CameraTagOptions
+
+OptionsT = TypeVar("OptionsT")
 
 
 def resolve_rig(rig: Path | None, recording: Path) -> tuple[Path, list[str]]:
@@ -65,6 +68,7 @@ class ProbeInputs:
         time_window_ns: First and last sample of the probed sensor.
         notes: Things worth telling the user.
         reading: How the recording was read (for the provenance).
+        sensor: The probed sensor (given, or found by ``resolve_sensor``).
     """
 
     rig: Rig | None
@@ -75,6 +79,11 @@ class ProbeInputs:
     time_window_ns: tuple[int, int]
     notes: list[str] = field(default_factory=list)
     reading: dict[str, Any] = field(default_factory=dict)
+    sensor: str = "ff"
+
+    def for_sensor(self, options: OptionsT) -> OptionsT:
+        """``options`` with the probed sensor these inputs were resolved for."""
+        return dataclasses.replace(options, sensor=self.sensor)  # type: ignore[type-var]
 
     def provenance(self, command_line: list[str], options: Any) -> dict[str, Any]:
         """The calibration's provenance: the command, every file read, the sensor's time
@@ -89,10 +98,39 @@ class ProbeInputs:
                                time_window_ns=self.time_window_ns, options=opts)
 
 
+def resolve_sensor(recording: Recording, sensor: str | None) -> tuple[str, list[str]]:
+    """The probed sensor: ``sensor`` when given (it must be in the recording), else the one
+    the recording makes unambiguous, with a note saying how it was found.
+
+    Without ``sensor``: ``ff`` when the recording has it (a Shadow hand's first finger), its
+    only BioTac, or with an F/T stream the one in contact while the probe pressed.
+
+    Raises:
+        UnknownSensorError: ``sensor`` is not in the recording.
+        UsageError: Several sensors, none of them ``ff``, and nothing tells which was probed.
+    """
+    if sensor is not None:
+        recording.sensor(sensor)
+        return sensor, []
+    ids = list(recording.sensors)
+    if "ff" in ids:
+        return "ff", []
+    if len(ids) == 1:
+        return ids[0], [f"probed sensor: {ids[0]}, the recording's only BioTac"]
+    if recording.wrench is not None and len(recording.wrench):
+        from biotac_calib.evaluate_stats import probed_sensor
+
+        found = probed_sensor(recording)
+        return found, [f"probed sensor found from the data: {found} (in contact while the F/T "
+                       f"sensor was pressed; of {', '.join(ids)}, choose with {param('sensor')})"]
+    raise UsageError(f"the recording has the BioTacs {', '.join(ids) or 'none'}: choose the "
+                     f"probed one with {param('sensor')}")
+
+
 def probe_inputs(
     recording: Recording,
     *,
-    sensor: str,
+    sensor: str | None,
     rig: Rig | None = None,
     rig_path: Path | None = None,
     calibration: Path | None = None,
@@ -109,9 +147,9 @@ def probe_inputs(
         CalibrationFileError: A bad calibration file, or alphas for another electrode count.
         TopicError: Camera topics missing.
     """
+    sensor, notes = resolve_sensor(recording, sensor)
     stream = recording.sensor(sensor)
     read_as = dict(reading or {})
-    notes: list[str] = []
     base = alpha = None
     files = [s.path for s in recording.sources] + ([rig_path] if rig_path is not None else [])
     from biotac_calib.calibration import load_calibration, temperature_alphas
@@ -137,4 +175,4 @@ def probe_inputs(
             f"id {k} ({len(v)} poses)" for k, v in tags.items()) or "none"))
     window = (int(stream.t_ns[0]), int(stream.t_ns[-1]))
     return ProbeInputs(rig=rig, alpha=alpha, base=base, tags=tags, files=files,
-                       time_window_ns=window, notes=notes, reading=read_as)
+                       time_window_ns=window, notes=notes, reading=read_as, sensor=sensor)

@@ -6,6 +6,7 @@ options from them (so a report run's ``options.yaml`` has every step's resolved 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -22,6 +23,7 @@ from biotac_calib.options import (
     SimulateGraspOptions,
     SweepOptions,
     TemperatureOptions,
+    _two_fingers,
     check_int_at_least,
     check_positive,
     options_dict,
@@ -51,7 +53,8 @@ class ReportOptions:
     """Options of ``report_job`` (``biotac-calib report``): the steps' shared settings.
 
     Attributes:
-        sensor: The probed sensor.
+        sensor: The probed sensor (None: found from the recordings, ``resolve_report_options``).
+        fingers: The grasp's first finger and thumb (None: found from the grasp recording).
         min_tdc_range: Least idle tdc range of the temperature fit (counts).
         min_force_n: Least force of a scored contact sample (N).
         folds: Press folds of every held-out figure (sweep, learned, evaluate).
@@ -63,7 +66,8 @@ class ReportOptions:
             (the thesis' 150, fig. 4.4).
     """
 
-    sensor: str = "ff"
+    sensor: str | None = None
+    fingers: tuple[str, str] | None = None
     min_tdc_range: float = 30.0
     min_force_n: float = 0.3
     folds: int = 5
@@ -78,12 +82,28 @@ class ReportOptions:
                        grasp_target_pdc=self.grasp_target_pdc)
         check_int_at_least("grasp_seeds", self.grasp_seeds, 1, 100)
         check_int_at_least("seed", self.seed, 0)
-        # every step's own bounds, before any work
-        self.temperature()
-        self.sweep()
-        self.learned()
-        self.evaluate()
-        self.simulate_grasp(0, force_mode=True)
+        if self.fingers is not None:
+            object.__setattr__(self, "fingers", _two_fingers(self.fingers))
+        # every step's own bounds, before any work (a sensor still to be found stands in as ff)
+        steps = self if self.sensor is not None else dataclasses.replace(self, sensor="ff")
+        steps.temperature()
+        steps.sweep()
+        steps.learned()
+        steps.evaluate()
+        steps.simulate_grasp(0, force_mode=True)
+
+    @property
+    def probed(self) -> str:
+        """The probed sensor (``ff`` until the recordings are resolved)."""
+        return self.sensor or "ff"
+
+    @property
+    def simulated_fingers(self) -> tuple[str, str]:
+        """The calibration's sensors the simulated first finger and thumb use: the grasp's
+        fingers, else the probed sensor and the Shadow hand's thumb."""
+        if self.fingers is not None:
+            return self.fingers
+        return ("ff", "th") if self.probed in ("ff", "th") else (self.probed, "th")
 
     def temperature(self) -> TemperatureOptions:
         """The temperature fit's options (every sensor of the cold start)."""
@@ -95,37 +115,39 @@ class ReportOptions:
 
     def sweep(self) -> SweepOptions:
         """The exponent sweep's options."""
-        return SweepOptions(sensor=self.sensor, min_force_n=self.min_force_n, folds=self.folds,
+        return SweepOptions(sensor=self.probed, min_force_n=self.min_force_n, folds=self.folds,
                             seed=self.seed)
 
     def electrodes(self, method: str) -> ElectrodeOptions:
         """One electrode method's options."""
-        return ElectrodeOptions(method=method, sensor=self.sensor)
+        return ElectrodeOptions(method=method, sensor=self.probed)
 
     def pdc(self) -> PdcOptions:
         """The pdc transfer functions' options."""
-        return PdcOptions(sensor=self.sensor)
+        return PdcOptions(sensor=self.probed)
 
     def learned(self) -> LearnedOptions:
         """The learned estimators' options."""
-        return LearnedOptions(sensor=self.sensor, folds=self.folds, seed=self.seed)
+        return LearnedOptions(sensor=self.probed, folds=self.folds, seed=self.seed)
 
     def evaluate(self) -> EvaluateOptions:
         """The evaluation's options (the electrode methods compared, fig. 3.23)."""
-        return EvaluateOptions(sensor=self.sensor, folds=self.folds, seed=self.seed,
+        return EvaluateOptions(sensor=self.probed, folds=self.folds, seed=self.seed,
                                contact_min_force_n=max(self.min_force_n, 0.1),
                                compare_electrode_methods=True)
 
     def simulate_grasp(self, k: int, *, force_mode: bool) -> SimulateGraspOptions:
         """The ``k``-th simulated grasp: in newtons with a force calibration, else in pdc."""
         if force_mode:
-            return SimulateGraspOptions(target_force_n=self.grasp_target_n, seed=self.seed + k)
+            return SimulateGraspOptions(target_force_n=self.grasp_target_n, seed=self.seed + k,
+                                        fingers=self.simulated_fingers)
         return SimulateGraspOptions(target_force_n=None, target_pdc=self.grasp_target_pdc,
-                                    seed=self.seed + k)
+                                    seed=self.seed + k, fingers=self.simulated_fingers)
 
     def replay_grasp(self) -> ReplayGraspOptions:
         """The grasp replay's options."""
-        return ReplayGraspOptions(target_force_n=self.grasp_target_n)
+        return ReplayGraspOptions(target_force_n=self.grasp_target_n,
+                                  fingers=self.fingers or ReplayGraspOptions.fingers)
 
     def resolved(self) -> dict[str, Any]:
         """Every option of the run, the steps' included."""

@@ -119,8 +119,10 @@ ProbeCalibrationOpt = Annotated[Path | None, typer.Option(
     "--calibration", help="Calibration file: temperature alpha of the sensor; its other "
                           "sections are kept in the output.", metavar="FILE",
     rich_help_panel=INPUT)]
-ProbedSensorOpt = Annotated[str, typer.Option("--sensor", help="The probed BioTac.", metavar="ID",
-                                              rich_help_panel=METHOD)]
+ProbedSensorOpt = Annotated[str | None, typer.Option(
+    "--sensor", help="The probed BioTac (default: ff, the recording's only one, or the one in "
+                     "contact while the F/T sensor is pressed).", metavar="ID",
+    rich_help_panel=METHOD)]
 MaxOffsetOpt = Annotated[float, typer.Option(
     "--max-offset", help="Drop samples whose tip is farther off the skin (mm).",
     metavar="FLOAT", rich_help_panel=METHOD)]

@@ -72,7 +72,7 @@ def fit_electrodes_cmd(
     recordings: RecordingArg = None,
     rig: RigOpt = None,
     method: MethodOpt = ElectrodeOptions.method,
-    sensor: ProbedSensorOpt = ElectrodeOptions.sensor,
+    sensor: ProbedSensorOpt = None,
     calibration: ProbeCalibrationOpt = None,
     degree: DegreeOpt = ElectrodeOptions.degree,
     min_samples: MinSamplesOpt = ElectrodeOptions.min_samples,
@@ -97,8 +97,8 @@ def fit_electrodes_cmd(
     from biotac_calib.fit.electrodes_outputs import write_electrode_outputs
     from biotac_calib.quality import quality_notes
 
-    opts = options(ElectrodeOptions, method=method, sensor=sensor, degree=degree,
-                   min_samples=min_samples, min_force_n=min_force, max_offset_mm=max_offset)
+    opts = options(ElectrodeOptions, method=method, sensor=sensor or ElectrodeOptions.sensor,
+                   degree=degree, min_samples=min_samples, min_force_n=min_force, max_offset_mm=max_offset)
     jobs.check_targets(("-o", output, "calibration.yaml"), ("--plot", plot, None),
                        inputs=[recordings, rig],
                        runs={"--plot": "electrodes"}, force=force)
@@ -107,6 +107,7 @@ def fit_electrodes_cmd(
                              rig_needed=method != "minimum", msg_dir=msg_dir,
                              time_source=time_source, tactile_topic=tactile_topic,
                              wrench_topic=wrench_topic, tag_topic=tag_topic)
+    sensor, opts = inputs.sensor, inputs.for_sensor(opts)
     run = fit_electrodes_job(rec, inputs.rig, opts, alpha=inputs.alpha)
     said = print_notes(inputs.notes + run.notes() + quality_notes(rec, [sensor], wrench=method != "minimum"))
     with jobs.StagedOutputs() as staged:

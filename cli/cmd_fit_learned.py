@@ -72,7 +72,7 @@ def fit_learned_cmd(
     recordings: RecordingArg = None,
     rig: RigOpt = None,
     calibration: ProbeCalibrationOpt = None,
-    sensor: ProbedSensorOpt = LearnedOptions.sensor,
+    sensor: ProbedSensorOpt = None,
     degree: DegreeOpt = None,
     ridge_alpha: RidgeAlphaOpt = None,
     min_force: MinForceOpt = LearnedOptions.min_force_n,
@@ -98,8 +98,8 @@ def fit_learned_cmd(
     from biotac_calib.fit.learned_outputs import write_learned_outputs
     from biotac_calib.quality import quality_notes
 
-    opts = options(LearnedOptions, sensor=sensor, folds=folds, seed=seed, min_force_n=min_force,
-                   max_force_n=max_force, max_offset_mm=max_offset,
+    opts = options(LearnedOptions, sensor=sensor or LearnedOptions.sensor, folds=folds,
+                   seed=seed, min_force_n=min_force, max_force_n=max_force, max_offset_mm=max_offset,
                    degrees=tuple(degree or LearnedOptions.degrees),
                    ridge_alphas=tuple(ridge_alpha or LearnedOptions.ridge_alphas))
     jobs.check_targets(("-o", output, "calibration.yaml"), ("--plot", plot, None),
@@ -109,6 +109,7 @@ def fit_learned_cmd(
     rec, inputs = read_probe(recordings, rig=rig, sensor=sensor, calibration=calibration,
                              msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
                              wrench_topic=wrench_topic, tag_topic=tag_topic)
+    sensor, opts = inputs.sensor, inputs.for_sensor(opts)
     run = fit_learned_job(rec, inputs.rig, opts, alpha=inputs.alpha)
     said = print_notes(inputs.notes + run.notes() + quality_notes(rec, [sensor]))
     with jobs.StagedOutputs() as staged:

@@ -77,7 +77,7 @@ def fit_pdc_cmd(
     recordings: RecordingArg = None,
     rig: RigOpt = None,
     calibration: CalibrationOpt = None,
-    sensor: ProbedSensorOpt = PdcOptions.sensor,
+    sensor: ProbedSensorOpt = None,
     min_force: MinForceOpt = PdcOptions.min_force_n,
     max_offset: MaxOffsetOpt = PdcOptions.max_offset_mm,
     min_samples: MinSamplesOpt = PdcOptions.min_samples,
@@ -102,9 +102,9 @@ def fit_pdc_cmd(
     from biotac_calib.fit.pdc_outputs import write_pdc_outputs
     from biotac_calib.quality import quality_notes
 
-    opts = options(PdcOptions, sensor=sensor, min_force_n=min_force, max_offset_mm=max_offset,
-                   min_samples=min_samples, knee_min_n=knee_min_n, knee_max_n=knee_max_n,
-                   knee_step_n=knee_step_n)
+    opts = options(PdcOptions, sensor=sensor or PdcOptions.sensor, min_force_n=min_force,
+                   max_offset_mm=max_offset, min_samples=min_samples, knee_min_n=knee_min_n,
+                   knee_max_n=knee_max_n, knee_step_n=knee_step_n)
     jobs.check_targets(("-o", output, "calibration.yaml"), ("--export-lab", export_lab, None),
                        ("--plot", plot, None), inputs=[recordings, rig],
                        runs={"--plot": "pdc"}, force=force)
@@ -112,6 +112,7 @@ def fit_pdc_cmd(
     rec, inputs = read_probe(recordings, rig=rig, sensor=sensor, calibration=calibration,
                              msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
                              wrench_topic=wrench_topic, tag_topic=tag_topic)
+    sensor, opts = inputs.sensor, inputs.for_sensor(opts)
     contact = None if inputs.base is None else inputs.base.section(sensor, "contact")
     run = fit_pdc_job(rec, inputs.rig, opts, alpha=inputs.alpha, contact=contact)
     said = print_notes(inputs.notes + run.notes() + quality_notes(rec, [sensor]))

@@ -87,7 +87,8 @@ def _print_saturated(rows: list[dict[str, Any]]) -> None:
         spans = ", ".join(f"{a:.3f}..{b:.3f} s" for a, b in r["spans_s"][:3])
         more = f" and {len(r['spans_s']) - 3} more spans" if len(r["spans_s"]) > 3 else ""
         print(f"  {r['sensor']:<6} {r['channel']:<4} at {r['level']:<4} {r['samples']:>8} of "
-              f"{r['of']} samples in {len(r['spans_s'])} spans: {spans}{more}")
+              f"{r['of']} samples in {len(r['spans_s'])} span{'s' * (len(r['spans_s']) > 1)}: "
+              f"{spans}{more}")
 
 
 @app.command("export", short_help="Write one tidy table (time, sensor, channels) as CSV or "

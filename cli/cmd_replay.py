@@ -142,5 +142,4 @@ def replay_cmd(
         print(json.dumps({"sensors": run.summary, "notes": said}, indent=2, sort_keys=True))
         info(f"wrote: {', '.join(map(str, files))}")
         return
-    print(summary_text(run.summary), end="")
-    print(f"wrote: {', '.join(map(str, files))}")
+    print(summary_text(run.summary) + f"wrote: {', '.join(map(str, files))}")

@@ -44,8 +44,13 @@ GraspOpt = Annotated[list[Path] | None, typer.Option(
 RigOpt = Annotated[Path | None, typer.Option(
     "--rig", help="Rig file of the probe session (default: <stem>.rig.yaml beside it).",
     metavar="FILE", rich_help_panel=INPUT)]
-SensorOpt = Annotated[str, typer.Option("--sensor", help="The probed sensor.", metavar="ID",
-                                        rich_help_panel=METHOD)]
+SensorOpt = Annotated[str | None, typer.Option(
+    "--sensor", help="The probed sensor (default: found from the recordings).", metavar="ID",
+    rich_help_panel=METHOD)]
+FingersOpt = Annotated[str | None, typer.Option(
+    "--fingers", help="First finger and thumb of the grasp, comma separated (default: ff,th, "
+                      "or the grasp recording's two BioTacs).", metavar="ID,ID",
+    rich_help_panel=METHOD)]
 OutputOpt = Annotated[Path | None, typer.Option(
     "-o", "--output", help="Run folder (default: reports/<probe stem>-<UTC time>, and "
                            "reports/latest points to it).", metavar="DIR",
@@ -144,7 +149,8 @@ def report_cmd(
     probe: ProbeOpt = None,
     rig: RigOpt = None,
     grasp: GraspOpt = None,
-    sensor: SensorOpt = ReportOptions.sensor,
+    sensor: SensorOpt = None,
+    fingers: FingersOpt = None,
     output: OutputOpt = None,
     force: ForceOpt = False,
     jobs: JobsOpt = 0,
@@ -166,9 +172,8 @@ def report_cmd(
     with what to record."""
     import datetime
 
-    from biotac_calib.calibration import make_provenance
     from biotac_calib.errors import UsageError
-    from biotac_calib.files import StagedRunFolder, check_not_inputs, point_link
+    from biotac_calib.files import StagedRunFolder, check_not_inputs
     from biotac_calib.report import report_job, write_report_outputs
     from biotac_calib.report.writer import owns_report_file
     from biotac_calib_cli.progress import ReportSteps
@@ -176,10 +181,11 @@ def report_cmd(
     if fail_on is not None and fail_on not in FAIL_ON:
         raise UsageError(f"--fail-on must be attention or not-calibrated, not {fail_on!r}")
     opts = options(ReportOptions, sensor=sensor, min_tdc_range=min_tdc_range,
-                   min_force_n=min_force, seed=seed, grasp_seeds=grasp_seeds)
+                   min_force_n=min_force, seed=seed, grasp_seeds=grasp_seeds,
+                   fingers=None if fingers is None else tuple(fingers.split(",")))
     n_jobs = _jobs(jobs)
-    given = [coldstart, probe, grasp, rig]
-    target = output or _default_output(probe or coldstart or grasp or [])
+    target, given = output or _default_output(probe or coldstart or grasp or []), [
+        coldstart, probe, grasp, rig]
     check_not_inputs([("-o", target)], given)
     started = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
     topics = {"tactile_topic": tactile_topic, "msg_dir": msg_dir, "time_source": time_source,
@@ -187,23 +193,41 @@ def report_cmd(
     with StagedRunFolder(target, option="-o", replace=force, kind="report",
                          owns=owns_report_file, inputs=given, unique=output is None) as staged, \
             ReportSteps() as steps:
-        steps.start("read")
-        inputs, files, notes = _inputs(coldstart, probe, grasp, rig, dict(topics))
-        steps.done("read", f"{sum(r.counts.read for r in _recordings(inputs)):,} messages")
-        prov = make_provenance(command_line=command_line(), inputs=files, options={
-            **opts.resolved(), "input": reading_options(**topics)})
+        inputs, notes, prov, opts = _read(steps, opts, coldstart, probe, grasp, rig, topics)
         run = report_job(inputs, opts, jobs=n_jobs, progress=steps)
         written = write_report_outputs(run, staged.staging, provenance=prov, jobs=n_jobs,
-                                       started_utc=started, notes=notes,
-                                       progress=steps.figure)
+                                       started_utc=started, notes=notes, progress=steps.figure)
         steps.done("figures", f"{sum(p.suffix == '.png' for p in written.files)} figures, "
                    "report.html, report.pdf")
         target = staged.commit()
-    notes += staged.notes
-    if output is None:
-        notes += [n for n in [point_link(target.parent / "latest", target)] if n]
-    print_notes(notes)
+    print_notes(notes + staged.notes + (_latest(target) if output is None else []))
     _finish(run, prov, target, written.files, json_out=json_out, fail_on=fail_on)
+
+
+def _read(steps: Any, opts: ReportOptions, coldstart: list[Path] | None,
+          probe: list[Path] | None, grasp: list[Path] | None, rig: Path | None,
+          topics: dict[str, Any]
+          ) -> tuple[ReportInputs, list[str], dict[str, Any], ReportOptions]:
+    """The recordings (a progress step), the notes on them, the run's provenance and the
+    options with the sensor and fingers the recordings tell."""
+    from biotac_calib.calibration import make_provenance
+    from biotac_calib.report.resolve import resolve_report_options
+
+    steps.start("read")
+    inputs, files, notes = _inputs(coldstart, probe, grasp, rig, dict(topics))
+    steps.done("read", f"{sum(r.counts.read for r in _recordings(inputs)):,} messages")
+    opts, found = resolve_report_options(inputs, opts)
+    prov = make_provenance(command_line=command_line(), inputs=files, options={
+        **opts.resolved(), "input": reading_options(**topics)})
+    return inputs, notes + found, prov, opts
+
+
+def _latest(target: Path) -> list[str]:
+    """Point ``reports/latest`` to the run of a default folder; the note when it cannot."""
+    from biotac_calib.files import point_link
+
+    note = point_link(target.parent / "latest", target)
+    return [note] if note else []
 
 
 def _finish(run: Any, prov: dict[str, Any], target: Path, files: list[Path], *, json_out: bool,
@@ -244,13 +268,16 @@ def render_cmd(run_dir: RunDirArg, output: RenderOutOpt = None, fmt: FormatOpt =
                jobs: JobsOpt = 0) -> None:
     """Rebuild plots/ and the report of RUN_DIR from results.npz + options.yaml (no recording
     needed), into RUN_DIR or -o DIR."""
-    from biotac_calib.errors import UsageError
+    from biotac_calib.errors import RecordingError, UsageError
     from biotac_calib.files import StagedOutputs
     from biotac_calib.report import render_report
 
     formats = {"html": ("html",), "pdf": ("pdf",), "both": ("html", "pdf")}.get(fmt)
     if formats is None:
         raise UsageError(f"--format must be html, pdf or both, not {fmt!r}")
+    if not run_dir.is_dir():  # before staging: RUN_DIR is also the default -o
+        raise RecordingError(f"{run_dir} {'is not a folder' if run_dir.exists() else 'does not exist'}"
+                             "; give a run folder `biotac-calib report` wrote")
     out = output or run_dir
     with StagedOutputs() as staged:  # a failed render leaves the folder as it was
         files = render_report(run_dir, staged.folder(out, option="-o"), formats=formats,

@@ -50,6 +50,12 @@ OutputOpt = Annotated[Path, typer.Option("-o", "--output", help="Output folder."
                                          rich_help_panel=OUTPUT)]
 
 
+DEFAULT_FINGERS = ",".join(SimulateGraspOptions.fingers)
+FingersOpt = Annotated[str, typer.Option(
+    "--fingers", help="The calibration's sensors the simulated first finger and thumb use, "
+                      "comma separated.", metavar="ID,ID", rich_help_panel=METHOD)]
+
+
 @app.command("simulate-grasp", short_help="Verify a calibration in closed loop: the thesis' "
              "two-finger grasp (algorithm 1) on the simulated BioTacs.", epilog=examples(
                  "biotac-calib simulate-grasp -o grasp/",
@@ -66,6 +72,7 @@ def simulate_grasp_cmd(
     seed: SeedOpt = SimulateGraspOptions.seed,
     duration: DurationOpt = SimulateGraspOptions.duration_s,
     release_at: ReleaseOpt = None,
+    fingers: FingersOpt = DEFAULT_FINGERS,
     output: OutputOpt = Path("reports/simulate-grasp"),
     json_out: JsonOpt = False,
     force: RunForceOpt = False,
@@ -80,9 +87,8 @@ def simulate_grasp_cmd(
     opts = options(SimulateGraspOptions, target_force_n=target_force if target_force is not None
                    else default_force, target_pdc=target_pdc, estimator=estimator,
                    object=grasp_object, cold_start=cold_start, seed=seed, duration_s=duration,
-                   release_at_s=release_at)
-    jobs.check_targets(("-o", output, None),
-                       runs={"-o": "simulate-grasp"}, force=force)
+                   release_at_s=release_at, fingers=tuple(fingers.split(",")))
+    jobs.check_targets(("-o", output, None), runs={"-o": "simulate-grasp"}, force=force)
     if calibration is None:
         from biotac_calib.sample_calibration import sample_calibration
 

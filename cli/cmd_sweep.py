@@ -95,7 +95,7 @@ def sweep_exponent_cmd(
     rig: RigOpt = None,
     calibration: ProbeCalibrationOpt = None,
     calibration_out: CalibrationOutOpt = None,
-    sensor: ProbedSensorOpt = SweepOptions.sensor,
+    sensor: ProbedSensorOpt = None,
     n_min: NMinOpt = SweepOptions.n_min,
     n_max: NMaxOpt = SweepOptions.n_max,
     n_step: NStepOpt = SweepOptions.n_step,
@@ -122,20 +122,21 @@ def sweep_exponent_cmd(
     from biotac_calib import jobs
     from biotac_calib.quality import quality_notes
 
-    opts = options(jobs.SweepOptions, sensor=sensor, n_min=n_min, n_max=n_max, n_step=n_step,
-                   min_force_n=min_force, max_offset_mm=max_offset, folds=folds, seed=seed)
+    opts = options(jobs.SweepOptions, sensor=sensor or SweepOptions.sensor, n_min=n_min,
+                   n_max=n_max, n_step=n_step, min_force_n=min_force, max_offset_mm=max_offset,
+                   folds=folds, seed=seed)
     camera = None if camera_info is None else options(
         jobs.CameraTagOptions, camera_info_topic=camera_info, image_topic=image_topic,
         tag_size_m=tag_size, family=tag_family)
     cal_path = calibration_out or output / "calibration.yaml"
     jobs.check_targets(("-o", output, None), ("--calibration-out", cal_path, "calibration.yaml"),
-                       inputs=[recordings, rig],
-                       runs={"-o": "sweep"}, force=force)
+                       inputs=[recordings, rig], runs={"-o": "sweep"}, force=force)
     jobs.check_calibration_target(cal_path, folder=output, names=("--calibration-out", "-o"))
     rec, inputs = read_probe(recordings, rig=rig, sensor=sensor, calibration=calibration,
                              camera=camera, msg_dir=msg_dir, time_source=time_source,
                              tactile_topic=tactile_topic, wrench_topic=wrench_topic,
                              tag_topic=tag_topic)
+    sensor, opts = inputs.sensor, inputs.for_sensor(opts)
     run = jobs.sweep_job(rec, inputs.rig, opts, alpha=inputs.alpha, tags=inputs.tags)
     said = print_notes(inputs.notes + run.notes() + quality_notes(rec, [sensor]))
     with jobs.StagedOutputs() as staged:

@@ -339,7 +339,7 @@ def report_document(run: ReportRun, drawn: DrawnFigures, *, provenance: Mapping[
                   [[STEP_TITLES[s.step], s.status, s.count or s.reason] for s in run.log])
     inputs = [f"{i.get('name')} ({fmt(i.get('size'))} bytes, sha256 {str(i.get('sha256'))[:12]})"
               for i in provenance.get("inputs", [])]
-    subtitle = (f"biotac-calib {__version__}, sensor {run.options.sensor}"
+    subtitle = (f"biotac-calib {__version__}, sensor {run.options.probed}"
                 + (", on the built-in sample recordings" if run.builtin else ""))
     return Document(title="BioTac calibration report", subtitle=subtitle, inputs=inputs,
                     verdicts=vs, sections=sections, missing_figures=missing, steps=steps,

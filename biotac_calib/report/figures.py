@@ -98,7 +98,7 @@ def _compensation(run: ReportRun, folder: Path) -> Path | str:
         return why
     assert run.temperature is not None
     fit = run.temperature
-    sensor = run.options.sensor if run.options.sensor in fit.traces else next(iter(fit.traces),
+    sensor = run.options.probed if run.options.probed in fit.traces else next(iter(fit.traces),
                                                                              None)
     if sensor is None:
         return "the temperature fit has no traces"
@@ -119,7 +119,7 @@ def _replay_sensor(run: ReportRun, folder: Path) -> Path | str:
         return why
     assert run.replay is not None
     traces = run.replay.traces
-    sensor = run.options.sensor if run.options.sensor in traces else next(iter(traces))
+    sensor = run.options.probed if run.options.probed in traces else next(iter(traces))
     return plot_replay(traces[sensor], folder / f"replay_{sensor}.png")
 
 

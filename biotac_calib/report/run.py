@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 import numpy as np
 
-from biotac_calib.errors import FitError
+from biotac_calib.errors import BiotacCalibError, FitError, param
 from biotac_calib.options import ReportOptions, options_from_dict
 from biotac_calib.runs import SavedRun, prefixed, sub_arrays
 
@@ -180,7 +180,7 @@ class ReportRun(SavedRun):
     def calibration(self) -> Calibration:
         """The calibration the run makes: temperature of every sensor of the cold start, and
         for the probed sensor contact, pdc and learned sections where they were fitted."""
-        return build_calibration(self.options.sensor, temperature=self.temperature,
+        return build_calibration(self.options.probed, temperature=self.temperature,
                                  contact=self.contact, pdc=self.pdc, learned=self.learned)
 
     def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -342,14 +342,16 @@ class _Runner:
             self.progress.done(step, text, seconds)
         return result
 
-    def run(self, step: str, work: Callable[[], Any], count: Callable[[Any], str]) -> Any:
-        """``work()``, or None when its fit refuses the inputs (the message is kept)."""
+    def run(self, step: str, work: Callable[[], Any], count: Callable[[Any], str], *,
+            refusals: tuple[type[Exception], ...] = (FitError,)) -> Any:
+        """``work()``, or None when it refuses the inputs (one of ``refusals``; the message
+        is kept)."""
         if self.progress is not None:
             self.progress.start(step)
         t0 = time.perf_counter()
         try:
             result = work()
-        except FitError as exc:
+        except refusals as exc:
             self._failed(step, str(exc), time.perf_counter() - t0)
             return None
         return self._done(step, result, count, time.perf_counter() - t0)
@@ -411,17 +413,12 @@ def report_job(
         UsageError: No recording at all, or a sensor the recordings do not have.
         RecordingError, RigError: From the ground truth of the probe session.
     """
-    from biotac_calib.errors import UsageError, param
+    from biotac_calib.report.resolve import resolve_report_options
 
-    if inputs.coldstart is None and inputs.probe is None and inputs.grasp is None:
-        raise UsageError("no recording given: pass a cold start, a probe session or a grasp")
-    sensor = options.sensor
+    options, _ = resolve_report_options(inputs, options)
+    sensor = options.probed
     steps = _Runner(progress)
-    # the probe session is the one the sensor's figures come from; a cold start alone stands in
     main = inputs.probe if inputs.probe is not None else inputs.coldstart
-    if main is not None and sensor not in main.sensors:
-        raise UsageError(f"{param('sensor')} {sensor!r} is not in the recording; it has "
-                         f"{', '.join(main.sensors)}")
 
     temperature = _temperature(inputs, options, steps)
     alphas = ({sid: f.alpha for sid, f in temperature.sensors.items()}
@@ -485,6 +482,10 @@ def report_job(
     grasp_replay = None
     if inputs.grasp is None:
         steps.skip("replay_grasp", f"no grasp recording: {RECORD_GRASP}")
+    elif options.fingers is None:
+        steps.skip("replay_grasp", f"the grasp recording has the BioTacs "
+                   f"{', '.join(inputs.grasp.sensors)}: name its first finger and thumb with "
+                   f"{param('fingers')}")
     else:
         from biotac_calib.grasp.replay import replay_grasp_job
 
@@ -492,7 +493,7 @@ def report_job(
         grasp_replay = steps.run(
             "replay_grasp", lambda: replay_grasp_job(grasp, cal, options.replay_grasp(),
                                                      truth=inputs.grasp_truth),
-            lambda r: f"{_messages(grasp)} replayed")
+            lambda r: f"{_messages(grasp)} replayed", refusals=(BiotacCalibError,))
     return ReportRun(temperature=temperature, replay=replay, sweep=sweep,
                      electrodes=electrodes, pdc=pdc, learned=learned, evaluate=evaluate,
                      grasp_sims=grasp_sims, grasp_replay=grasp_replay, contact=contact,
@@ -555,11 +556,13 @@ def _simulate(cal: Calibration, options: ReportOptions, steps: _Runner) -> list[
     from biotac_calib.grasp.simulate import simulate_grasp_job
 
     sims: list[GraspSimRun] = []
+    fingers = options.simulated_fingers
     # in newtons when the first finger has a force calibration, else on a pdc target
-    force = cal.section("ff", "contact") is not None and cal.section("ff", "pdc") is not None
-    if "ff" not in cal.sensors and "th" not in cal.sensors:
-        steps.skip("simulate_grasp", "no calibration of the grasping fingers (ff, th): "
-                   f"{RECORD_COLDSTART}")
+    force = (cal.section(fingers[0], "contact") is not None
+             and cal.section(fingers[0], "pdc") is not None)
+    if not any(f in cal.sensors for f in fingers):
+        steps.skip("simulate_grasp", f"no calibration of the grasping fingers "
+                   f"({', '.join(fingers)}): {RECORD_COLDSTART}")
         return sims
 
     def work() -> list[GraspSimRun]:
@@ -569,5 +572,6 @@ def _simulate(cal: Calibration, options: ReportOptions, steps: _Runner) -> list[
 
     out: list[GraspSimRun] | None = steps.run(
         "simulate_grasp", work,
-        lambda r: f"{sum(s.options.duration_s for s in r):.1f} s simulated, {len(r)} seeds")
+        lambda r: f"{sum(s.options.duration_s for s in r):.1f} s simulated, {len(r)} seeds",
+        refusals=(BiotacCalibError,))
     return out or []

@@ -316,7 +316,7 @@ def metrics_document(run: ReportRun, provenance: Mapping[str, Any]) -> dict[str,
     return {
         "format": METRICS_FORMAT,
         "tool_version": __version__,
-        "run": {"sensor": run.options.sensor, "builtin_samples": run.builtin,
+        "run": {"sensor": run.options.probed, "builtin_samples": run.builtin,
                 "inputs": [{"name": i.get("name"), "sha256": i.get("sha256")}
                            for i in provenance.get("inputs", [])]},
         "verdicts": {v.part: v.as_dict() for v in verdicts(run, metrics)},

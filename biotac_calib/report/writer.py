@@ -161,7 +161,7 @@ def write_report_outputs(run: ReportRun, folder: Path, *, provenance: Mapping[st
         from biotac_calib.outputs import write_lab_temperature
 
         out.extend(write_lab_temperature(folder / "calibration.yaml", lab))
-    pdc = cal.section(run.options.sensor, "pdc")
+    pdc = cal.section(run.options.probed, "pdc")
     if pdc is not None:
         from biotac_calib.force import export_lab_force
 
@@ -185,17 +185,29 @@ def write_report_outputs(run: ReportRun, folder: Path, *, provenance: Mapping[st
 def render_report(run_dir: Path, out: Path, *, formats: Sequence[str] = FORMATS,
                   jobs: int = 1, progress: Callable[[str], None] | None = None) -> list[Path]:
     """Redraw the figures and the report of the run in ``run_dir`` into ``out``, from its
-    ``results.npz`` + ``options.yaml`` (and the provenance of its ``calibration.yaml``)."""
+    ``results.npz`` + ``options.yaml`` (and the provenance of its ``calibration.yaml``).
+
+    Raises:
+        RecordingError: The files are unreadable, or their arrays do not rebuild the run or
+            draw its figures (an entry missing, of another shape, empty or all NaN): one
+            line naming ``results.npz``. Nothing is drawn from such a run, not even the
+            figures that would draw, so a damaged folder is never taken for a good report.
+    """
     from biotac_calib.report.figures import draw_figures
     from biotac_calib.report.run import ReportRun
+    from biotac_calib.runs import DAMAGE, damaged
 
     run = ReportRun.load(run_dir)
     provenance = _provenance(run_dir)
     out.mkdir(parents=True, exist_ok=True)
-    drawn = draw_figures(run, out / "plots", jobs=jobs, progress=progress)
-    names = sorted({p.name for p in run_dir.iterdir() if p.is_file()} | {"lab/", "plots/"})
-    files = write_documents(run, drawn, out, provenance=provenance, formats=formats,
-                            files=names)
+    try:
+        drawn = draw_figures(run, out / "plots", jobs=jobs, progress=progress)
+        names = sorted({p.name for p in run_dir.iterdir() if p.is_file()} | {"lab/", "plots/"})
+        files = write_documents(run, drawn, out, provenance=provenance, formats=formats,
+                                files=names)
+    except DAMAGE as exc:
+        # loading checks the names of the arrays; their shapes and values only the drawing
+        raise damaged(run_dir, ReportRun.KIND, exc) from exc
     return sorted(drawn.files.values()) + files
 
 

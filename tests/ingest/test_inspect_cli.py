@@ -73,19 +73,28 @@ def test_inspect_text_on_a_synthetic_recording(tmp_path: Path, capsys: pytest.Ca
         [sid, "/rh/tactile", "30", "samples", "36.7", "Hz", "19", "electrodes"]
         for sid in ("ff", "mf", "rf", "th")
     ]
-    assert lines[11:] == [
+    assert lines[11:15] == [
         "unplugged: lf",
         "wrench: /wireless_ft/wrench_3 (30 samples, 36.7 Hz, frame 'ft_sensor')",
         "tags: id 1 (10 poses, 11.7 Hz), id 9 (10 poses, 11.7 Hz)",
         "gap: /rh/tactile 0.510 s at 0.190 s",
     ]
+    # the builder's random counts touch a rail three times: each listed with its one sample
+    assert lines[15] == "saturated:"
+    assert [line.split()[:4] for line in lines[16:]] == [["mf", "e1", "at", "0"],
+                                                         ["mf", "e19", "at", "0"],
+                                                         ["th", "e2", "at", "4095"]]
+    assert lines[16].endswith("1 of 30 samples in 1 span: 0.190..0.190 s")
 
 
 def test_inspect_text_without_extras(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     write_biotac_all(tmp_path / "plain.mcap", fmt="mcap", n=10)
     code, out, _ = run_cli(["inspect", str(tmp_path / "plain.mcap")], capsys)
     assert code == 0
-    assert out.splitlines()[-4:] == ["unplugged: none", "wrench: none", "tags: none", "gaps: none"]
+    lines = out.splitlines()
+    at = lines.index("saturated:")
+    assert lines[at - 4:at] == ["unplugged: none", "wrench: none", "tags: none", "gaps: none"]
+    assert [line.split()[:2] for line in lines[at + 1:]] == [["th", "e17"]]
     assert "(mcap, " in out.splitlines()[0]
 
 

@@ -109,7 +109,7 @@ def test_inspect_lists_every_saturated_channel_with_spans_and_count(
     assert all(r["spans_s"] == [[60.0, 63.99]] for r in rows)
     code, out, _ = run_cli(["inspect", str(cold)], capsys)
     assert code == 0
-    assert re.search(rf"ff +e5 +at 4095 +{STUCK} of \d+ samples in 1 spans: 60\.000\.\.63\.990 s",
+    assert re.search(rf"ff +e5 +at 4095 +{STUCK} of \d+ samples in 1 span: 60\.000\.\.63\.990 s",
                      out), out
     code, out, _ = run_cli(["inspect", str(recordings["probe"]), "--json"], capsys)
     assert [(r["channel"], r["samples"]) for r in json.loads(out)["saturated"]] == [
