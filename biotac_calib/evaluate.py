@@ -13,6 +13,7 @@ knee, ``linear_max_newton``) and over all forces.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -63,6 +64,7 @@ class EvaluateRun(SavedRun):
         pdc: The pdc transfer functions fitted on all samples, with what figs. 3.24 and 3.25
             draw (pdc against force per region, contacts coloured by pdc in a force band).
         options: The job's options.
+        notes: What the job tells the user (the temperature stage it ran).
     """
 
     KIND: ClassVar[str] = "evaluate"
@@ -83,6 +85,7 @@ class EvaluateRun(SavedRun):
     electrode_contact_mm: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
     pdc: PdcRun | None = None
     options: EvaluateOptions = field(default_factory=EvaluateOptions)
+    notes: list[str] = field(default_factory=list)
 
     def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
         arrays: dict[str, Any] = {"t_s": self.t_s, "press_id": self.press_id,
@@ -103,7 +106,7 @@ class EvaluateRun(SavedRun):
                 "force_order": list(self.force_estimates_n),
                 "contact_order": list(self.contact_errors_mm),
                 "electrode_order": list(self.electrode_errors_mm),
-                "electrode_method_order": list(self.electrode_methods)}
+                "electrode_method_order": list(self.electrode_methods), "notes": self.notes}
         return arrays, meta
 
     @classmethod
@@ -128,7 +131,8 @@ class EvaluateRun(SavedRun):
                                for k in meta["electrode_method_order"]},
             electrode_errors_mm={k: electrodes[k] for k in meta["electrode_order"]},
             electrode_contact_mm=arrays["electrode_contact_mm"],
-            options=options_from_dict(EvaluateOptions, options))
+            options=options_from_dict(EvaluateOptions, options),
+            notes=list(meta.get("notes", [])))
 
     def summary_lines(self) -> list[str]:
         """The text ``evaluate`` prints."""
@@ -271,12 +275,14 @@ def evaluate_job(
     step = progress or (lambda _name: None)
     sensor = options.sensor or probed_sensor(recording)
     stream = recording.sensor(sensor)
-    alpha = temperature_alphas(calibration, {sensor: stream.n_electrodes})[0][sensor]
+    alphas, notes = temperature_alphas(calibration, {sensor: stream.n_electrodes})
+    alpha = alphas[sensor]
     step("ground truth")
     samples = probe_samples(recording, rig, sensor_id=sensor, alpha=alpha,
                             min_force_n=options.min_force_n, max_offset_mm=options.max_offset_mm)
-    return evaluate_samples(samples, calibration, options,
-                            held_out=fitted_here or calibration is None, progress=progress)
+    run = evaluate_samples(samples, calibration, options,
+                           held_out=fitted_here or calibration is None, progress=progress)
+    return dataclasses.replace(run, notes=notes)
 
 
 def evaluate_samples(

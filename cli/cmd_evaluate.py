@@ -91,7 +91,7 @@ def evaluate_cmd(
     run = evaluate_job(rec, rig_obj, cal, opts, fitted_here=here)
     if sensor is None:
         notes.append(f"probed sensor found from the data: {run.sensor}")
-    notes += quality_notes(rec, [run.sensor])
+    notes += run.notes + quality_notes(rec, [run.sensor])
     print_notes(notes + ([f"{calibration} was fitted on this recording, so its stored contact, "
                           "pdc and learned values were not scored: every model was refitted "
                           "per press fold (held out); evaluate it on another probe session to "
