@@ -26,7 +26,8 @@ echo "== biotac-calib report: every fit, the grasp verification, the report =="
 start=$(date +%s%N)
 "$cli" report --force -o reports/demo
 end=$(date +%s%N)
-ln -sfn demo reports/latest
+# reports/latest is the tool's link; a file or folder of the user's by that name stays
+{ [ -L reports/latest ] || [ ! -e reports/latest ]; } && ln -sfn demo reports/latest
 ms=$(( (end - start) / 1000000 ))
 printf '\nreport took %d.%d s\n' $(( ms / 1000 )) $(( ms % 1000 / 100 ))
 echo "open reports/demo/report.html (or report.pdf); calibration: reports/demo/calibration.yaml"
