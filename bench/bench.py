@@ -31,7 +31,7 @@ def write_tactile(path: Path, *, fmt: str, n: int, seed: int = 0) -> Path:
     """A 5-finger ``BiotacAll`` recording of ``n`` messages at 100 Hz (cached)."""
     if path.exists():
         return path
-    from biotac_calib.ingest.writers import RecordingWriter
+    from biotac_calib.ingest.recording_writer import RecordingWriter
 
     rng = np.random.default_rng(seed)
     path.parent.mkdir(parents=True, exist_ok=True)

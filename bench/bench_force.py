@@ -21,7 +21,7 @@ CACHE = Path(os.environ.get("BIOTAC_CALIB_BENCH_DIR", REPO / "reports" / "bench-
 
 def probe_samples_100k(presses: int = 560) -> Any:
     """ProbeSamples of a cached synthetic probe session of ``presses`` presses."""
-    from biotac_calib.fit.samples import probe_samples
+    from biotac_calib.fit.probe_samples import probe_samples
     from biotac_calib.groundtruth import load_rig
     from biotac_calib.ingest import read_recording
     from biotac_calib.sim.scenarios import probe
@@ -36,7 +36,7 @@ def probe_samples_100k(presses: int = 560) -> Any:
 
 def _plain_idw(pdc: np.ndarray, contact: np.ndarray, slope: np.ndarray, icpt: np.ndarray,
                knee: float) -> np.ndarray:
-    from biotac_calib.geometry import ELECTRODE_SURFACE_MM
+    from biotac_calib.core.geometry import ELECTRODE_SURFACE_MM
 
     out = np.empty(pdc.size)
     for i in range(pdc.size):
@@ -49,11 +49,11 @@ def _plain_idw(pdc: np.ndarray, contact: np.ndarray, slope: np.ndarray, icpt: np
 
 def bench_force() -> dict[str, float]:
     """Time each fit and the 5-fold evaluation; figures: seconds, samples, speedup of eq. 3.14."""
-    from biotac_calib.evaluate import evaluate_samples
-    from biotac_calib.fit.electrodes import fit_electrodes
-    from biotac_calib.fit.pdc import fit_pdc, pdc_section
-    from biotac_calib.force import normal_force_idw
-    from biotac_calib.learned import fit_learned
+    from biotac_calib.estimators.force_idw import normal_force_idw
+    from biotac_calib.estimators.learned_model import fit_learned
+    from biotac_calib.fit.electrode_fit import fit_electrodes
+    from biotac_calib.fit.pdc_fit import fit_pdc, pdc_section
+    from biotac_calib.jobs.evaluate_job import evaluate_samples
     from biotac_calib.options import EvaluateOptions, LearnedOptions
 
     samples = probe_samples_100k()

@@ -11,11 +11,11 @@ def bench_grasp(*, duration_s: float = 10.0) -> dict[str, float]:
     """Run ``simulate_grasp_job`` on the sample calibration (both estimators) and the plant
     with a perfect sensor (the plain loop without the BioTac chain)."""
     from biotac_calib.calibration import load_calibration
+    from biotac_calib.grasp.closed_loop import simulate_grasp_job
     from biotac_calib.grasp.controller import TactileController, gains_for_unit
     from biotac_calib.grasp.plant import Plant
-    from biotac_calib.grasp.simulate import simulate_grasp_job
+    from biotac_calib.jobs.sample_calibration import sample_calibration
     from biotac_calib.options import SimulateGraspOptions
-    from biotac_calib.sample_calibration import sample_calibration
 
     cal = load_calibration(sample_calibration())
     out: dict[str, float] = {"simulated_s": duration_s}

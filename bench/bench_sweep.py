@@ -13,8 +13,8 @@ import numpy as np
 import numpy.typing as npt
 from builders import synthetic_presses
 
+from biotac_calib.core.geometry import ELECTRODE_POSITIONS_MM, project_to_surface
 from biotac_calib.fit.exponent import exponent_grid, sweep_exponent
-from biotac_calib.geometry import ELECTRODE_POSITIONS_MM, project_to_surface
 
 
 def _plain_mean_errors(e: npt.NDArray[np.float64], truth: npt.NDArray[np.float64],

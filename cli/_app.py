@@ -158,7 +158,7 @@ def recording_paths(recordings: list[Path] | None, *, default: str | None = None
 
     The built-in samples stand in only when no recording is given at all.
     """
-    from biotac_calib.errors import UsageError
+    from biotac_calib.core.errors import UsageError
 
     paths = list(recordings or [])
     if paths:
@@ -195,7 +195,7 @@ def read_probe(
     """
     import dataclasses
 
-    from biotac_calib.inputs import probe_inputs, rig_for
+    from biotac_calib.jobs.probe_inputs import probe_inputs, rig_for
     from biotac_calib.options import options_dict
 
     paths = recording_paths(recordings, default="probe")

@@ -1,7 +1,7 @@
 """Entry point: registers the commands and maps errors to exit codes.
 
 Exit codes: 0 success, 1 bad data (``BiotacCalibError``), 2 usage (click's usage errors and
-``biotac_calib.errors.UsageError``). No traceback unless ``--debug``.
+``biotac_calib.core.errors.UsageError``). No traceback unless ``--debug``.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ def _usage_line(exc: typer.TyperException, args: list[str]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns (and, called without argv, exits with) the exit code."""
-    from biotac_calib.errors import BiotacCalibError
+    from biotac_calib.core.errors import BiotacCalibError
 
     args = sys.argv[1:] if argv is None else list(argv)
     STATE["argv"] = args

@@ -50,9 +50,9 @@ def compare_cmd(
     """Compare every metric of each run's metrics.json with the last run's: a metric got worse
     when it moved in its worse direction by more than sigma * sqrt(noise_a^2 + noise_b^2), or
     when a run lost it or gave it in another unit."""
-    from biotac_calib.compare import compare_job, write_compare_plot
-    from biotac_calib.errors import UsageError
-    from biotac_calib.files import check_targets
+    from biotac_calib.core.errors import UsageError
+    from biotac_calib.core.files import check_targets
+    from biotac_calib.report.compare_runs import compare_job, write_compare_plot
 
     opts = options(CompareOptions, sigma=sigma)
     if len(run_dirs or []) < 2:

@@ -74,9 +74,9 @@ def evaluate_cmd(
     estimated contact, learned) on held-out presses; write metrics.json, results.npz, plots."""
     from biotac_calib import jobs
     from biotac_calib.calibration import load_calibration
-    from biotac_calib.evaluate import evaluate_job, write_evaluate_outputs
-    from biotac_calib.evaluate_stats import fitted_on
-    from biotac_calib.quality import quality_notes
+    from biotac_calib.evaluate.error_stats import fitted_on
+    from biotac_calib.ingest.quality import quality_notes
+    from biotac_calib.jobs.evaluate_job import evaluate_job, write_evaluate_outputs
 
     opts = options(EvaluateOptions, sensor=sensor, folds=folds, seed=seed,
                    compare_electrode_methods=compare_electrode_methods)

@@ -93,9 +93,9 @@ def fit_electrodes_cmd(
     eq. 3.12) on the samples whose true contact is nearest to it, or its minimum over presses
     all over the surface (eq. 3.13, no rig). Writes sensors.<id>.electrodes to the calibration."""
     from biotac_calib import jobs
-    from biotac_calib.fit.electrodes_job import fit_electrodes_job
-    from biotac_calib.fit.electrodes_outputs import write_electrode_outputs
-    from biotac_calib.quality import quality_notes
+    from biotac_calib.ingest.quality import quality_notes
+    from biotac_calib.jobs.fit_electrodes_job import fit_electrodes_job
+    from biotac_calib.outputs.electrodes_outputs import write_electrode_outputs
 
     opts = options(ElectrodeOptions, method=method, sensor=sensor or ElectrodeOptions.sensor,
                    degree=degree, min_samples=min_samples, min_force_n=min_force, max_offset_mm=max_offset)

@@ -94,9 +94,9 @@ def fit_learned_cmd(
     contact point, degree and penalty chosen and scored on held-out presses (nested press
     folds); write sensors.<id>.learned to the calibration."""
     from biotac_calib import jobs
-    from biotac_calib.fit.learned_job import fit_learned_job
-    from biotac_calib.fit.learned_outputs import write_learned_outputs
-    from biotac_calib.quality import quality_notes
+    from biotac_calib.ingest.quality import quality_notes
+    from biotac_calib.jobs.fit_learned_job import fit_learned_job
+    from biotac_calib.outputs.learned_outputs import write_learned_outputs
 
     opts = options(LearnedOptions, sensor=sensor or LearnedOptions.sensor, folds=folds,
                    seed=seed, min_force_n=min_force, max_force_n=max_force, max_offset_mm=max_offset,

@@ -98,9 +98,9 @@ def fit_pdc_cmd(
     """Fit F = k_i pdc + b_i at each electrode location on the linear range (the knee found from
     the data) and score eq. 3.14; write sensors.<id>.pdc to the calibration."""
     from biotac_calib import jobs
-    from biotac_calib.fit.pdc_job import fit_pdc_job
-    from biotac_calib.fit.pdc_outputs import write_pdc_outputs
-    from biotac_calib.quality import quality_notes
+    from biotac_calib.ingest.quality import quality_notes
+    from biotac_calib.jobs.fit_pdc_job import fit_pdc_job
+    from biotac_calib.outputs.pdc_outputs import write_pdc_outputs
 
     opts = options(PdcOptions, sensor=sensor or PdcOptions.sensor, min_force_n=min_force,
                    max_offset_mm=max_offset, min_samples=min_samples, knee_min_n=knee_min_n,

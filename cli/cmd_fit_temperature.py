@@ -29,11 +29,11 @@ from biotac_calib_cli._app import (
 )
 
 if TYPE_CHECKING:
-    from biotac_calib.fit.temperature import TemperatureFit
+    from biotac_calib.fit.temperature_fit import TemperatureFit
 
 
 def _json(fit: TemperatureFit) -> dict[str, Any]:
-    from biotac_calib.yamlio import json_floats
+    from biotac_calib.core.yamlio import json_floats
 
     return {"sensors": {
         sid: {"alpha": json_floats(f.alpha), "residual_counts": json_floats(f.residual_counts),
@@ -90,11 +90,11 @@ def fit_temperature_cmd(
     Writes sensors.<id>.temperature.alpha and the provenance to the calibration.
     """
     from biotac_calib.calibration import Calibration, load_calibration, make_provenance
-    from biotac_calib.files import StagedOutputs, check_targets
-    from biotac_calib.fit.temperature import fit_temperature_job
+    from biotac_calib.core.files import StagedOutputs, check_targets
+    from biotac_calib.fit.temperature_fit import fit_temperature_job
+    from biotac_calib.ingest.quality import quality_notes
     from biotac_calib.options import options_dict
     from biotac_calib.outputs import write_temperature_outputs
-    from biotac_calib.quality import quality_notes
 
     opts = options(TemperatureOptions, sensors=tuple(sensor) if sensor else None,
                    min_tdc_range=min_tdc_range)

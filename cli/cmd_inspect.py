@@ -37,9 +37,9 @@ def inspect_cmd(
     tag_topic: TagTopicOpt = None,
 ) -> None:
     """Show container, topics, BioTac sensors, wrench and tag streams and gaps."""
-    from biotac_calib.errors import UsageError
+    from biotac_calib.core.errors import UsageError
+    from biotac_calib.ingest.quality import saturation_summary
     from biotac_calib.ingest.summary import summarize
-    from biotac_calib.quality import saturation_summary
 
     if not recordings:
         raise UsageError("inspect needs a recording: biotac-calib inspect RECORDING")
@@ -109,7 +109,7 @@ def export_cmd(
     tactile_topic: TactileTopicOpt = None,
 ) -> None:
     """Write one tidy table (time, sensor, channels) as CSV or Parquet."""
-    from biotac_calib.files import check_file_target
+    from biotac_calib.core.files import check_file_target
     from biotac_calib.ingest.export import export_table, table_format
 
     fmt = table_format(output)  # checked before reading: a usage error costs no decoding

@@ -111,11 +111,11 @@ def replay_cmd(
     warns at each automatic reset of a stuck offset.
     """
     from biotac_calib.calibration import load_calibration
-    from biotac_calib.errors import UsageError
-    from biotac_calib.files import StagedOutputs, check_targets
+    from biotac_calib.core.errors import UsageError
+    from biotac_calib.core.files import StagedOutputs, check_targets
+    from biotac_calib.ingest.quality import REPLAYED, quality_notes
+    from biotac_calib.jobs.replay_job import checked_alphas, replay_job, summary_text
     from biotac_calib.outputs import write_replay_outputs
-    from biotac_calib.pipeline.job import checked_alphas, replay_job, summary_text
-    from biotac_calib.quality import REPLAYED, quality_notes
 
     if output.suffix.lower() not in (".parquet", ".csv"):
         raise UsageError(f"-o {output}: the output must end in .parquet or .csv")

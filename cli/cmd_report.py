@@ -88,7 +88,7 @@ FAIL_ON = {"attention": ("attention",), "not-calibrated": ("attention", "not cal
 def _jobs(jobs: int) -> int:
     import os
 
-    from biotac_calib.errors import UsageError
+    from biotac_calib.core.errors import UsageError
 
     if jobs < 0 or jobs > 64:
         raise UsageError(f"--jobs must be 0..64, not {jobs}")
@@ -99,10 +99,10 @@ def _inputs(coldstart: list[Path] | None, probe: list[Path] | None, grasp: list[
             rig: Path | None, topics: dict[str, Any]) -> tuple[ReportInputs, list[Path],
                                                                 list[str]]:
     """Read what was given; the built-in samples only when no recording is given at all."""
-    from biotac_calib.grasp.replay import grasp_truth
+    from biotac_calib.core.sidecars import rig_beside
+    from biotac_calib.grasp.grasp_replay import grasp_truth
     from biotac_calib.groundtruth import load_rig
     from biotac_calib.report import ReportInputs
-    from biotac_calib.sidecars import rig_beside
 
     builtin = not (coldstart or probe or grasp)
     if builtin:
@@ -132,7 +132,7 @@ def _default_output(inputs: list[Path]) -> Path:
     """``reports/<stem of the first input>-<UTC time>`` (``builtin-...`` on the samples)."""
     import datetime
 
-    from biotac_calib.sidecars import recording_stem
+    from biotac_calib.core.sidecars import recording_stem
 
     stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
     stem = recording_stem(inputs[0]) if inputs else "builtin"
@@ -172,8 +172,8 @@ def report_cmd(
     with what to record."""
     import datetime
 
-    from biotac_calib.errors import UsageError
-    from biotac_calib.files import StagedRunFolder, check_not_inputs
+    from biotac_calib.core.errors import UsageError
+    from biotac_calib.core.files import StagedRunFolder, check_not_inputs
     from biotac_calib.report import report_job, write_report_outputs
     from biotac_calib.report.writer import owns_report_file
     from biotac_calib_cli.progress import ReportSteps
@@ -211,7 +211,7 @@ def _read(steps: Any, opts: ReportOptions, coldstart: list[Path] | None,
     """The recordings (a progress step), the notes on them, the run's provenance and the
     options with the sensor and fingers the recordings tell."""
     from biotac_calib.calibration import make_provenance
-    from biotac_calib.report.resolve import resolve_report_options
+    from biotac_calib.report.report_inputs import resolve_report_options
 
     steps.start("read")
     inputs, files, notes = _inputs(coldstart, probe, grasp, rig, dict(topics))
@@ -224,7 +224,7 @@ def _read(steps: Any, opts: ReportOptions, coldstart: list[Path] | None,
 
 def _latest(target: Path) -> list[str]:
     """Point ``reports/latest`` to the run of a default folder; the note when it cannot."""
-    from biotac_calib.files import point_link
+    from biotac_calib.core.files import point_link
 
     note = point_link(target.parent / "latest", target)
     return [note] if note else []
@@ -268,8 +268,8 @@ def render_cmd(run_dir: RunDirArg, output: RenderOutOpt = None, fmt: FormatOpt =
                jobs: JobsOpt = 0) -> None:
     """Rebuild plots/ and the report of RUN_DIR from results.npz + options.yaml (no recording
     needed), into RUN_DIR or -o DIR."""
-    from biotac_calib.errors import RecordingError, UsageError
-    from biotac_calib.files import StagedOutputs
+    from biotac_calib.core.errors import RecordingError, UsageError
+    from biotac_calib.core.files import StagedOutputs
     from biotac_calib.report import render_report
 
     formats = {"html": ("html",), "pdf": ("pdf",), "both": ("html", "pdf")}.get(fmt)

@@ -36,7 +36,7 @@ def synth_cmd(
     json_out: JsonOpt = False,
 ) -> None:
     """Write a synthetic recording, <stem>.rig.yaml and <stem>.truth.yaml (known truth)."""
-    from biotac_calib.errors import UsageError
+    from biotac_calib.core.errors import UsageError
     from biotac_calib.sim.scenarios import SCENARIOS, SYNTH_FORMATS, synthesize
 
     if scenario not in SCENARIOS:

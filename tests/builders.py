@@ -13,10 +13,10 @@ import numpy.typing as npt
 import pytest
 from scipy.spatial.transform import Rotation
 
-from biotac_calib.geometry import ELECTRODE_SURFACE_MM, project_to_surface
+from biotac_calib.core.geometry import ELECTRODE_SURFACE_MM, project_to_surface
 from biotac_calib.groundtruth import Rig, RigStreams, Transform, rig_from_dict
 from biotac_calib.ingest.recording import FINGERS, SensorStream, TagPoses, Wrench
-from biotac_calib.ingest.writers import RecordingWriter
+from biotac_calib.ingest.recording_writer import RecordingWriter
 from biotac_calib_cli.app import main
 
 T0 = 1_700_000_000_000_000_000
@@ -552,7 +552,7 @@ def pdc_samples(*, presses: int = 95, seed: int = 0, knee_n: float = 2.2,
     """``ProbeSamples`` without a recording: presses at the 19 electrode locations in turn (the
     contact 0.5 mm off), force ramping up to a peak and back, pdc = gain * min(F, knee_n) +
     noise (0.5 counts). Default gains 60 + 5 i counts/N for electrode i (0-based)."""
-    from biotac_calib.fit.samples import ProbeSamples
+    from biotac_calib.fit.probe_samples import ProbeSamples
 
     rng = np.random.default_rng(seed)
     g = np.asarray(gains if gains is not None else 60.0 + 5.0 * np.arange(19), dtype=np.float64)
@@ -635,7 +635,7 @@ def write_damaged(path: Path, scenario: str = "probe", *, fmt: str = "bag", seed
     ``Synthesis`` (its plan, counts and wrench as generated)."""
     from biotac_calib.sim.coldstart import build_coldstart
     from biotac_calib.sim.probe import build_probe
-    from biotac_calib.sim.streams import write_synthesis
+    from biotac_calib.sim.synth_recording import write_synthesis
 
     syn = (build_probe(None, presses=presses, seed=seed) if scenario == "probe"
            else build_coldstart(None, minutes=minutes, seed=seed))

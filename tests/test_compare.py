@@ -11,9 +11,9 @@ from typing import Any
 import pytest
 from builders import assert_one_line_error, run_cli
 
-from biotac_calib.compare import METRICS_FORMAT, compare_job, read_run_metrics
-from biotac_calib.errors import OptionError, RecordingError, UsageError
+from biotac_calib.core.errors import OptionError, RecordingError, UsageError
 from biotac_calib.options import CompareOptions
+from biotac_calib.report.compare_runs import METRICS_FORMAT, compare_job, read_run_metrics
 
 
 def metric(value: float | None, better: str | None = "lower", noise: float | None = None,
@@ -308,7 +308,7 @@ def test_the_plot_names_lost_and_changed_figures(tmp_path: Path) -> None:
                                        "b.err": metric(2000.0, unit="mN"), "c.err": metric(3.0)})
     result = compare_job([new, base], CompareOptions())
     assert sorted(result.worse()) == [("new", "a.err"), ("new", "b.err")]
-    from biotac_calib.compare import write_compare_plot
+    from biotac_calib.report.compare_runs import write_compare_plot
 
     png = write_compare_plot(result, tmp_path / "cmp.png")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -20,8 +20,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.errors import RigError, param
-from biotac_calib.yamlio import format_float, load_yaml, yaml_error_text
+from biotac_calib.core.errors import RigError, param
+from biotac_calib.core.yamlio import format_float, load_yaml, yaml_error_text
 
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation

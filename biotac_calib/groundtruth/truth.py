@@ -22,8 +22,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.errors import RecordingError, TopicError, param
-from biotac_calib.geometry import project_to_surface, signed_distance_to_surface, surface_normals
+from biotac_calib.core.errors import RecordingError, TopicError, param
+from biotac_calib.core.geometry import project_to_surface, signed_distance_to_surface, surface_normals
 from biotac_calib.groundtruth.align import interpolate_poses, interpolate_vectors
 from biotac_calib.groundtruth.presses import Press, segment_presses, wrench_bias
 from biotac_calib.groundtruth.rig import Rig
@@ -208,7 +208,7 @@ def ground_truth(
         tare_wrench: Subtract the F/T bias (``wrench_bias`` with the release threshold as the
             idle limit) before anything else.
         exclude: n flags of tactile samples that are never valid (saturated counts, see
-            ``biotac_calib.quality``), counted as ``saturated``.
+            ``biotac_calib.ingest.quality``), counted as ``saturated``.
 
     F/T samples with a NaN or infinite force, and tag poses that are not finite, are dropped
     before the alignment (counted): the tactile samples in the gaps they leave have no truth,

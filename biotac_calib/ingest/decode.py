@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.errors import RecordingError
+from biotac_calib.core.errors import RecordingError
 
 U8Array = npt.NDArray[np.uint8]
 IntArray = npt.NDArray[np.int64]

@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from biotac_calib import units
-from biotac_calib.errors import UsageError
-from biotac_calib.files import atomic_path
+from biotac_calib.core import units
+from biotac_calib.core.errors import UsageError
+from biotac_calib.core.files import atomic_path
 from biotac_calib.ingest.recording import Recording
 
 CSV_FLOAT_FORMAT = "%.6f"

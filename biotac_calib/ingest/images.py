@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.errors import RecordingError, TopicError, param
-from biotac_calib.ingest.containers import Source
+from biotac_calib.core.errors import RecordingError, TopicError, param
+from biotac_calib.ingest.storage.containers import Source
 
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
 CAMERA_INFO = "sensor_msgs/msg/CameraInfo"

@@ -9,19 +9,11 @@ from typing import Any
 
 import numpy as np
 
-from biotac_calib.errors import BiotacCalibError, OptionError, RecordingError, TopicError, param
-from biotac_calib.ingest import types as T  # noqa: N812
+from biotac_calib.core.errors import BiotacCalibError, OptionError, RecordingError, TopicError, param
+from biotac_calib.ingest import message_types as T  # noqa: N812
 from biotac_calib.ingest.batch import RawBatch
-from biotac_calib.ingest.containers import Source
 from biotac_calib.ingest.decode import Columns, decode_batch
-from biotac_calib.ingest.recording import (
-    Recording,
-    SensorStream,
-    TagPoses,
-    TopicInfo,
-    Wrench,
-)
-from biotac_calib.ingest.streams import (
+from biotac_calib.ingest.decoded_streams import (
     COUNT_MAX,
     MOST_LOST,
     UNPLUGGED_PDC,
@@ -30,6 +22,14 @@ from biotac_calib.ingest.streams import (
     biotac_all_streams,
     biotac_hand_streams,
 )
+from biotac_calib.ingest.recording import (
+    Recording,
+    SensorStream,
+    TagPoses,
+    TopicInfo,
+    Wrench,
+)
+from biotac_calib.ingest.storage.containers import Source
 
 __all__ = ["COUNT_MAX", "MOST_LOST", "UNPLUGGED_PDC", "UNPLUGGED_TAC", "read_recording",
            "tag_id_of_frame"]

@@ -291,7 +291,7 @@ class Recording:
 
     def sensor(self, sensor_id: str) -> SensorStream:
         """The stream of ``sensor_id``; raises an UnknownSensorError naming the ids that exist."""
-        from biotac_calib.errors import UnknownSensorError, param
+        from biotac_calib.core.errors import UnknownSensorError, param
 
         try:
             return self.sensors[sensor_id]

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.errors import UsageError
+from biotac_calib.core.errors import UsageError
 from biotac_calib.ingest.images import read_camera
 from biotac_calib.ingest.recording import TagPoses
 from biotac_calib.options import CameraTagOptions  # noqa: F401  (also re-exported)

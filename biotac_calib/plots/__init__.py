@@ -115,7 +115,7 @@ def save_png(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 110) -> Pa
     the other formats of ``figure_formats`` beside it. Returns the PNG."""
     import matplotlib.pyplot as plt
 
-    from biotac_calib.files import atomic_path
+    from biotac_calib.core.files import atomic_path
 
     png = Path(path)
     try:

@@ -77,7 +77,7 @@ def _temperature(draw: Callable[[Any, Path], Path | None], name: str) -> Draw:
 
 def _alpha(run: ReportRun, folder: Path) -> Path | str:
     from biotac_calib.plots import save_png
-    from biotac_calib.plots.temperature import alpha_layout_figure
+    from biotac_calib.plots.temperature_figures import alpha_layout_figure
 
     why = _needs(run, "temperature")
     if why:
@@ -91,7 +91,7 @@ def _compensation(run: ReportRun, folder: Path) -> Path | str:
     import numpy as np
 
     from biotac_calib.plots import save_png
-    from biotac_calib.plots.temperature import compensation_figure
+    from biotac_calib.plots.temperature_figures import compensation_figure
 
     why = _needs(run, "temperature")
     if why:
@@ -112,7 +112,7 @@ def _compensation(run: ReportRun, folder: Path) -> Path | str:
 
 
 def _replay_sensor(run: ReportRun, folder: Path) -> Path | str:
-    from biotac_calib.plots.pipeline import plot_replay
+    from biotac_calib.plots.pipeline_figures import plot_replay
 
     why = _needs(run, "replay")
     if why:
@@ -124,7 +124,7 @@ def _replay_sensor(run: ReportRun, folder: Path) -> Path | str:
 
 
 def _all_pdc(run: ReportRun, folder: Path) -> Path | str:
-    from biotac_calib.plots.pipeline import plot_all_pdc
+    from biotac_calib.plots.pipeline_figures import plot_all_pdc
 
     why = _needs(run, "replay")
     if why:
@@ -143,7 +143,7 @@ def _sweep(name: str) -> Draw:
         why = _needs(run, "sweep")
         if why:
             return why
-        from biotac_calib.plots import contact as pc
+        from biotac_calib.plots import contact_figures as pc
 
         assert run.sweep is not None
         res, path = run.sweep.result, folder / pc.PLOT_FILES[name]
@@ -165,7 +165,7 @@ def _contacts_3d(method: str) -> Draw:
         why = _needs(run, "sweep")
         if why:
             return why
-        from biotac_calib.plots.contact import CONTACTS_3D_FILES, plot_contacts_3d
+        from biotac_calib.plots.contact_figures import CONTACTS_3D_FILES, plot_contacts_3d
 
         assert run.sweep is not None
         return plot_contacts_3d(run.sweep, folder / CONTACTS_3D_FILES[method], method=method)
@@ -178,7 +178,7 @@ def _electrodes(method: str) -> Draw:
             return (run.failed.get("electrodes") or run.skipped.get("electrodes")
                     or ("needs ground truth (a probe session with wrench and tags): "
                         "only the minimum method was fitted"))
-        from biotac_calib.plots.electrodes import plot_electrode_run
+        from biotac_calib.plots.electrode_figures import plot_electrode_run
 
         return plot_electrode_run(run.electrodes[method], folder / method)[0]
     return inner
@@ -189,8 +189,8 @@ def _evaluate(name: str) -> Draw:
         why = _needs(run, "evaluate")
         if why:
             return why
-        from biotac_calib.plots import evaluate as pe
-        from biotac_calib.plots import force as pf
+        from biotac_calib.plots import evaluate_figures as pe
+        from biotac_calib.plots import force_figures as pf
 
         ev = run.evaluate
         assert ev is not None
@@ -216,7 +216,7 @@ def _learned(name: str) -> Draw:
         why = _needs(run, "learned")
         if why:
             return why
-        from biotac_calib.plots import learned as pl
+        from biotac_calib.plots import learned_figures as pl
 
         assert run.learned is not None
         fn = pl.plot_learned_force if name == "learned_force" else pl.plot_learned_contact
@@ -228,7 +228,7 @@ def _grasp(run: ReportRun, folder: Path) -> Path | str:
     why = _needs(run, "grasp_sims")
     if why:
         return why
-    from biotac_calib.plots.grasp import plot_simulated_grasp
+    from biotac_calib.plots.grasp_figures import plot_simulated_grasp
 
     return plot_simulated_grasp(run.grasp_sims[0], folder)["grasp"]
 
@@ -237,13 +237,13 @@ def _grasp_replay(run: ReportRun, folder: Path) -> Path | str:
     if run.grasp_replay is None:
         return (run.failed.get("replay_grasp") or run.skipped.get("replay_grasp")
                 or "no grasp recording")
-    from biotac_calib.plots.grasp import plot_grasp_replay
+    from biotac_calib.plots.grasp_figures import plot_grasp_replay
 
     return plot_grasp_replay(run.grasp_replay, folder)["grasp_replay"]
 
 
 def _figures() -> list[FigureSpec]:
-    from biotac_calib.plots.temperature import plot_coldstart_overview, plot_tdc_celsius
+    from biotac_calib.plots.temperature_figures import plot_coldstart_overview, plot_tdc_celsius
 
     return [
         FigureSpec("coldstart_overview", "temperature", "3.7",

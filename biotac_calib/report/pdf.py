@@ -132,7 +132,7 @@ def write_pdf(doc: Document, path: Path) -> Path:
     matplotlib.use("Agg")
     from matplotlib.backends.backend_pdf import PdfPages
 
-    from biotac_calib.files import atomic_path
+    from biotac_calib.core.files import atomic_path
 
     meta: dict[str, Any] = {"Title": doc.title, "Creator": doc.subtitle, "CreationDate": None}
     # fast deflate: the figures are already PNG-compressed once, level 6 costs 3x the time

@@ -20,23 +20,23 @@ from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 import numpy as np
 
-from biotac_calib.errors import BiotacCalibError, FitError, param
+from biotac_calib.core.errors import BiotacCalibError, FitError, param
+from biotac_calib.core.saved_runs import SavedRun, prefixed, sub_arrays
 from biotac_calib.options import ReportOptions, options_from_dict
-from biotac_calib.runs import SavedRun, prefixed, sub_arrays
 
 if TYPE_CHECKING:
     from biotac_calib.calibration import Calibration
-    from biotac_calib.evaluate import EvaluateRun
-    from biotac_calib.fit.electrodes_job import ElectrodeRun
-    from biotac_calib.fit.learned_job import LearnedRun
-    from biotac_calib.fit.pdc_job import PdcRun
-    from biotac_calib.fit.sweep import SweepRun
-    from biotac_calib.fit.temperature import TemperatureFit
-    from biotac_calib.grasp.replay import GraspReplayRun
-    from biotac_calib.grasp.simulate import GraspSimRun
+    from biotac_calib.fit.temperature_fit import TemperatureFit
+    from biotac_calib.grasp.closed_loop import GraspSimRun
+    from biotac_calib.grasp.grasp_replay import GraspReplayRun
     from biotac_calib.groundtruth import Rig
     from biotac_calib.ingest.recording import Recording
-    from biotac_calib.pipeline.job import ReplayRun
+    from biotac_calib.jobs.evaluate_job import EvaluateRun
+    from biotac_calib.jobs.fit_electrodes_job import ElectrodeRun
+    from biotac_calib.jobs.fit_learned_job import LearnedRun
+    from biotac_calib.jobs.fit_pdc_job import PdcRun
+    from biotac_calib.jobs.replay_job import ReplayRun
+    from biotac_calib.jobs.sweep_exponent_job import SweepRun
 
 STEPS = ("temperature", "replay", "sweep", "electrodes", "pdc", "learned", "evaluate",
          "simulate_grasp", "replay_grasp")
@@ -224,15 +224,15 @@ class ReportRun(SavedRun):
 
 
 def _part_classes() -> dict[str, type[SavedRun]]:
-    from biotac_calib.evaluate import EvaluateRun
-    from biotac_calib.fit.electrodes_job import ElectrodeRun
-    from biotac_calib.fit.learned_job import LearnedRun
-    from biotac_calib.fit.pdc_job import PdcRun
-    from biotac_calib.fit.sweep import SweepRun
-    from biotac_calib.fit.temperature import TemperatureFit
-    from biotac_calib.grasp.replay import GraspReplayRun
-    from biotac_calib.grasp.simulate import GraspSimRun
-    from biotac_calib.pipeline.job import ReplayRun
+    from biotac_calib.fit.temperature_fit import TemperatureFit
+    from biotac_calib.grasp.closed_loop import GraspSimRun
+    from biotac_calib.grasp.grasp_replay import GraspReplayRun
+    from biotac_calib.jobs.evaluate_job import EvaluateRun
+    from biotac_calib.jobs.fit_electrodes_job import ElectrodeRun
+    from biotac_calib.jobs.fit_learned_job import LearnedRun
+    from biotac_calib.jobs.fit_pdc_job import PdcRun
+    from biotac_calib.jobs.replay_job import ReplayRun
+    from biotac_calib.jobs.sweep_exponent_job import SweepRun
 
     classes: Sequence[type[SavedRun]] = (TemperatureFit, ReplayRun, SweepRun, ElectrodeRun,
                                          PdcRun, LearnedRun, EvaluateRun, GraspSimRun,
@@ -246,9 +246,9 @@ def build_calibration(sensor: str, *, temperature: TemperatureFit | None,
     """The calibration of a report run from its parts (the same sections the single commands
     write)."""
     from biotac_calib.calibration import Calibration
-    from biotac_calib.fit.learned_outputs import learned_calibration
-    from biotac_calib.fit.pdc_outputs import pdc_calibration
     from biotac_calib.outputs import temperature_calibration
+    from biotac_calib.outputs.learned_outputs import learned_calibration
+    from biotac_calib.outputs.pdc_outputs import pdc_calibration
 
     cal = Calibration()
     if temperature is not None:
@@ -264,7 +264,7 @@ def build_calibration(sensor: str, *, temperature: TemperatureFit | None,
 
 def thesis_contact_section() -> dict[str, Any]:
     """``THESIS_CONTACT`` as a calibration section (the skin radius of the lab's code)."""
-    from biotac_calib.geometry import SKIN_RADIUS_MM
+    from biotac_calib.core.geometry import SKIN_RADIUS_MM
 
     return {**THESIS_CONTACT, "radius_mm": float(SKIN_RADIUS_MM),
             "source": "thesis fig. 3.18 (no probe session fitted)"}
@@ -301,7 +301,7 @@ def _from_plain(data: Any) -> Any:
 
 def _run_forked(i: int) -> tuple[str, Any, float]:
     """Task ``i`` in a forked worker: ("done", plain result) or ("failed", message)."""
-    from biotac_calib.errors import BiotacCalibError
+    from biotac_calib.core.errors import BiotacCalibError
 
     t0 = time.perf_counter()
     try:
@@ -364,7 +364,7 @@ class _Runner:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        from biotac_calib.errors import RecordingError
+        from biotac_calib.core.errors import RecordingError
 
         for t in tasks:
             if self.progress is not None:
@@ -413,7 +413,7 @@ def report_job(
         UsageError: No recording at all, or a sensor the recordings do not have.
         RecordingError, RigError: From the ground truth of the probe session.
     """
-    from biotac_calib.report.resolve import resolve_report_options
+    from biotac_calib.report.report_inputs import resolve_report_options
 
     options, _ = resolve_report_options(inputs, options)
     sensor = options.probed
@@ -428,7 +428,7 @@ def report_job(
     if main is None:
         steps.skip("replay", f"no cold start or probe session: {RECORD_PROBE}")
     else:
-        from biotac_calib.pipeline.job import replay_job
+        from biotac_calib.jobs.replay_job import replay_job
 
         replay = steps.run("replay", lambda: replay_job(main, options.replay(), alphas=alphas),
                            lambda r: f"{sum(len(x.t_ns) for x in r.results.values()):,} "
@@ -449,14 +449,14 @@ def report_job(
     else:
         assert inputs.probe is not None and inputs.rig is not None
         probe, rig = inputs.probe, inputs.rig
-        from biotac_calib.fit.sweep import contact_section, sweep_job
+        from biotac_calib.jobs.sweep_exponent_job import contact_section, sweep_job
 
         sweep = steps.run("sweep", lambda: sweep_job(probe, rig, options.sweep(), alpha=alpha),
                           lambda r: f"{r.result.samples:,} samples in {r.result.presses} presses")
         contact = contact_section(sweep.result) if sweep is not None else thesis_contact_section()
-        from biotac_calib.evaluate import evaluate_job
-        from biotac_calib.fit.learned_job import fit_learned_job
-        from biotac_calib.fit.pdc_job import fit_pdc_job
+        from biotac_calib.jobs.evaluate_job import evaluate_job
+        from biotac_calib.jobs.fit_learned_job import fit_learned_job
+        from biotac_calib.jobs.fit_pdc_job import fit_pdc_job
 
         # held out per press fold, evaluate refits every model and takes only the
         # temperature from the calibration: it runs beside the fits, not after them
@@ -487,7 +487,7 @@ def report_job(
                    f"{', '.join(inputs.grasp.sensors)}: name its first finger and thumb with "
                    f"{param('fingers')}")
     else:
-        from biotac_calib.grasp.replay import replay_grasp_job
+        from biotac_calib.grasp.grasp_replay import replay_grasp_job
 
         grasp = inputs.grasp
         grasp_replay = steps.run(
@@ -515,7 +515,7 @@ def _temperature(inputs: ReportInputs, options: ReportOptions, steps: _Runner
     if inputs.coldstart is None:
         steps.skip("temperature", f"no cold start: {RECORD_COLDSTART}")
         return None
-    from biotac_calib.fit.temperature import fit_temperature_job
+    from biotac_calib.fit.temperature_fit import fit_temperature_job
 
     cold = inputs.coldstart
     fit: TemperatureFit | None = steps.run(
@@ -527,7 +527,7 @@ def _temperature(inputs: ReportInputs, options: ReportOptions, steps: _Runner
 def _fit_electrodes(recording: Recording, rig: Rig | None, options: ReportOptions,
                     alpha: Any, methods: Sequence[str]) -> dict[str, ElectrodeRun]:
     """The electrode methods that fit these inputs; FitError when none does."""
-    from biotac_calib.fit.electrodes_job import fit_electrodes_job
+    from biotac_calib.jobs.fit_electrodes_job import fit_electrodes_job
 
     runs: dict[str, ElectrodeRun] = {}
     refused: list[str] = []
@@ -553,7 +553,7 @@ def _electrodes(recording: Recording, rig: Rig | None, options: ReportOptions,
 
 
 def _simulate(cal: Calibration, options: ReportOptions, steps: _Runner) -> list[GraspSimRun]:
-    from biotac_calib.grasp.simulate import simulate_grasp_job
+    from biotac_calib.grasp.closed_loop import simulate_grasp_job
 
     sims: list[GraspSimRun] = []
     fingers = options.simulated_fingers

@@ -95,7 +95,7 @@ def run_log(run: ReportRun, notes: Sequence[str], *, started_utc: str) -> str:
 
 def _tables(run: ReportRun, folder: Path) -> list[Path]:
     """The CSV tables of the steps that ran."""
-    from biotac_calib.files import atomic_write_text
+    from biotac_calib.core.files import atomic_write_text
 
     files: list[Path] = []
 
@@ -126,7 +126,7 @@ def write_documents(run: ReportRun, drawn: DrawnFigures, folder: Path, *,
                     provenance: Mapping[str, Any], formats: Sequence[str] = FORMATS,
                     files: Sequence[str] = ()) -> list[Path]:
     """``report.html`` and/or ``report.pdf`` of ``run`` into ``folder``."""
-    from biotac_calib.files import atomic_write_text
+    from biotac_calib.core.files import atomic_write_text
     from biotac_calib.report.document import report_document
     from biotac_calib.report.html import render_html
     from biotac_calib.report.pdf import write_pdf
@@ -147,7 +147,7 @@ def write_report_outputs(run: ReportRun, folder: Path, *, provenance: Mapping[st
     """Every file of a report run into ``folder`` (created), from the run alone: a loaded run
     rewrites the same files (``run.log`` aside, which has the times)."""
     from biotac_calib.calibration import save_calibration
-    from biotac_calib.files import atomic_write_text
+    from biotac_calib.core.files import atomic_write_text
     from biotac_calib.report.figures import draw_figures
     from biotac_calib.report.verdicts import metrics_document
 
@@ -163,7 +163,7 @@ def write_report_outputs(run: ReportRun, folder: Path, *, provenance: Mapping[st
         out.extend(write_lab_temperature(folder / "calibration.yaml", lab))
     pdc = cal.section(run.options.probed, "pdc")
     if pdc is not None:
-        from biotac_calib.force import export_lab_force
+        from biotac_calib.estimators.force_idw import export_lab_force
 
         lab.mkdir(parents=True, exist_ok=True)
         export_lab_force(pdc, lab)
@@ -193,9 +193,9 @@ def render_report(run_dir: Path, out: Path, *, formats: Sequence[str] = FORMATS,
             line naming ``results.npz``. Nothing is drawn from such a run, not even the
             figures that would draw, so a damaged folder is never taken for a good report.
     """
+    from biotac_calib.core.saved_runs import DAMAGE, damaged
     from biotac_calib.report.figures import draw_figures
     from biotac_calib.report.run import ReportRun
-    from biotac_calib.runs import DAMAGE, damaged
 
     run = ReportRun.load(run_dir)
     provenance = _provenance(run_dir)

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from biotac_calib import __version__
-from biotac_calib.errors import UsageError
+from biotac_calib.core.errors import UsageError
 from biotac_calib.sim.model import MODEL_VERSION
 
 SAMPLE_KINDS = ("coldstart", "probe", "grasp")
@@ -78,8 +78,8 @@ def _lock(folder: Path, kind: str) -> Iterator[None]:
 
 def generate_sample(kind: str, folder: Path) -> Path:
     """Write sample ``kind`` as ``folder/<kind>.bag`` (+ rig, truth); returns the recording."""
-    from biotac_calib.sim.streams import write_synthesis
     from biotac_calib.sim.synth import SCENARIO_TABLE
+    from biotac_calib.sim.synth_recording import write_synthesis
 
     entry = SCENARIO_TABLE[kind]
     # the scenario's parameters own every default; the sample only sets its size and seed

@@ -17,7 +17,7 @@ from biotac_calib.sim.common import (
     simulate_hand,
 )
 from biotac_calib.sim.model import sample_hand
-from biotac_calib.sim.streams import (
+from biotac_calib.sim.synth_recording import (
     DEFAULT_RIG,
     Synthesis,
     SynthResult,
@@ -70,7 +70,7 @@ def coldstart(path: Path | str, *, fmt: str = "bag", params: ColdstartParams | N
 
     Args:
         path: Recording to write (``.bag`` / ``.mcap``).
-        fmt: Container, see ``biotac_calib.ingest.writers.FORMATS``.
+        fmt: Container, see ``biotac_calib.ingest.recording_writer.FORMATS``.
         params: The parameters; default ``ColdstartParams()``.
         **fields: ``ColdstartParams`` fields (``seed``, ``minutes``, ...) replacing those of
             ``params``.

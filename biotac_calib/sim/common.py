@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING, Any, TypeVar
 import numpy as np
 
 from biotac_calib import __version__
-from biotac_calib.errors import OptionError
-from biotac_calib.geometry import ELECTRODE_SURFACE_MM, project_to_surface
+from biotac_calib.core.errors import OptionError
+from biotac_calib.core.geometry import ELECTRODE_SURFACE_MM, project_to_surface
 from biotac_calib.ingest.recording import FINGERS
 from biotac_calib.sim.model import (
     DEFAULT_CONSTANTS,
@@ -24,7 +24,7 @@ from biotac_calib.sim.model import (
     SensorParams,
     simulate_sensor,
 )
-from biotac_calib.sim.streams import BIOTAC_ALL, START_T_NS, TACTILE_TOPIC, FloatArray, IntArray
+from biotac_calib.sim.synth_recording import BIOTAC_ALL, START_T_NS, TACTILE_TOPIC, FloatArray, IntArray
 
 if TYPE_CHECKING:
     from scipy.spatial.transform import Rotation

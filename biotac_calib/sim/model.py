@@ -30,14 +30,14 @@ import numpy as np
 import numpy.typing as npt
 from scipy.signal import lfilter
 
-from biotac_calib.geometry import (
+from biotac_calib.core.geometry import (
     ELECTRODE_SURFACE_MM,
     N_ELECTRODES,
     REGIONS,
     project_to_surface,
 )
+from biotac_calib.core.units import FULL_SCALE, celsius_to_tdc
 from biotac_calib.ingest.recording import FINGERS
-from biotac_calib.units import FULL_SCALE, celsius_to_tdc
 
 FloatArray = npt.NDArray[np.float64]
 I16Array = npt.NDArray[np.int16]

@@ -13,8 +13,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from biotac_calib.errors import OptionError
-from biotac_calib.geometry import nearest_electrodes, surface_normals
+from biotac_calib.core.errors import OptionError
+from biotac_calib.core.geometry import nearest_electrodes, surface_normals
 from biotac_calib.ingest.recording import FINGERS
 from biotac_calib.sim.common import (
     MAX_ON_BEFORE_S,
@@ -33,7 +33,7 @@ from biotac_calib.sim.common import (
     surface_points_near,
 )
 from biotac_calib.sim.model import ContactTrack, sample_hand
-from biotac_calib.sim.streams import (
+from biotac_calib.sim.synth_recording import (
     CAMERA_FRAME,
     DEFAULT_RIG,
     FT_FRAME,
@@ -389,7 +389,7 @@ def probe(path: Path | str, *, fmt: str = "bag", params: ProbeParams | None = No
 
     Args:
         path: Recording to write (``.bag`` / ``.mcap``).
-        fmt: Container, see ``biotac_calib.ingest.writers.FORMATS``.
+        fmt: Container, see ``biotac_calib.ingest.recording_writer.FORMATS``.
         params: The parameters; default ``ProbeParams()``.
         **fields: ``ProbeParams`` fields (``seed``, ``presses``, ``sensor``, rates, noise, ...)
             replacing those of ``params``.

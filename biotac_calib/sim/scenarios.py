@@ -15,10 +15,11 @@ from biotac_calib.sim.common import (
     ROOM_C,
     ScenarioParams,
 )
-from biotac_calib.sim.grasp import GraspParams, build_grasp, grasp
+from biotac_calib.sim.grasp_scenario import GraspParams, build_grasp, grasp
 from biotac_calib.sim.model import MODEL_VERSION
 from biotac_calib.sim.probe import ProbeParams, ProbePlan, build_probe, probe
-from biotac_calib.sim.streams import (
+from biotac_calib.sim.synth import SCENARIO_TABLE, SCENARIOS, synthesize
+from biotac_calib.sim.synth_recording import (
     APRILTAGS_ARRAY,
     BIOTAC,
     BIOTAC_ALL,
@@ -40,7 +41,6 @@ from biotac_calib.sim.streams import (
     truth_yaml_text,
     write_synthesis,
 )
-from biotac_calib.sim.synth import SCENARIO_TABLE, SCENARIOS, synthesize
 
 __all__ = [
     "APRILTAGS_ARRAY",

@@ -41,7 +41,8 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.geometry import ELECTRODE_SURFACE_MM, N_ELECTRODES
+from biotac_calib.core.geometry import ELECTRODE_SURFACE_MM, N_ELECTRODES
+from biotac_calib.core.units import FULL_SCALE
 from biotac_calib.sim.model import (
     DEFAULT_CONSTANTS,
     N_PAC,
@@ -50,7 +51,6 @@ from biotac_calib.sim.model import (
     ModelConstants,
     SensorParams,
 )
-from biotac_calib.units import FULL_SCALE
 
 FloatArray = npt.NDArray[np.float64]
 I16Array = npt.NDArray[np.int16]

@@ -6,12 +6,12 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from biotac_calib.errors import OptionError, UsageError, param
+from biotac_calib.core.errors import OptionError, UsageError, param
 from biotac_calib.sim.coldstart import ColdstartParams, build_coldstart
 from biotac_calib.sim.common import ScenarioParams
-from biotac_calib.sim.grasp import GraspParams, build_grasp
+from biotac_calib.sim.grasp_scenario import GraspParams, build_grasp
 from biotac_calib.sim.probe import ProbeParams, build_probe
-from biotac_calib.sim.streams import Synthesis, SynthResult, check_format, write_synthesis
+from biotac_calib.sim.synth_recording import Synthesis, SynthResult, check_format, write_synthesis
 
 SCENARIOS = ("coldstart", "probe", "grasp")
 

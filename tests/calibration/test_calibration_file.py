@@ -25,7 +25,7 @@ from biotac_calib.calibration import (
     save_calibration,
     temperature_alphas,
 )
-from biotac_calib.errors import CalibrationFileError
+from biotac_calib.core.errors import CalibrationFileError
 
 ALPHA = np.arange(19) / 3.0  # 0, 0.333..., 0.666..., 1, ...
 

@@ -14,7 +14,7 @@ import pytest
 from builders import assert_error_last, assert_one_line_error, run_cli, snapshot, write_hand
 
 from biotac_calib.calibration import NO_TEMPERATURE
-from biotac_calib.errors import FitError
+from biotac_calib.core.errors import FitError
 from biotac_calib.ingest import read_recording
 from biotac_calib.sim import builtin
 from biotac_calib_cli._app import flags_in
@@ -42,9 +42,9 @@ def test_replay_plot_failure_leaves_the_outputs_as_they_were(
     def fail(*args: object, **kwargs: object) -> None:
         raise FitError("plotting failed (forced)")
 
-    import biotac_calib.plots.pipeline
+    import biotac_calib.plots.pipeline_figures
 
-    monkeypatch.setattr(biotac_calib.plots.pipeline, "plot_replays", fail)
+    monkeypatch.setattr(biotac_calib.plots.pipeline_figures, "plot_replays", fail)
     code, stdout, err = run_cli(["replay", str(hand), "-o", str(out / "replay.csv"),
                                  "--plot", str(out / "plots" / "new")], capsys)
     assert code == 1 and stdout == ""

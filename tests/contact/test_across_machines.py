@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biotac_calib.contact import contact_points, log_ratios, positions4, weighted_sums
-from biotac_calib.geometry import ELECTRODE_POSITIONS_MM, project_to_surface
+from biotac_calib.core.geometry import ELECTRODE_POSITIONS_MM, project_to_surface
+from biotac_calib.estimators.contact_point import contact_points, log_ratios, positions4, weighted_sums
 
 LENGTHS = (1, 2, 3, 7, 8, 9, 15, 16, 17, 31, 32, 33, 64, 1000, 1001)
 """Array lengths around the SIMD widths (4, 8, 16 float32 lanes) and their tails."""

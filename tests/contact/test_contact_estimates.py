@@ -7,14 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from biotac_calib.contact import (
+from biotac_calib.core.geometry import ELECTRODE_POSITIONS_MM, project_to_surface
+from biotac_calib.estimators.contact_point import (
     contact_improved,
     contact_original,
     contact_points,
     iter_contact_sweep,
     undefined_mask,
 )
-from biotac_calib.geometry import ELECTRODE_POSITIONS_MM, project_to_surface
 
 
 def vec(**values: float) -> np.ndarray:
@@ -117,7 +117,7 @@ def test_bad_arguments() -> None:
 
 
 def test_unrolled_skin_coordinates() -> None:
-    from biotac_calib.plots.contact import unroll
+    from biotac_calib.plots.contact_figures import unroll
 
     x, arc = unroll([[0.0, 0.0, -7.0], [-5.0, 7.0, 0.0], [-5.0, -7.0, 0.0]])
     np.testing.assert_allclose(x, [0.0, -5.0, -5.0])

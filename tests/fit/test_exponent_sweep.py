@@ -21,13 +21,13 @@ from builders import (
 )
 
 from biotac_calib.calibration import Calibration, make_provenance, save_calibration
-from biotac_calib.contact import contact_improved
-from biotac_calib.errors import FitError
+from biotac_calib.core.errors import FitError
+from biotac_calib.core.geometry import ELECTRODE_POSITIONS_MM, project_to_surface
+from biotac_calib.estimators.contact_point import contact_improved
 from biotac_calib.fit.exponent import errors_at, exponent_grid, press_folds, sweep_exponent
-from biotac_calib.fit.sweep import contact_section, sweep_recording
-from biotac_calib.geometry import ELECTRODE_POSITIONS_MM, project_to_surface
 from biotac_calib.groundtruth import ground_truth, load_rig
 from biotac_calib.ingest import read_recording
+from biotac_calib.jobs.sweep_exponent_job import contact_section, sweep_recording
 from biotac_calib.sim import builtin
 from biotac_calib.sim.scenarios import probe
 
@@ -322,7 +322,7 @@ def test_cli_bad_rig_files(case: str, sessions: dict[int, Any], tmp_path: Path,
 
 def _write_shifted(path: Path, *, tag_shift_s: float) -> None:
     """Tactile + wrench for 2 s; tags of ids 1 and 9 shifted by ``tag_shift_s``."""
-    from biotac_calib.ingest.writers import RecordingWriter
+    from biotac_calib.ingest.recording_writer import RecordingWriter
 
     t0 = 1_600_000_000_000_000_000
     with RecordingWriter(path, fmt="bag") as w:
@@ -510,12 +510,12 @@ def test_cli_foreign_calibration_out_fails_before_writing(
     foreign = tmp_path / "f.yaml"
     foreign.write_text("foo: 1\n")
     before = snapshot(tmp_path)
-    import biotac_calib.fit.sweep
+    import biotac_calib.jobs.sweep_exponent_job
 
     def no_sweep(*args: object, **kwargs: object) -> None:
         raise AssertionError("the sweep ran before the targets were checked")
 
-    monkeypatch.setattr(biotac_calib.fit.sweep, "sweep_recording", no_sweep)
+    monkeypatch.setattr(biotac_calib.jobs.sweep_exponent_job, "sweep_recording", no_sweep)
     code, stdout, err = run_cli(["sweep-exponent", str(s.recording), "--rig", str(s.rig),
                                  "-o", str(tmp_path / "out"), "--calibration-out", str(foreign)],
                                 capsys)
@@ -540,9 +540,9 @@ def test_cli_late_failure_leaves_the_output_folder_as_it_was(
     def fail(*args: object, **kwargs: object) -> None:
         raise FitError("plotting failed (forced)")
 
-    import biotac_calib.plots.contact
+    import biotac_calib.plots.contact_figures
 
-    monkeypatch.setattr(biotac_calib.plots.contact, "plot_sweep", fail)
+    monkeypatch.setattr(biotac_calib.plots.contact_figures, "plot_sweep", fail)
     code, stdout, err = run_cli(["sweep-exponent", str(s.recording), "--rig", str(s.rig), *FAST,
                                  "-o", str(out), "--calibration-out", str(cal_out)], capsys)
     assert code == 1 and stdout == ""

@@ -21,8 +21,8 @@ from builders import (
 from conftest import PENN, needs_penn
 
 from biotac_calib.calibration import Calibration, alpha_for, load_calibration, save_calibration
-from biotac_calib.errors import FitError, UnknownSensorError
-from biotac_calib.fit.temperature import fit_temperature, idle_mask
+from biotac_calib.core.errors import FitError, UnknownSensorError
+from biotac_calib.fit.temperature_fit import fit_temperature, idle_mask
 from biotac_calib.ingest.recording import FINGERS
 from biotac_calib.sim import builtin
 
@@ -287,12 +287,12 @@ def test_fit_temperature_late_failure_leaves_the_outputs_as_they_were(
         raise FitError(f"{late} failed (forced)")
 
     import biotac_calib.calibration
-    import biotac_calib.plots.temperature
+    import biotac_calib.plots.temperature_figures
 
     if late == "export_lab":
         monkeypatch.setattr(biotac_calib.calibration, "export_lab_temperature", fail)
     else:
-        monkeypatch.setattr(biotac_calib.plots.temperature, "plot_temperature_fit", fail)
+        monkeypatch.setattr(biotac_calib.plots.temperature_figures, "plot_temperature_fit", fail)
     code, stdout, err = run_cli(["fit-temperature", str(rec), "-o", str(out), "--sensor", "ff",
                                  "--export-lab", str(tmp_path / "lab"),
                                  "--plot", str(tmp_path / "plots")], capsys)

@@ -7,9 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biotac_calib.contact import contact_improved, undefined_mask
-from biotac_calib.errors import OptionError
-from biotac_calib.fit.electrodes import (
+from biotac_calib.core.errors import OptionError
+from biotac_calib.core.geometry import ELECTRODE_SURFACE_MM
+from biotac_calib.estimators.contact_point import contact_improved, undefined_mask
+from biotac_calib.fit.electrode_fit import (
     assign_electrodes,
     calibrated_values,
     electrode_minima,
@@ -17,8 +18,7 @@ from biotac_calib.fit.electrodes import (
     fit_electrodes,
     partial_forces,
 )
-from biotac_calib.fit.samples import ProbeSamples
-from biotac_calib.geometry import ELECTRODE_SURFACE_MM
+from biotac_calib.fit.probe_samples import ProbeSamples
 
 
 def _samples(e: np.ndarray, contact: np.ndarray, force: np.ndarray) -> ProbeSamples:

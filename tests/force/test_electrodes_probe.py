@@ -12,21 +12,21 @@ import pytest
 import yaml
 from builders import electrodes_probe
 
-from biotac_calib.errors import UsageError
-from biotac_calib.fit.electrodes import (
+from biotac_calib.core.errors import UsageError
+from biotac_calib.fit.electrode_fit import (
     COMPARED_METHODS,
     electrode_method_comparison,
     fit_electrodes,
     fit_targets,
 )
-from biotac_calib.fit.electrodes_job import ElectrodeRun, fit_electrodes_job
-from biotac_calib.fit.electrodes_outputs import write_electrode_outputs
-from biotac_calib.fit.samples import ProbeSamples, probe_samples
+from biotac_calib.fit.probe_samples import ProbeSamples, probe_samples
 from biotac_calib.groundtruth import Rig, load_rig
 from biotac_calib.ingest import read_recording
 from biotac_calib.ingest.recording import Recording
+from biotac_calib.jobs.fit_electrodes_job import ElectrodeRun, fit_electrodes_job
 from biotac_calib.options import ElectrodeOptions
-from biotac_calib.plots.electrodes import plot_electrode_method_comparison
+from biotac_calib.outputs.electrodes_outputs import write_electrode_outputs
+from biotac_calib.plots.electrode_figures import plot_electrode_method_comparison
 from biotac_calib.sim.model import electrode_pattern
 
 GRID = np.round(np.arange(0.3, 2.41, 0.3), 6)

@@ -13,18 +13,18 @@ import pytest
 from builders import stream_from_arrays
 
 from biotac_calib.calibration import Calibration, load_calibration, save_calibration
-from biotac_calib.errors import CalibrationFileError
-from biotac_calib.fit.electrodes import (
+from biotac_calib.core.errors import CalibrationFileError
+from biotac_calib.core.geometry import ELECTRODE_SURFACE_MM
+from biotac_calib.fit.electrode_fit import (
     calibrated_values,
     electrode_minima,
     electrode_section,
     fit_electrodes,
     fit_from_section,
 )
-from biotac_calib.fit.samples import ProbeSamples
-from biotac_calib.geometry import ELECTRODE_SURFACE_MM
+from biotac_calib.fit.probe_samples import ProbeSamples
 from biotac_calib.pipeline import replay
-from biotac_calib.pipeline.calibrate import steps_from_sections
+from biotac_calib.pipeline.calibration_stage import steps_from_sections
 
 
 def _poly_section(method: str = "absolute") -> dict[str, Any]:

@@ -16,17 +16,17 @@ import pytest
 from builders import pdc_probe
 
 from biotac_calib.calibration import Calibration
-from biotac_calib.errors import CalibrationFileError, OptionError
+from biotac_calib.core.errors import CalibrationFileError, OptionError
+from biotac_calib.core.geometry import ELECTRODE_SURFACE_MM
 from biotac_calib.estimators import ForceEstimator, IdwEstimator, LearnedEstimator
+from biotac_calib.estimators.force_idw import estimated_contact, normal_force_idw
+from biotac_calib.estimators.learned_model import LearnedModel, fit_learned, learned_section, n_features
 from biotac_calib.fit.exponent import sweep_exponent
-from biotac_calib.fit.pdc import fit_pdc, pdc_section
-from biotac_calib.fit.samples import ProbeSamples, probe_samples
-from biotac_calib.fit.sweep import contact_section
-from biotac_calib.force import estimated_contact, normal_force_idw
-from biotac_calib.geometry import ELECTRODE_SURFACE_MM
+from biotac_calib.fit.pdc_fit import fit_pdc, pdc_section
+from biotac_calib.fit.probe_samples import ProbeSamples, probe_samples
 from biotac_calib.groundtruth import load_rig
 from biotac_calib.ingest import read_recording
-from biotac_calib.learned import LearnedModel, fit_learned, learned_section, n_features
+from biotac_calib.jobs.sweep_exponent_job import contact_section
 from biotac_calib.options import LearnedOptions
 
 SINGLE_TOL = 1e-9
@@ -154,7 +154,7 @@ def _raw_average(electrodes: np.ndarray, contact: dict[str, Any],
     """Eq. 3.8/3.11 before the projection, as ``contact.contact_points`` computes it, with
     another machine's float32 log and exp: each result up to ``OTHER_MACHINE_ULP`` ulp from this
     machine's, drawn by ``rng`` (without it, this machine's)."""
-    from biotac_calib.contact import log_ratios, positions4, undefined_mask, weighted_sums
+    from biotac_calib.estimators.contact_point import log_ratios, positions4, undefined_mask, weighted_sums
 
     def there(x: np.ndarray) -> np.ndarray:
         if rng is None:
@@ -189,7 +189,7 @@ def contact_bound_mm(raw_average_mm: np.ndarray, radius_mm: float) -> np.ndarray
     Returns:
         The bound per sample (mm; NaN without an estimate): 5.6e-4 mm x max(1, R / rho).
     """
-    from biotac_calib.geometry import ELECTRODE_POSITIONS_MM as P
+    from biotac_calib.core.geometry import ELECTRODE_POSITIONS_MM as P
 
     u = 2.0**-24
     widest = np.linalg.norm(P[:, None] - P[None], axis=2).max()
@@ -209,8 +209,8 @@ def test_idw_estimate_under_another_machines_log_and_exp(
     and exp, a few ulp from these. The contact point stays within ``contact_bound_mm`` (below
     3e-3 mm on this session at these exponents; measured 7e-6 mm), and eq. 3.14 within
     ``FORCE_ACROSS_MACHINES_N`` wherever the three nearest electrodes stay the same."""
-    from biotac_calib.force import idw_neighbours
-    from biotac_calib.geometry import project_to_surface
+    from biotac_calib.core.geometry import project_to_surface
+    from biotac_calib.estimators.force_idw import idw_neighbours
 
     n = sections["contact"]["methods"][method]["exponent"] if exponent == "fitted" else exponent
     contact = {**sections["contact"], "method": method, "exponent": n}

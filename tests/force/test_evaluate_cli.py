@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from builders import assert_one_line_error, run_cli
 
-from biotac_calib.evaluate import EvaluateRun
-from biotac_calib.plots.evaluate import plot_evaluate_run
+from biotac_calib.jobs.evaluate_job import EvaluateRun
+from biotac_calib.plots.evaluate_figures import plot_evaluate_run
 from biotac_calib.sim.scenarios import probe
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from biotac_calib.calibration import Calibration, make_provenance
-from biotac_calib.evaluate_stats import contact_stats, fitted_on, force_stats, probed_sensor
+from biotac_calib.evaluate.error_stats import contact_stats, fitted_on, force_stats, probed_sensor
 from biotac_calib.ingest import read_recording
 from biotac_calib.sim.scenarios import probe
 

@@ -12,9 +12,9 @@ from builders import assert_one_line_error, pdc_probe, run_cli, snapshot
 
 import biotac_calib_cli.cmd_fit_learned  # noqa: F401  (registers the command)
 from biotac_calib.calibration import Calibration, load_calibration, save_calibration
-from biotac_calib.errors import FitError
-from biotac_calib.fit.learned_job import LearnedRun
-from biotac_calib.learned import model_from_section
+from biotac_calib.core.errors import FitError
+from biotac_calib.estimators.learned_model import model_from_section
+from biotac_calib.jobs.fit_learned_job import LearnedRun
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +78,7 @@ def test_bad_options_and_a_late_failure_leave_nothing(
     def fail(*_args: object, **_kwargs: object) -> None:
         raise FitError("the figures could not be drawn")
 
-    monkeypatch.setattr("biotac_calib.plots.learned.plot_learned_run", fail)
+    monkeypatch.setattr("biotac_calib.plots.learned_figures.plot_learned_run", fail)
     code, _, err = run_cli(args, capsys)
     assert code == 1 and "figures could not be drawn" in err
     assert snapshot(tmp_path) == before

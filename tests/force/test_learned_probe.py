@@ -12,16 +12,16 @@ import numpy as np
 import pytest
 from builders import pdc_probe
 
+from biotac_calib.estimators.force_idw import estimated_contact, normal_force_idw
+from biotac_calib.estimators.learned_model import heldout_predictions, learned_section, model_from_section
 from biotac_calib.fit.exponent import press_folds, sweep_exponent
-from biotac_calib.fit.learned import force_metrics
-from biotac_calib.fit.learned_job import LearnedRun, heldout_linear_force, learned_run
-from biotac_calib.fit.pdc import fit_pdc, pdc_section
-from biotac_calib.fit.samples import ProbeSamples, probe_samples
-from biotac_calib.fit.sweep import contact_section
-from biotac_calib.force import estimated_contact, normal_force_idw
+from biotac_calib.fit.learned_ridge import force_metrics
+from biotac_calib.fit.pdc_fit import fit_pdc, pdc_section
+from biotac_calib.fit.probe_samples import ProbeSamples, probe_samples
 from biotac_calib.groundtruth import load_rig
 from biotac_calib.ingest import read_recording
-from biotac_calib.learned import heldout_predictions, learned_section, model_from_section
+from biotac_calib.jobs.fit_learned_job import LearnedRun, heldout_linear_force, learned_run
+from biotac_calib.jobs.sweep_exponent_job import contact_section
 from biotac_calib.options import LearnedOptions
 
 THESIS_MEAN_ERROR_TRUE_N = 0.328

@@ -10,11 +10,11 @@ import re
 import numpy as np
 import pytest
 
-from biotac_calib.errors import FitError, OptionError
-from biotac_calib.fit.learned import _ridge_path, _Stats, cross_fit
-from biotac_calib.fit.samples import ProbeSamples
-from biotac_calib.geometry import ELECTRODE_SURFACE_MM
-from biotac_calib.learned import feature_names, features, model_columns, n_features
+from biotac_calib.core.errors import FitError, OptionError
+from biotac_calib.core.geometry import ELECTRODE_SURFACE_MM
+from biotac_calib.estimators.learned_model import feature_names, features, model_columns, n_features
+from biotac_calib.fit.learned_ridge import _ridge_path, _Stats, cross_fit
+from biotac_calib.fit.probe_samples import ProbeSamples
 from biotac_calib.options import LearnedOptions
 
 

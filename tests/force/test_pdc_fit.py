@@ -10,11 +10,11 @@ import pytest
 import yaml
 from builders import pdc_probe, pdc_samples
 
-from biotac_calib.fit.pdc import fit_pdc, nearest_electrode
-from biotac_calib.fit.pdc_job import PdcRun, pdc_run
-from biotac_calib.fit.samples import ProbeSamples, probe_samples
+from biotac_calib.fit.pdc_fit import fit_pdc, nearest_electrode
+from biotac_calib.fit.probe_samples import ProbeSamples, probe_samples
 from biotac_calib.groundtruth import load_rig
 from biotac_calib.ingest import read_recording
+from biotac_calib.jobs.fit_pdc_job import PdcRun, pdc_run
 from biotac_calib.options import PdcOptions
 from biotac_calib.sim.model import pdc_gain_at
 
@@ -132,7 +132,7 @@ def test_noiseless_hinge_data_give_the_knee_and_gains_back() -> None:
 
 
 def test_pdc_options_refuse_bad_values_naming_the_parameter() -> None:
-    from biotac_calib.errors import OptionError
+    from biotac_calib.core.errors import OptionError
 
     for kwargs, name in (({"knee_max_n": 0.5}, "knee_max_n"), ({"linear_fraction": 1.5},
                          "linear_fraction"), ({"min_samples": 1}, "min_samples"),

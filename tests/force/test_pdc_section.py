@@ -14,10 +14,10 @@ import yaml
 from builders import pdc_samples
 
 from biotac_calib.calibration import Calibration, load_calibration, save_calibration
-from biotac_calib.errors import CalibrationFileError
-from biotac_calib.fit.pdc import PdcFit, fit_pdc, pdc_section, transfer_arrays
-from biotac_calib.fit.pdc_job import PdcRun, pdc_run
-from biotac_calib.force import export_lab_force
+from biotac_calib.core.errors import CalibrationFileError
+from biotac_calib.estimators.force_idw import export_lab_force
+from biotac_calib.fit.pdc_fit import PdcFit, fit_pdc, pdc_section, transfer_arrays
+from biotac_calib.jobs.fit_pdc_job import PdcRun, pdc_run
 from biotac_calib.options import PdcOptions
 
 
@@ -92,7 +92,7 @@ def test_the_lab_file_holds_19_newtons_per_count(fit: PdcFit, tmp_path: Path) ->
 
 
 def test_a_pdc_run_saves_loads_and_redraws_the_same_figures(tmp_path: Path) -> None:
-    from biotac_calib.plots.force import plot_pdc_vs_force
+    from biotac_calib.plots.force_figures import plot_pdc_vs_force
 
     contact = {"method": "improved", "exponent": 1.0, "radius_mm": 7.0}
     run = pdc_run(pdc_samples(presses=40, seed=4), PdcOptions(min_samples=20), contact=contact)

@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from biotac_calib import geometry as g
-from biotac_calib import units as u
-from biotac_calib.files import atomic_path, atomic_write_text
+from biotac_calib.core import geometry as g
+from biotac_calib.core import units as u
+from biotac_calib.core.files import atomic_path, atomic_write_text
 
 
 def test_tdc_to_celsius_by_hand() -> None:

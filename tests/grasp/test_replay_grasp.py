@@ -15,9 +15,9 @@ from conftest import PENN, needs_penn
 
 from biotac_calib.calibration import load_calibration
 from biotac_calib.grasp.controller import PHASES
-from biotac_calib.grasp.replay import GraspReplayRun, grasp_truth, replay_grasp_job
+from biotac_calib.grasp.grasp_replay import GraspReplayRun, grasp_truth, replay_grasp_job
 from biotac_calib.ingest import read_recording
-from biotac_calib.sample_calibration import sample_calibration
+from biotac_calib.jobs.sample_calibration import sample_calibration
 from biotac_calib.sim.builtin import sample_recording
 
 

@@ -12,11 +12,11 @@ import pytest
 from builders import run_cli
 
 from biotac_calib.calibration import Calibration, load_calibration, save_calibration
+from biotac_calib.grasp.closed_loop import GraspSimRun, simulate_grasp_job
 from biotac_calib.grasp.controller import PHASES
-from biotac_calib.grasp.simulate import GraspSimRun, simulate_grasp_job
+from biotac_calib.jobs.sample_calibration import sample_calibration
 from biotac_calib.options import SimulateGraspOptions
-from biotac_calib.plots.grasp import plot_simulated_grasp
-from biotac_calib.sample_calibration import sample_calibration
+from biotac_calib.plots.grasp_figures import plot_simulated_grasp
 
 JSON_KEYS = {"target_force_n", "steady_state_force_n", "steady_state_error_rel",
              "object_displacement_mm", "settling_time_s", "contact_latency_ms", "phases",

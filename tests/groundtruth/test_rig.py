@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-from biotac_calib.errors import RigError
+from biotac_calib.core.errors import RigError
 from biotac_calib.groundtruth.rig import Transform, load_rig, rig_from_dict, rig_to_dict, rig_yaml_text
 
 S2 = math.sqrt(0.5)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from builders import hand_rig, hand_streams, tags_static, wrench_of
 
-from biotac_calib.errors import RecordingError, RigError
+from biotac_calib.core.errors import RecordingError, RigError
 from biotac_calib.groundtruth.rig import rig_from_dict, rig_to_dict
 from biotac_calib.groundtruth.truth import RigStreams, ground_truth
 from biotac_calib.ingest.recording import TagPoses

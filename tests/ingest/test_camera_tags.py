@@ -10,7 +10,7 @@ import pytest
 from builders import CAM_POSES, camera_rig, render_tag, write_camera_recording
 from scipy.spatial.transform import Rotation
 
-from biotac_calib.errors import TopicError
+from biotac_calib.core.errors import TopicError
 from biotac_calib.groundtruth import RigStreams, ground_truth
 from biotac_calib.ingest import read_recording
 from biotac_calib.ingest.tags import detect_tags, tag_poses_from_camera, tag_poses_from_images

@@ -14,12 +14,12 @@ import pandas as pd
 import pytest
 from builders import T0, assert_one_line_error, run_cli, write_biotac_all
 
-from biotac_calib.errors import RecordingError
+from biotac_calib.core.errors import RecordingError
 from biotac_calib.ingest import read_recording
-from biotac_calib.ingest.containers import Source
 from biotac_calib.ingest.decode import decode_batch, flatten_message
-from biotac_calib.ingest.types import BIOTAC, BIOTAC_ALL, BIOTAC_HAND
-from biotac_calib.ingest.writers import RecordingWriter
+from biotac_calib.ingest.message_types import BIOTAC, BIOTAC_ALL, BIOTAC_HAND
+from biotac_calib.ingest.recording_writer import RecordingWriter
+from biotac_calib.ingest.storage.containers import Source
 
 DATA = "biotac_sensors/msg/BioTacData"
 Edit = Callable[[int, dict[str, Any]], None]
@@ -191,7 +191,7 @@ def test_big_endian_rows_of_a_fixed_layout_among_little_endian_ones(tmp_path: Pa
     own, not the first row's, decides (they used to be read as little-endian)."""
     from rosbags.typesys import get_types_from_msg
 
-    from biotac_calib.ingest.types import make_typestore
+    from biotac_calib.ingest.message_types import make_typestore
 
     msgtype = "lab_msgs/msg/Sample"
     store = make_typestore(ros2=True)
@@ -219,7 +219,7 @@ def test_primitive_types_as_rosbags_gives_them(tmp_path: Path) -> None:
     unsigned: the bulk columns hold the generic deserializer's values and dtypes."""
     from rosbags.typesys import get_types_from_msg
 
-    from biotac_calib.ingest.types import make_typestore
+    from biotac_calib.ingest.message_types import make_typestore
 
     msgtype = "lab_msgs/msg/Prims"
     store = make_typestore(ros2=False)

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from builders import T0, write_biotac_all
 
-from biotac_calib.errors import RecordingError
+from biotac_calib.core.errors import RecordingError
 from biotac_calib.ingest import read_recording
-from biotac_calib.ingest.containers import Source
 from biotac_calib.ingest.decode import Columns, decode_batch, flatten_message
-from biotac_calib.ingest.types import BIOTAC, BIOTAC_ALL
+from biotac_calib.ingest.message_types import BIOTAC, BIOTAC_ALL
+from biotac_calib.ingest.storage.containers import Source
 
 
 def _decode(src: Source, topic: str, msgtype: str) -> Columns:
@@ -61,7 +61,7 @@ def _biotac_all(w: Any, i: int) -> Any:
 
 def test_big_endian_rows_among_little_endian_go_generic(tmp_path: Path) -> None:
     """Big-endian CDR rows share the length of the little-endian ones but not their layout."""
-    from biotac_calib.ingest.writers import RecordingWriter
+    from biotac_calib.ingest.recording_writer import RecordingWriter
 
     path = tmp_path / "be.mcap"
     big = {i for i in range(12) if i % 3 == 1}
@@ -85,8 +85,8 @@ def test_big_endian_fixed_layout_goes_generic(tmp_path: Path) -> None:
     """A type without length prefixes: only the encapsulation byte tells big-endian rows apart."""
     from rosbags.typesys import get_types_from_msg
 
-    from biotac_calib.ingest.types import make_typestore
-    from biotac_calib.ingest.writers import RecordingWriter
+    from biotac_calib.ingest.message_types import make_typestore
+    from biotac_calib.ingest.recording_writer import RecordingWriter
 
     msgtype = "lab_msgs/msg/Sample"
     store = make_typestore(ros2=True)
@@ -110,7 +110,7 @@ def test_big_endian_fixed_layout_goes_generic(tmp_path: Path) -> None:
 def test_row_that_cannot_be_laid_out_goes_generic_and_is_left_out_there(tmp_path: Path) -> None:
     """A row the template walk cannot lay out goes to rosbags; if rosbags cannot read it either,
     it is left out and listed (with rosbags' message), and the reader counts it."""
-    from biotac_calib.ingest.writers import RecordingWriter
+    from biotac_calib.ingest.recording_writer import RecordingWriter
 
     path = tmp_path / "odd.bag"
     with RecordingWriter(path, fmt="bag") as w:
@@ -138,7 +138,7 @@ def test_row_that_cannot_be_laid_out_goes_generic_and_is_left_out_there(tmp_path
 
 def test_most_messages_undecodable_is_an_error_naming_the_file(tmp_path: Path) -> None:
     """More than half of a topic lost is not damage but a wrong definition (or a broken file)."""
-    from biotac_calib.ingest.writers import RecordingWriter
+    from biotac_calib.ingest.recording_writer import RecordingWriter
 
     path = tmp_path / "bad.bag"
     with RecordingWriter(path, fmt="bag") as w:

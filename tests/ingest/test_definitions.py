@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from builders import T0, assert_sensors_match, run_cli, write_biotac_all, write_biotac_hand
 
-from biotac_calib.errors import MessageDefinitionError, TopicError
+from biotac_calib.core.errors import MessageDefinitionError, TopicError
 from biotac_calib.ingest import read_recording
-from biotac_calib.ingest.types import BIOTAC, BIOTAC_ALL, make_typestore, shipped_definitions
-from biotac_calib.ingest.writers import RecordingWriter
+from biotac_calib.ingest.message_types import BIOTAC, BIOTAC_ALL, make_typestore, shipped_definitions
+from biotac_calib.ingest.recording_writer import RecordingWriter
 
 CONTAINERS = [("bag", "x.bag"), ("mcap", "x.mcap"), ("mcap-folder", "xbag"), ("sqlite3", "xdb")]
 

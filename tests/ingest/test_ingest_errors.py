@@ -7,9 +7,9 @@ from pathlib import Path
 import pytest
 from builders import T0
 
-from biotac_calib.errors import RecordingError, TopicError
+from biotac_calib.core.errors import RecordingError, TopicError
 from biotac_calib.ingest import read_recording
-from biotac_calib.ingest.writers import RecordingWriter
+from biotac_calib.ingest.recording_writer import RecordingWriter
 
 
 def test_missing_file_and_non_bag_folder(tmp_path: Path) -> None:

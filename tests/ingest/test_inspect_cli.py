@@ -12,7 +12,7 @@ import pytest
 from builders import T0, assert_one_line_error, run_cli, write_biotac_all
 from conftest import PENN, PENN_FILES, needs_penn
 
-from biotac_calib.errors import RecordingError
+from biotac_calib.core.errors import RecordingError
 from biotac_calib_cli.app import main
 
 TAGS = "apriltags_ros/msg/AprilTagDetectionArray"
@@ -133,7 +133,7 @@ def test_inspect_json_on_real_recordings(name: str, capsys: pytest.CaptureFixtur
 
 
 def _bad_inputs(tmp_path: Path) -> dict[str, tuple[list[str], int, str]]:
-    from biotac_calib.ingest.writers import RecordingWriter
+    from biotac_calib.ingest.recording_writer import RecordingWriter
 
     write_biotac_all(tmp_path / "ok.bag", n=20)
     data = (tmp_path / "ok.bag").read_bytes()

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 from builders import write_biotac_all
 
-from biotac_calib.errors import RecordingError
+from biotac_calib.core.errors import RecordingError
 from biotac_calib.ingest import read_recording
 
 

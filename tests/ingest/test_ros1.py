@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from builders import assert_sensors_match, write_biotac_all
 
-from biotac_calib.errors import RecordingError, UsageError
+from biotac_calib.core.errors import RecordingError, UsageError
 from biotac_calib.ingest import read_recording
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from builders import T0, write_biotac_all
 
-from biotac_calib.errors import OptionError, RecordingError
+from biotac_calib.core.errors import OptionError, RecordingError
 from biotac_calib.ingest import read_recording
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from builders import assert_sensors_match, write_biotac_all, write_biotac_hand
 
-from biotac_calib.errors import RecordingError
+from biotac_calib.core.errors import RecordingError
 from biotac_calib.ingest import read_recording
 
 CONTAINERS = [("bag", "x.bag"), ("mcap", "x.mcap"), ("mcap-folder", "xbag"), ("sqlite3", "xdb")]

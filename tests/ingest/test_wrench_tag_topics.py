@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from builders import T0, write_biotac_all
 
-from biotac_calib.errors import TopicError
+from biotac_calib.core.errors import TopicError
 from biotac_calib.ingest import read_recording
 from biotac_calib.ingest.reader import tag_id_of_frame
-from biotac_calib.ingest.writers import RecordingWriter
+from biotac_calib.ingest.recording_writer import RecordingWriter
 
 
 @pytest.mark.parametrize("fmt", ["bag", "mcap"])

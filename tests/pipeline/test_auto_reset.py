@@ -16,14 +16,14 @@ from conftest import PENN, PENN_FILES, needs_penn
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from biotac_calib.errors import OptionError, UsageError
+from biotac_calib.core.errors import OptionError, UsageError
 from biotac_calib.ingest import SensorStream
+from biotac_calib.jobs.replay_job import ReplayTrace, auto_reset_notes, replay_summary, summary_text
 from biotac_calib.options import ReplayOptions
 from biotac_calib.pipeline import PipelineConfig, ReplayResult, contact_intervals, replay
-from biotac_calib.pipeline.contact import contact_states
-from biotac_calib.pipeline.job import ReplayTrace, auto_reset_notes, replay_summary, summary_text
+from biotac_calib.pipeline.contact_detector import contact_states
 from biotac_calib.pipeline.normalization import NormalizationResult, normalize, normalize_reference
-from biotac_calib.pipeline.stream import PipelineSample, StreamingPipeline
+from biotac_calib.pipeline.streaming import PipelineSample, StreamingPipeline
 
 THESIS = PipelineConfig(auto_reset_pushes=0)
 
@@ -343,7 +343,7 @@ def test_summary_and_trace_report_both_kinds_of_contacts_and_the_auto_reset() ->
 def test_the_figure_shades_contact_marks_the_state_and_the_auto_reset() -> None:
     from matplotlib.collections import PolyCollection
 
-    from biotac_calib.plots.pipeline import replay_figure
+    from biotac_calib.plots.pipeline_figures import replay_figure
 
     s, alpha = _shifted_release()
     tr = ReplayTrace.of(replay(s, alpha=alpha), t0_ns=int(s.t_ns[0]))

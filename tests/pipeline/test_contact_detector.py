@@ -11,19 +11,19 @@ import pytest
 from builders import stream_from_arrays
 from conftest import PENN, PENN_FILES, needs_penn
 
-from biotac_calib.errors import OptionError
+from biotac_calib.core.errors import OptionError
 from biotac_calib.pipeline import contact_intervals as index_intervals
 from biotac_calib.pipeline import replay
-from biotac_calib.pipeline.contact import (
+from biotac_calib.pipeline.contact_detector import (
     DEFAULT_CONTACT,
     ContactConfig,
     ContactDetector,
     contact_intervals,
     contact_states,
 )
-from biotac_calib.pipeline.stream import StreamingPipeline
+from biotac_calib.pipeline.streaming import StreamingPipeline
 from biotac_calib.sim.coldstart import build_coldstart
-from biotac_calib.sim.grasp import build_grasp
+from biotac_calib.sim.grasp_scenario import build_grasp
 from biotac_calib.sim.model import DEFAULT_CONSTANTS
 
 T, F = True, False

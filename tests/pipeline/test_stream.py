@@ -14,14 +14,14 @@ from builders import stream_from_arrays
 from conftest import PENN, PENN_FILES, needs_penn
 from numpy.lib.stride_tricks import sliding_window_view
 
-from biotac_calib.errors import CalibrationFileError
-from biotac_calib.fit.electrodes import electrode_minima, electrode_section, fit_electrodes
-from biotac_calib.fit.samples import ProbeSamples
-from biotac_calib.geometry import ELECTRODE_SURFACE_MM
+from biotac_calib.core.errors import CalibrationFileError
+from biotac_calib.core.geometry import ELECTRODE_SURFACE_MM
+from biotac_calib.fit.electrode_fit import electrode_minima, electrode_section, fit_electrodes
+from biotac_calib.fit.probe_samples import ProbeSamples
 from biotac_calib.ingest import SensorStream, read_recording
 from biotac_calib.pipeline import PipelineConfig, ReplayResult, contact_intervals, replay
-from biotac_calib.pipeline.calibrate import CalibrationStep, steps_from_sections
-from biotac_calib.pipeline.stream import (
+from biotac_calib.pipeline.calibration_stage import CalibrationStep, steps_from_sections
+from biotac_calib.pipeline.streaming import (
     ElectrodeSampleStep,
     PipelineSample,
     SampleStep,
@@ -29,7 +29,7 @@ from biotac_calib.pipeline.stream import (
     _numpy_sum,
     sample_steps_from_sections,
 )
-from biotac_calib.sim.grasp import grasp
+from biotac_calib.sim.grasp_scenario import grasp
 
 
 @pytest.fixture(scope="module")

@@ -15,16 +15,18 @@ import pytest
 from builders import cold_start
 from matplotlib.collections import PolyCollection
 
-from biotac_calib.contact import contact_points
-from biotac_calib.errors import OptionError
-from biotac_calib.fit.sweep import SweepRun, sweep_job
-from biotac_calib.fit.temperature import CompensationTrace, TemperatureFit, fit_temperature
+from biotac_calib.core.errors import OptionError
+from biotac_calib.core.saved_runs import save_run
+from biotac_calib.core.units import tdc_celsius
+from biotac_calib.estimators.contact_point import contact_points
+from biotac_calib.fit.temperature_fit import CompensationTrace, TemperatureFit, fit_temperature
 from biotac_calib.groundtruth.rig import load_rig
 from biotac_calib.ingest.reader import read_recording
+from biotac_calib.jobs.replay_job import ReplayRun, replay_job
+from biotac_calib.jobs.sweep_exponent_job import SweepRun, sweep_job
 from biotac_calib.options import SweepOptions
-from biotac_calib.pipeline.job import ReplayRun, replay_job
 from biotac_calib.pipeline.replay import contact_intervals
-from biotac_calib.plots.contact import (
+from biotac_calib.plots.contact_figures import (
     CONTACTS_3D_FILES,
     contact_subset,
     contacts_3d_data,
@@ -32,16 +34,14 @@ from biotac_calib.plots.contact import (
     plot_contacts_3d,
     plot_contacts_3d_pair,
 )
-from biotac_calib.plots.pipeline import all_pdc_figure, plot_all_pdc
-from biotac_calib.plots.temperature import (
+from biotac_calib.plots.pipeline_figures import all_pdc_figure, plot_all_pdc
+from biotac_calib.plots.temperature_figures import (
     coldstart_overview_figure,
     plot_coldstart_overview,
     plot_tdc_celsius,
     tdc_celsius_figure,
 )
-from biotac_calib.runs import save_run
 from biotac_calib.sim import scenarios
-from biotac_calib.units import tdc_celsius
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 from builders import assert_one_line_error, run_cli, snapshot
 
-from biotac_calib.runs import OPTIONS_FILE, RESULTS_FILE, _write_npz
+from biotac_calib.core.saved_runs import OPTIONS_FILE, RESULTS_FILE, _write_npz
 from biotac_calib.sim import scenarios
 from biotac_calib_cli.app import main
 

@@ -310,7 +310,7 @@ def test_an_existing_run_folder_needs_force_and_latest_points_to_the_run(
 def test_a_late_failure_leaves_nothing(recordings: dict[str, Path], tmp_path: Path,
                                        monkeypatch: pytest.MonkeyPatch,
                                        capsys: pytest.CaptureFixture[str]) -> None:
-    from biotac_calib.errors import FitError
+    from biotac_calib.core.errors import FitError
 
     def fail(*args: object, **kwargs: object) -> None:
         raise FitError("plotting failed (forced)")

@@ -17,8 +17,8 @@ from pathlib import Path
 import pytest
 from builders import assert_error_last, snapshot
 
-from biotac_calib.errors import UsageError
-from biotac_calib.files import StagedRunFolder, point_link
+from biotac_calib.core.errors import UsageError
+from biotac_calib.core.files import StagedRunFolder, point_link
 from biotac_calib.report.writer import owns_report_file
 from biotac_calib.sim import scenarios
 from biotac_calib_cli.app import main

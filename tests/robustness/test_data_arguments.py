@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from builders import assert_one_line_error, run_cli
 
-from biotac_calib.errors import OptionError
+from biotac_calib.core.errors import OptionError
 from biotac_calib.options import (
     MAX_EXPONENTS,
     EvaluateOptions,

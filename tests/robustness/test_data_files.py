@@ -32,9 +32,9 @@ from builders import (
 )
 
 from biotac_calib.calibration import Calibration, load_calibration
-from biotac_calib.errors import CalibrationFileError, RigError
+from biotac_calib.core.errors import CalibrationFileError, RigError
 from biotac_calib.groundtruth import QUATERNION_TOLERANCE, load_rig
-from biotac_calib.sim.streams import DEFAULT_RIG
+from biotac_calib.sim.synth_recording import DEFAULT_RIG
 
 hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings  # noqa: E402

@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 from builders import damage_synthesis, run_cli, sha256_of, stream_from_arrays, write_damaged
 
-from biotac_calib.fit.samples import probe_samples
-from biotac_calib.fit.temperature import fit_temperature
+from biotac_calib.fit.probe_samples import probe_samples
+from biotac_calib.fit.temperature_fit import fit_temperature
 from biotac_calib.groundtruth import load_rig
 from biotac_calib.ingest import read_recording
-from biotac_calib.quality import saturated_samples, saturation_spans
+from biotac_calib.ingest.quality import saturated_samples, saturation_spans
 from biotac_calib.sim.coldstart import build_coldstart
-from biotac_calib.sim.streams import write_synthesis
+from biotac_calib.sim.synth_recording import write_synthesis
 
 hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import given, settings  # noqa: E402

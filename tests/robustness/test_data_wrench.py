@@ -26,7 +26,7 @@ from builders import (
 
 from biotac_calib.groundtruth import RigStreams, Truth, ground_truth, load_rig
 from biotac_calib.ingest import read_recording
-from biotac_calib.quality import wrench_notes
+from biotac_calib.ingest.quality import wrench_notes
 
 hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import given, settings  # noqa: E402

@@ -35,7 +35,7 @@ import numpy as np
 import pytest
 from builders import T0, write_biotac_all, write_biotac_hand
 
-from biotac_calib.errors import BiotacCalibError
+from biotac_calib.core.errors import BiotacCalibError
 from biotac_calib.ingest import read_recording
 from biotac_calib.ingest.recording import FINGERS, Recording
 from biotac_calib_cli.app import main
@@ -124,7 +124,7 @@ def _sensor_rows(msgs: list[Any]) -> dict[str, list[tuple[int, tuple[Any, ...] |
 def rosbags_reference(path: Path) -> Reference:
     from rosbags.highlevel import AnyReader
 
-    from biotac_calib.ingest.types import make_typestore
+    from biotac_calib.ingest.message_types import make_typestore
 
     ref = Reference()
     by_topic: dict[str, list[tuple[int, Any]]] = {}

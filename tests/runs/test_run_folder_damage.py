@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 from builders import assert_one_line_error, run_cli
 
-from biotac_calib.errors import RecordingError
-from biotac_calib.files import StagedOutputs, atomic_path, atomic_write_text
-from biotac_calib.runs import OPTIONS_FILE, RESULTS_FILE, load_run, save_run
+from biotac_calib.core.errors import RecordingError
+from biotac_calib.core.files import StagedOutputs, atomic_path, atomic_write_text
+from biotac_calib.core.saved_runs import OPTIONS_FILE, RESULTS_FILE, load_run, save_run
 
 
 @pytest.fixture

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from biotac_calib import jobs
-from biotac_calib.errors import OptionError, RecordingError
+from biotac_calib.core.errors import OptionError, RecordingError
+from biotac_calib.core.saved_runs import load_run
 from biotac_calib.groundtruth import load_rig
 from biotac_calib.ingest import read_recording
 from biotac_calib.ingest.recording import Recording
 from biotac_calib.options import options_dict
-from biotac_calib.runs import load_run
 from biotac_calib.sim.scenarios import coldstart, probe
 
 
@@ -44,7 +44,7 @@ def _pngs(folder: Path) -> dict[str, bytes]:
 
 
 def test_temperature_fit_round_trip_redraws_the_same_figures(cold: Recording, tmp_path: Path) -> None:
-    from biotac_calib.plots.temperature import plot_temperature_fit
+    from biotac_calib.plots.temperature_figures import plot_temperature_fit
 
     opts = jobs.TemperatureOptions(min_tdc_range=20.0)
     fit = jobs.fit_temperature_job(cold, opts)

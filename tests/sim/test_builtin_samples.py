@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from biotac_calib.errors import UsageError
+from biotac_calib.core.errors import UsageError
 from biotac_calib.sim import builtin
-from biotac_calib.sim.grasp import grasp
+from biotac_calib.sim.grasp_scenario import grasp
 from biotac_calib.sim.model import MODEL_VERSION
 
 

@@ -7,9 +7,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from biotac_calib.ingest.types import make_typestore
+from biotac_calib.ingest.message_types import make_typestore
 from biotac_calib.sim import serialize as ser
-from biotac_calib.sim.streams import APRILTAGS_ARRAY, BIOTAC_ALL, WRENCH_STAMPED
+from biotac_calib.sim.synth_recording import APRILTAGS_ARRAY, BIOTAC_ALL, WRENCH_STAMPED
 
 
 @pytest.mark.parametrize("cdr", [False, True])

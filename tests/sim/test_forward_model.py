@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biotac_calib.geometry import ELECTRODE_SURFACE_MM, REGIONS
+from biotac_calib.core.geometry import ELECTRODE_SURFACE_MM, REGIONS
+from biotac_calib.core.units import tdc_celsius
 from biotac_calib.ingest import FINGERS
 from biotac_calib.sim.model import (
     DEFAULT_CONSTANTS,
@@ -20,7 +21,6 @@ from biotac_calib.sim.model import (
     simulate_sensor,
     temperature_celsius,
 )
-from biotac_calib.units import tdc_celsius
 
 RATE = 100.0
 

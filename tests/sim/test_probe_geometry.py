@@ -8,10 +8,10 @@ import numpy as np
 import yaml
 from scipy.spatial.transform import Rotation
 
-from biotac_calib.geometry import project_to_surface
+from biotac_calib.core.geometry import project_to_surface
 from biotac_calib.ingest import read_recording
 from biotac_calib.sim.probe import ProbeParams, build_probe
-from biotac_calib.sim.streams import DEFAULT_RIG, write_synthesis
+from biotac_calib.sim.synth_recording import DEFAULT_RIG, write_synthesis
 
 
 def test_probe_geometry_matches_rig_conventions(tmp_path: Path) -> None:

@@ -9,14 +9,14 @@ from typing import Any
 import numpy as np
 import pytest
 
-from biotac_calib.errors import OptionError, UsageError
+from biotac_calib.core.errors import OptionError, UsageError
 from biotac_calib.sim import builtin, scenarios
 from biotac_calib.sim.coldstart import ColdstartParams, build_coldstart, coldstart
 from biotac_calib.sim.common import ScenarioParams
-from biotac_calib.sim.grasp import GraspParams, build_grasp
+from biotac_calib.sim.grasp_scenario import GraspParams, build_grasp
 from biotac_calib.sim.probe import ProbeParams, probe
-from biotac_calib.sim.streams import Synthesis, truth_yaml_text
 from biotac_calib.sim.synth import SCENARIO_TABLE, SCENARIOS, scenario_params, synthesize
+from biotac_calib.sim.synth_recording import Synthesis, truth_yaml_text
 
 
 def test_scenario_argument_errors(tmp_path: Path) -> None:
@@ -172,9 +172,10 @@ def test_builder_takes_params_or_fields_alike() -> None:
 
 def test_old_module_reexports_the_public_names() -> None:
     from biotac_calib.sim import coldstart as cold_module
-    from biotac_calib.sim import grasp as grasp_module
+    from biotac_calib.sim import grasp_scenario as grasp_module
     from biotac_calib.sim import probe as probe_module
-    from biotac_calib.sim import streams, synth
+    from biotac_calib.sim import synth
+    from biotac_calib.sim import synth_recording as streams
 
     for name in scenarios.__all__:
         assert hasattr(scenarios, name), name

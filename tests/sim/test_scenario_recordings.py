@@ -10,13 +10,14 @@ import numpy as np
 import pytest
 import yaml
 
-from biotac_calib.geometry import REGIONS, nearest_electrodes, project_to_surface
+from biotac_calib.core.geometry import REGIONS, nearest_electrodes, project_to_surface
+from biotac_calib.core.units import celsius_to_tdc
 from biotac_calib.ingest import FINGERS, Recording, read_recording
 from biotac_calib.sim.coldstart import ColdstartParams, build_coldstart, coldstart
-from biotac_calib.sim.grasp import GraspParams, build_grasp
+from biotac_calib.sim.grasp_scenario import GraspParams, build_grasp
 from biotac_calib.sim.model import MODEL_VERSION, sample_hand
 from biotac_calib.sim.probe import ProbeParams, build_probe, probe
-from biotac_calib.sim.streams import (
+from biotac_calib.sim.synth_recording import (
     CAMERA_FRAME,
     FT_FRAME,
     START_T_NS,
@@ -25,7 +26,6 @@ from biotac_calib.sim.streams import (
     SynthResult,
     write_synthesis,
 )
-from biotac_calib.units import celsius_to_tdc
 
 Written = tuple[Synthesis, dict[str, SynthResult]]
 """A scenario and its recordings by container ("bag", "mcap")."""

@@ -9,9 +9,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from biotac_calib.geometry import project_to_surface
+from biotac_calib.core.geometry import project_to_surface
 from biotac_calib.sim import model
-from biotac_calib.sim.grasp import build_grasp
+from biotac_calib.sim.grasp_scenario import build_grasp
 from biotac_calib.sim.model import (
     DEFAULT_CONSTANTS,
     N_PAC,

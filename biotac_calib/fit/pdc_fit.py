@@ -1,0 +1,398 @@
+"""pdc transfer functions (thesis 3.5.2): one line from pdc to normal force per electrode location.
+
+Every sample is assigned to the electrode nearest its TRUE contact point (on the skin). The
+linear range ends at the knee, where pdc saturates (the thesis saw it at about 2 N): the knee
+is found from the data with a two-segment (hinge) fit of pdc against force, pooled over the
+electrodes with a gain, an intercept and a second slope per electrode,
+
+    pdc = a_g + b_g min(F, K) + c_g max(F - K, 0),
+
+``K`` chosen by least squares on a grid (``knee_grid``). Below ``linear_fraction * K`` each
+electrode location gets its line, fitted as pdc = a + g F (the force is the exact variable: the
+F/T noise is a few mN while pdc varies with the press) and inverted into the transfer
+F = newtons_per_count * pdc + intercept_newton.
+
+Sparse data falls back to the thesis' five regions (fig. 3.25): an electrode with fewer than
+``min_samples`` linear-range samples takes the line of its region's pooled samples (its
+``source`` says ``region``; ``all`` if even the region is too sparse), and the knee is then
+found with one gain per region instead of per electrode (``knee_source: regions``). When the
+data cannot place the knee (too few samples above it, the best knee on the grid's edge, or no
+flattening above it) the thesis' 2 N is taken (``knee_source: thesis``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from biotac_calib.core.errors import CalibrationFileError, FitError, param
+from biotac_calib.core.geometry import N_ELECTRODES, REGIONS, nearest_electrodes
+from biotac_calib.core.yamlio import json_floats
+
+if TYPE_CHECKING:
+    from biotac_calib.fit.probe_samples import ProbeSamples
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+THESIS_KNEE_N = 2.0
+"""Where the thesis saw pdc saturate on every region (3.5.2); the knee when the data cannot
+place one."""
+REGION_NAMES: tuple[str, ...] = tuple(REGIONS)
+REGION_OF: IntArray = np.zeros(N_ELECTRODES, dtype=np.int64)
+"""Region index (into ``REGION_NAMES``) of each electrode, 0-based electrodes."""
+for _r, _name in enumerate(REGION_NAMES):
+    REGION_OF[[e - 1 for e in REGIONS[_name]]] = _r
+KNEE_SOURCES = ("data", "regions", "thesis")
+"""``data``: hinge with per-electrode gains; ``regions``: per-region gains (some electrode too
+sparse); ``thesis``: 2 N, the data could not place the knee."""
+LINE_SOURCES = ("electrode", "region", "all")
+"""Which samples an electrode location's line was fitted on."""
+
+
+@dataclass(frozen=True)
+class PdcFit:
+    """The 19 transfer functions and the knee.
+
+    Attributes:
+        newtons_per_count: Transfer slope per electrode location (N per pdc count), 19.
+        intercept_newton: Transfer intercept (N), 19.
+        gain_counts_per_n: The fitted pdc gain, 1 / newtons_per_count (counts per N), 19.
+        offset_counts: pdc at 0 N of the fitted line (counts), 19.
+        samples: The location's own samples in the fitted range, 19.
+        rmse_newton: RMSE of the transfer on those samples (N; NaN without samples), 19.
+        source: Per location ``electrode``, ``region`` or ``all`` (``LINE_SOURCES``).
+        linear_max_newton: The knee: upper end of the linear range (N).
+        fit_max_newton: Largest force the lines were fitted on (N).
+        min_force_n: Smallest force of the samples (N).
+        knee_source: ``data``, ``regions`` or ``thesis`` (``KNEE_SOURCES``).
+        knee_grid_n: Knees tried (N).
+        knee_sse: Hinge residual sum of squares at each (counts^2; NaN if not tried).
+    """
+
+    newtons_per_count: FloatArray
+    intercept_newton: FloatArray
+    gain_counts_per_n: FloatArray
+    offset_counts: FloatArray
+    samples: IntArray
+    rmse_newton: FloatArray
+    source: tuple[str, ...]
+    linear_max_newton: float
+    fit_max_newton: float
+    min_force_n: float
+    knee_source: str
+    knee_grid_n: FloatArray
+    knee_sse: FloatArray
+
+    def transfer(self, pdc: npt.ArrayLike) -> FloatArray:
+        """Force (N) of every location's transfer for each pdc: m x 19, unclipped."""
+        p = np.asarray(pdc, dtype=np.float64).reshape(-1, 1)
+        return np.asarray(p * self.newtons_per_count + self.intercept_newton)
+
+    def fallbacks(self) -> list[int]:
+        """1-based electrodes whose line is not their own."""
+        return [i + 1 for i, s in enumerate(self.source) if s != "electrode"]
+
+    def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        arrays = {k: getattr(self, k) for k in _FIT_ARRAYS}
+        meta = {k: getattr(self, k) for k in _FIT_SCALARS}
+        meta["source"] = list(self.source)
+        return arrays, meta
+
+    @classmethod
+    def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> PdcFit:
+        a = {k: np.asarray(arrays[k]) for k in _FIT_ARRAYS}
+        return cls(newtons_per_count=a["newtons_per_count"], intercept_newton=a["intercept_newton"],
+                   gain_counts_per_n=a["gain_counts_per_n"], offset_counts=a["offset_counts"],
+                   samples=a["samples"], rmse_newton=a["rmse_newton"],
+                   knee_grid_n=a["knee_grid_n"], knee_sse=a["knee_sse"],
+                   source=tuple(str(x) for x in meta["source"]),
+                   linear_max_newton=float(meta["linear_max_newton"]),
+                   fit_max_newton=float(meta["fit_max_newton"]),
+                   min_force_n=float(meta["min_force_n"]), knee_source=str(meta["knee_source"]))
+
+
+_FIT_ARRAYS = ("newtons_per_count", "intercept_newton", "gain_counts_per_n", "offset_counts",
+               "samples", "rmse_newton", "knee_grid_n", "knee_sse")
+_FIT_SCALARS = ("linear_max_newton", "fit_max_newton", "min_force_n", "knee_source")
+
+
+def nearest_electrode(contact_mm: npt.ArrayLike) -> IntArray:
+    """0-based electrode nearest each contact point (on the skin), m."""
+    return nearest_electrodes(np.asarray(contact_mm, dtype=np.float64), 1)[0][:, 0]
+
+
+def _hinge_normal(f: FloatArray, y: FloatArray, g: IntArray, n_groups: int, knees: FloatArray
+                  ) -> tuple[FloatArray, FloatArray]:
+    """Per knee and group the normal equations of pdc = a + b min(F, K) + c max(F - K, 0):
+    (k x G x 3 x 3 matrices, k x G x 3 right-hand sides).
+
+    From prefix sums of 1, F, F^2, y, F y over each group's samples sorted by force: below
+    a knee min(F, K) = F and max(F - K, 0) = 0, above them K and F - K, so every sum splits at
+    the knee's place in the sorted forces (one sort instead of a pass per knee).
+    """
+    m = np.zeros((knees.size, n_groups, 3, 3))
+    v = np.zeros((knees.size, n_groups, 3))
+    order = np.lexsort((f, g))
+    fs, ys, gs = f[order], y[order], g[order]
+    bounds = np.searchsorted(gs, np.arange(n_groups + 1))
+    k = knees
+    for grp in range(n_groups):
+        lo, hi = int(bounds[grp]), int(bounds[grp + 1])
+        if hi == lo:
+            continue
+        ff, yy = fs[lo:hi], ys[lo:hi]
+        cum = np.zeros((5, ff.size + 1))
+        cum[:, 1:] = np.cumsum(np.stack([np.ones_like(ff), ff, ff * ff, yy, ff * yy]), axis=1)
+        below = cum[:, np.searchsorted(ff, k, side="right")]
+        n_b, f_b, f2_b, y_b, fy_b = below
+        n_a, f_a, f2_a, y_a, fy_a = cum[:, -1:] - below
+        x2 = f_a - k * n_a
+        m[:, grp, 0, 0] = n_b + n_a
+        m[:, grp, 0, 1] = m[:, grp, 1, 0] = f_b + k * n_a
+        m[:, grp, 0, 2] = m[:, grp, 2, 0] = x2
+        m[:, grp, 1, 1] = f2_b + k * k * n_a
+        m[:, grp, 1, 2] = m[:, grp, 2, 1] = k * x2
+        m[:, grp, 2, 2] = f2_a - 2.0 * k * f_a + k * k * n_a
+        v[:, grp, 0] = y_b + y_a
+        v[:, grp, 1] = fy_b + k * y_a
+        v[:, grp, 2] = fy_a - k * y_a
+    return m, v
+
+
+def hinge_fit(force_n: npt.ArrayLike, pdc: npt.ArrayLike, groups: npt.ArrayLike,
+              knees_n: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """The two-segment fit at each knee, pooled over groups.
+
+    Per group g: pdc = a_g + b_g min(F, K) + c_g max(F - K, 0), by least squares (normal
+    equations per group; a pseudo-inverse where a group has no sample above K).
+
+    Args:
+        force_n: Forces, m.
+        pdc: Normalized pdc, m.
+        groups: Group index of each sample (0-based), m.
+        knees_n: Knees K to try (N), k.
+
+    Returns:
+        (k sums of squared residuals (counts^2), k x G x 3 coefficients a, b, c).
+    """
+    f = np.asarray(force_n, dtype=np.float64)
+    y = np.asarray(pdc, dtype=np.float64)
+    g = np.asarray(groups, dtype=np.int64)
+    n_groups = int(g.max()) + 1 if g.size else 0
+    knees = np.asarray(knees_n, dtype=np.float64).reshape(-1)
+    m, v = _hinge_normal(f, y, g, n_groups, knees)
+    coef = np.einsum("kgij,kgj->kgi", np.linalg.pinv(m, hermitian=True), v)
+    sse = float(np.dot(y, y)) - np.einsum("kgi,kgi->k", coef, v)
+    return np.asarray(sse, dtype=np.float64), np.asarray(coef, dtype=np.float64)
+
+
+SATURATED_SLOPE_RATIO = 0.5
+"""Above a real knee pdc rises at most this share of its slope below (the generator: ~0; a
+straight line: 1). A best knee with a steeper second segment is noise, not saturation."""
+
+
+def detect_knee(force_n: npt.ArrayLike, pdc: npt.ArrayLike, groups: npt.ArrayLike,
+                knees_n: npt.ArrayLike, *, min_samples: int) -> tuple[float, bool, FloatArray]:
+    """The knee of the two-segment fit over the grid (``hinge_fit``).
+
+    Returns:
+        (knee in N, whether the data placed it, the SSE per grid knee). Not placed: fewer than
+        ``min_samples`` samples above the best knee, the best knee on the grid's edge, or no
+        flattening there (second slope above ``SATURATED_SLOPE_RATIO`` of the first, samples
+        weighted); the knee is then ``THESIS_KNEE_N``.
+    """
+    f = np.asarray(force_n, dtype=np.float64)
+    g = np.asarray(groups, dtype=np.int64)
+    grid = np.asarray(knees_n, dtype=np.float64).reshape(-1)
+    if grid.size < 3 or int(np.count_nonzero(f > grid[0])) < min_samples:
+        return THESIS_KNEE_N, False, np.full(grid.size, np.nan)
+    sse, coef = hinge_fit(f, pdc, g, grid)
+    best = int(np.argmin(sse))
+    knee = float(grid[best])
+    above = np.bincount(g[f > knee], minlength=coef.shape[1])
+    b, c = coef[best, :, 1], coef[best, :, 2]
+    ok = (above > 0) & (b > 0)
+    ratio = float(np.sum(above[ok] * c[ok] / b[ok]) / max(int(above[ok].sum()), 1))
+    if (best in (0, grid.size - 1) or int(above.sum()) < min_samples or not ok.any()
+            or ratio > SATURATED_SLOPE_RATIO):
+        return THESIS_KNEE_N, False, sse
+    return knee, True, sse
+
+
+def _line(force_n: FloatArray, pdc: FloatArray) -> tuple[float, float] | None:
+    """(offset counts, gain counts/N) of pdc = a + g F, or None if g is not > 0."""
+    if force_n.size < 2 or np.ptp(force_n) <= 0:
+        return None
+    a = np.stack([np.ones_like(force_n), force_n], axis=1)
+    (offset, gain), *_ = np.linalg.lstsq(a, pdc, rcond=None)
+    return (float(offset), float(gain)) if gain > 0 and math.isfinite(gain) else None
+
+
+def fit_pdc(
+    samples: ProbeSamples,
+    *,
+    min_samples: int = 50,
+    knee_grid_n: Sequence[float] | npt.ArrayLike | None = None,
+    linear_fraction: float = 0.9,
+    electrode: npt.ArrayLike | None = None,
+) -> PdcFit:
+    """Knee and the 19 transfer functions from pdc to normal force (thesis 3.5.2).
+
+    Args:
+        samples: The probe samples (``fit.samples.probe_samples``); their smallest force is
+            the bottom of the linear range.
+        min_samples: Least own linear-range samples of a location for its own line.
+        knee_grid_n: Knees to try (N; default 1.0 .. 4.0 by 0.05).
+        linear_fraction: Lines are fitted on forces up to this share of the knee.
+        electrode: The 0-based electrode nearest each sample's true contact, if known
+            (default: ``nearest_electrode`` of the samples' contacts).
+
+    Raises:
+        FitError: Fewer than ``min_samples`` samples in the fitted range altogether.
+    """
+    grid = (np.round(np.arange(1.0, 4.0 + 1e-9, 0.05), 9) if knee_grid_n is None
+            else np.asarray(knee_grid_n, dtype=np.float64))
+    f = np.asarray(samples.normal_force_n, dtype=np.float64)
+    p = np.asarray(samples.pdc, dtype=np.float64)
+    near = (nearest_electrode(samples.contact_mm) if electrode is None
+            else np.asarray(electrode, dtype=np.int64))
+    per_electrode = np.bincount(near, minlength=N_ELECTRODES)
+    dense = bool(np.all(per_electrode >= min_samples))
+    groups = near if dense else REGION_OF[near]
+    knee, placed, sse = detect_knee(f, p, groups, grid, min_samples=min_samples)
+    knee_source = "thesis" if not placed else "data" if dense else "regions"
+    top = linear_fraction * knee
+    low = float(f.min()) if f.size else 0.0
+    lin = f <= top
+    if int(lin.sum()) < min_samples:
+        raise FitError(f"only {int(lin.sum())} samples between {low:.2f} "
+                       f"and {top:.2f} N for the pdc transfers; record more presses below the "
+                       f"knee or lower {param('min_samples')}")
+    pooled = _line(f[lin], p[lin])
+    if pooled is None:
+        raise FitError("pdc does not rise with the force in the linear range; check that "
+                       f"{param('sensor_id')} is the probed sensor")
+    lines: list[tuple[float, float]] = []
+    source: list[str] = []
+    for i in range(N_ELECTRODES):
+        own = lin & (near == i)
+        line = _line(f[own], p[own]) if int(own.sum()) >= min_samples else None
+        src = "electrode"
+        if line is None:
+            region = lin & (REGION_OF[near] == REGION_OF[i])
+            line = _line(f[region], p[region]) if int(region.sum()) >= min_samples else None
+            src = "region"
+        if line is None:
+            line, src = pooled, "all"
+        lines.append(line)
+        source.append(src)
+    offset = np.array([a for a, _ in lines])
+    gain = np.array([g for _, g in lines])
+    npc, intercept = 1.0 / gain, -offset / gain
+    own_n = np.bincount(near[lin], minlength=N_ELECTRODES).astype(np.int64)
+    resid = (npc[near] * p + intercept[near] - f)[lin]
+    sq = np.bincount(near[lin], weights=resid**2, minlength=N_ELECTRODES)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rmse = np.where(own_n > 0, np.sqrt(sq / np.maximum(own_n, 1)), np.nan)
+    return PdcFit(newtons_per_count=npc, intercept_newton=intercept, gain_counts_per_n=gain,
+                  offset_counts=offset, samples=own_n, rmse_newton=rmse, source=tuple(source),
+                  linear_max_newton=float(knee), fit_max_newton=float(top),
+                  min_force_n=low, knee_source=knee_source,
+                  knee_grid_n=grid, knee_sse=sse)
+
+
+def pdc_section(fit: PdcFit) -> dict[str, Any]:
+    """The ``sensors.<id>.pdc`` section: the 19 transfers (F = newtons_per_count * pdc +
+    intercept_newton), the knee, the samples and RMSE per location, and where each came from."""
+    return {
+        "newtons_per_count": json_floats(fit.newtons_per_count),
+        "intercept_newton": json_floats(fit.intercept_newton),
+        "linear_max_newton": round(fit.linear_max_newton, 6),
+        "fit_max_newton": round(fit.fit_max_newton, 6),
+        "min_force_n": round(fit.min_force_n, 6),
+        "samples": [int(n) for n in fit.samples],
+        "rmse_newton": json_floats(fit.rmse_newton, 6),
+        "knee_source": fit.knee_source,
+        "source": list(fit.source),
+    }
+
+
+PLAUSIBLE_NEWTONS_PER_COUNT = 1.0
+"""Largest pdc gain a file may hold: 1 N per count is 4095 N over the 12-bit range, far past
+any BioTac (the thesis' gains are about 0.01 N/count); a larger one is a damaged file."""
+PLAUSIBLE_INTERCEPT_NEWTON = 100.0
+"""Largest |intercept| of a pdc line (N): the sensor's range is a few newtons."""
+
+
+def _number_list(value: Any, *, where: str, key: str, positive: bool = False,
+                 nullable: bool = False, integer: bool = False,
+                 max_abs: float | None = None) -> None:
+    if not isinstance(value, list) or len(value) != N_ELECTRODES:
+        raise CalibrationFileError(f"{where}.{key} must be a list of {N_ELECTRODES} numbers")
+    for i, x in enumerate(value):
+        if x is None and nullable:
+            continue
+        ok = (not isinstance(x, bool) and isinstance(x, int if integer else (int, float))
+              and math.isfinite(x) and (x > 0 if positive else x >= 0 if integer else True))
+        if not ok:
+            need = ("an integer >= 0" if integer else "a number > 0" if positive
+                    else "a finite number")
+            raise CalibrationFileError(f"{where}.{key}: E{i + 1} is {x!r}, must be {need}")
+        if max_abs is not None and abs(x) > max_abs:
+            raise CalibrationFileError(f"{where}.{key}: E{i + 1} is {x!r}, beyond any BioTac "
+                                       f"(at most {max_abs:g} in magnitude); fit it again "
+                                       "with biotac-calib fit-pdc")
+
+
+def check_pdc_section(value: Any, *, where: str) -> None:
+    """Validator of ``sensors.<id>.pdc`` (registered in ``calibration.SECTION_CHECKS``).
+
+    Raises:
+        CalibrationFileError: Naming ``where`` and the bad key.
+    """
+    if not isinstance(value, Mapping):
+        raise CalibrationFileError(f"{where} must be a mapping (newtons_per_count, "
+                                   "intercept_newton, linear_max_newton, ...)")
+    for key in ("newtons_per_count", "intercept_newton", "linear_max_newton"):
+        if key not in value:
+            raise CalibrationFileError(f"{where} has no {key}; write it with biotac-calib fit-pdc")
+    _number_list(value["newtons_per_count"], where=where, key="newtons_per_count", positive=True,
+                 max_abs=PLAUSIBLE_NEWTONS_PER_COUNT)
+    _number_list(value["intercept_newton"], where=where, key="intercept_newton",
+                 max_abs=PLAUSIBLE_INTERCEPT_NEWTON)
+    for key in ("linear_max_newton", "fit_max_newton", "min_force_n"):
+        x = value.get(key, 1.0)
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0 \
+                or (x == 0 and key != "min_force_n"):
+            raise CalibrationFileError(f"{where}.{key} must be a number > 0 (N), not {x!r}")
+    if "samples" in value:
+        _number_list(value["samples"], where=where, key="samples", integer=True)
+    if "rmse_newton" in value:
+        _number_list(value["rmse_newton"], where=where, key="rmse_newton", nullable=True)
+    if "knee_source" in value and value["knee_source"] not in KNEE_SOURCES:
+        raise CalibrationFileError(f"{where}.knee_source must be one of {', '.join(KNEE_SOURCES)}"
+                                   f", not {value['knee_source']!r}")
+    src = value.get("source", list(LINE_SOURCES[:1]) * N_ELECTRODES)
+    if not isinstance(src, list) or len(src) != N_ELECTRODES or any(
+            s not in LINE_SOURCES for s in src):
+        raise CalibrationFileError(f"{where}.source must be {N_ELECTRODES} of "
+                                   f"{', '.join(LINE_SOURCES)}")
+
+
+def transfer_arrays(section: Mapping[str, Any], *, where: str = "pdc section"
+                    ) -> tuple[FloatArray, FloatArray, float]:
+    """(newtons_per_count 19, intercept_newton 19, linear_max_newton) of a checked section.
+
+    Raises:
+        CalibrationFileError: A malformed section.
+    """
+    check_pdc_section(section, where=where)
+    return (np.asarray(section["newtons_per_count"], dtype=np.float64),
+            np.asarray(section["intercept_newton"], dtype=np.float64),
+            float(section["linear_max_newton"]))
