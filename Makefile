@@ -39,6 +39,7 @@ bench: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check biotac_calib cli tests bench
 	$(BIN)/mypy
+	$(BIN)/lint-imports
 
 recordings: $(STAMP)
 	bash recordings/make_recordings.sh

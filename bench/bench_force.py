@@ -50,8 +50,8 @@ def _plain_idw(pdc: np.ndarray, contact: np.ndarray, slope: np.ndarray, icpt: np
 def bench_force() -> dict[str, float]:
     """Time each fit and the 5-fold evaluation; figures: seconds, samples, speedup of eq. 3.14."""
     from biotac_calib.estimators.force_idw import normal_force_idw
-    from biotac_calib.estimators.learned_model import fit_learned
     from biotac_calib.fit.electrode_fit import fit_electrodes
+    from biotac_calib.fit.learned_ridge import fit_learned
     from biotac_calib.fit.pdc_fit import fit_pdc, pdc_section
     from biotac_calib.jobs.evaluate_job import evaluate_samples
     from biotac_calib.options import EvaluateOptions, LearnedOptions

@@ -14,8 +14,8 @@ def bench_grasp(*, duration_s: float = 10.0) -> dict[str, float]:
     from biotac_calib.grasp.closed_loop import simulate_grasp_job
     from biotac_calib.grasp.controller import TactileController, gains_for_unit
     from biotac_calib.grasp.plant import Plant
-    from biotac_calib.jobs.sample_calibration import sample_calibration
     from biotac_calib.options import SimulateGraspOptions
+    from biotac_calib.outputs.sample_calibration import sample_calibration
 
     cal = load_calibration(sample_calibration())
     out: dict[str, float] = {"simulated_s": duration_s}

@@ -14,8 +14,8 @@ import numpy as np
 from builders import synthetic_stream
 
 from biotac_calib.ingest.recording import FINGERS
+from biotac_calib.options.pipeline_config import PipelineConfig
 from biotac_calib.pipeline.ema_filter import ema, ema_reference
-from biotac_calib.pipeline.pipeline_config import PipelineConfig
 from biotac_calib.pipeline.replay import contact_intervals, replay, replay_all
 
 

@@ -72,11 +72,12 @@ def evaluate_cmd(
 ) -> None:
     """Score contact (eq. 3.8, 3.11, learned) and normal force (eq. 3.14 at the true and the
     estimated contact, learned) on held-out presses; write metrics.json, results.npz, plots."""
-    from biotac_calib import jobs
+    from biotac_calib import api as jobs
     from biotac_calib.calibration import load_calibration
     from biotac_calib.evaluate.error_stats import fitted_on
     from biotac_calib.ingest.quality import quality_notes
-    from biotac_calib.jobs.evaluate_job import evaluate_job, write_evaluate_outputs
+    from biotac_calib.jobs.evaluate_job import evaluate_job
+    from biotac_calib.outputs.evaluate_outputs import write_evaluate_outputs
 
     opts = options(EvaluateOptions, sensor=sensor, folds=folds, seed=seed,
                    compare_electrode_methods=compare_electrode_methods)

@@ -92,7 +92,7 @@ def fit_electrodes_cmd(
     a polynomial per electrode from its value to the force (absolute, or the partial force of
     eq. 3.12) on the samples whose true contact is nearest to it, or its minimum over presses
     all over the surface (eq. 3.13, no rig). Writes sensors.<id>.electrodes to the calibration."""
-    from biotac_calib import jobs
+    from biotac_calib import api as jobs
     from biotac_calib.ingest.quality import quality_notes
     from biotac_calib.jobs.fit_electrodes_job import fit_electrodes_job
     from biotac_calib.outputs.electrodes_outputs import write_electrode_outputs

@@ -93,7 +93,7 @@ def fit_learned_cmd(
     """Ridge regressions from the 19 tared electrodes and pdc to the normal force and the
     contact point, degree and penalty chosen and scored on held-out presses (nested press
     folds); write sensors.<id>.learned to the calibration."""
-    from biotac_calib import jobs
+    from biotac_calib import api as jobs
     from biotac_calib.ingest.quality import quality_notes
     from biotac_calib.jobs.fit_learned_job import fit_learned_job
     from biotac_calib.outputs.learned_outputs import write_learned_outputs

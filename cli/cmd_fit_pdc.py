@@ -97,7 +97,7 @@ def fit_pdc_cmd(
 ) -> None:
     """Fit F = k_i pdc + b_i at each electrode location on the linear range (the knee found from
     the data) and score eq. 3.14; write sensors.<id>.pdc to the calibration."""
-    from biotac_calib import jobs
+    from biotac_calib import api as jobs
     from biotac_calib.ingest.quality import quality_notes
     from biotac_calib.jobs.fit_pdc_job import fit_pdc_job
     from biotac_calib.outputs.pdc_outputs import write_pdc_outputs

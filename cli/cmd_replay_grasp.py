@@ -62,10 +62,11 @@ def replay_grasp_cmd(
 ) -> None:
     """Per finger the contact onsets and releases of contact(), the force estimate, and the
     phases and efforts algorithm 1 would have chosen; errors against a truth file beside it."""
-    from biotac_calib import jobs
+    from biotac_calib import api as jobs
     from biotac_calib.calibration import load_calibration
     from biotac_calib.core.errors import UsageError
-    from biotac_calib.grasp.grasp_replay import grasp_truth, replay_grasp_job, write_grasp_replay_outputs
+    from biotac_calib.grasp.grasp_replay import grasp_truth, replay_grasp_job
+    from biotac_calib.outputs.grasp_outputs import write_grasp_replay_outputs
 
     opts = options(ReplayGraspOptions, fingers=tuple(f.strip() for f in fingers.split(",")),
                    estimator=estimator)
@@ -76,7 +77,7 @@ def replay_grasp_cmd(
                          "sample calibration only goes with the built-in grasp sample)")
     paths = recording_paths(recordings, default="grasp")
     if calibration is None:
-        from biotac_calib.jobs.sample_calibration import sample_calibration
+        from biotac_calib.outputs.sample_calibration import sample_calibration
 
         calibration = sample_calibration(progress=info)
         info(f"no --calibration: using the built-in sample calibration {calibration}")

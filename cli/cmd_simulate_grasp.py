@@ -79,9 +79,10 @@ def simulate_grasp_cmd(
 ) -> None:
     """Close ffj3 and thj5 on an object, hold the target with the calibration's force estimate,
     and judge it: held force within 10 % of the target, object moved under 2 mm."""
-    from biotac_calib import jobs
+    from biotac_calib import api as jobs
     from biotac_calib.calibration import load_calibration
-    from biotac_calib.grasp.closed_loop import simulate_grasp_job, write_simulated_grasp_outputs
+    from biotac_calib.grasp.closed_loop import simulate_grasp_job
+    from biotac_calib.outputs.grasp_outputs import write_simulated_grasp_outputs
 
     default_force = SimulateGraspOptions.target_force_n if target_pdc is None else None
     opts = options(SimulateGraspOptions, target_force_n=target_force if target_force is not None
@@ -90,7 +91,7 @@ def simulate_grasp_cmd(
                    release_at_s=release_at, fingers=tuple(fingers.split(",")))
     jobs.check_targets(("-o", output, None), runs={"-o": "simulate-grasp"}, force=force)
     if calibration is None:
-        from biotac_calib.jobs.sample_calibration import sample_calibration
+        from biotac_calib.outputs.sample_calibration import sample_calibration
 
         calibration = sample_calibration(progress=info)
         info(f"no --calibration: using the built-in sample calibration {calibration}")

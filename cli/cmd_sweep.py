@@ -119,7 +119,7 @@ def sweep_exponent_cmd(
 ) -> None:
     """Score the contact estimates (eq. 3.8, 3.11) over exponents n against the rig's truth;
     write OUTDIR/sweep.csv, presses.csv, results.npz, figs. 3.18-3.20 and the calibration."""
-    from biotac_calib import jobs
+    from biotac_calib import api as jobs
     from biotac_calib.ingest.quality import quality_notes
 
     opts = options(jobs.SweepOptions, sensor=sensor or SweepOptions.sensor, n_min=n_min,

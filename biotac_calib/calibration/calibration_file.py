@@ -81,10 +81,10 @@ SECTION_CHECKS: dict[str, str] = {}
 """Validators of the sections other rooms write: section name -> ``"module:function"``, each
 ``function(value, *, where: str) -> None`` raising ``CalibrationFileError`` naming ``where`` and
 the bad key. Imported only when a file has that section."""
-SECTION_CHECKS["contact"] = "biotac_calib.jobs.sweep_exponent_job:check_contact_section"
-SECTION_CHECKS["pdc"] = "biotac_calib.fit.pdc_fit:check_pdc_section"
-SECTION_CHECKS["electrodes"] = "biotac_calib.fit.electrode_fit:check_electrodes_section"
-SECTION_CHECKS["learned"] = "biotac_calib.estimators.learned_model:check_learned_section"
+SECTION_CHECKS["contact"] = "biotac_calib.calibration.sections.contact_section:check_contact_section"
+SECTION_CHECKS["pdc"] = "biotac_calib.calibration.sections.pdc_section:check_pdc_section"
+SECTION_CHECKS["electrodes"] = "biotac_calib.calibration.sections.electrodes_section:check_electrodes_section"
+SECTION_CHECKS["learned"] = "biotac_calib.calibration.sections.learned_section:check_learned_section"
 
 
 def _check_section(name: str, value: Any, *, where: str) -> None:

@@ -24,7 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.core.errors import OptionError, RecordingError
-from biotac_calib.options import options_dict
+from biotac_calib.core.plain_options import options_dict
 
 RESULTS_FILE = "results.npz"
 OPTIONS_FILE = "options.yaml"

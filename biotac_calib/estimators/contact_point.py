@@ -33,13 +33,14 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
+from biotac_calib.calibration.sections.contact_section import CONTACT_METHODS
 from biotac_calib.core.geometry import ELECTRODE_POSITIONS_MM, SKIN_RADIUS_MM, project_to_surface
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 Method = Literal["original", "improved"]
-METHODS: tuple[str, ...] = ("original", "improved")
-"""Estimator names: eq. 3.8 and eq. 3.11."""
+METHODS: tuple[str, ...] = CONTACT_METHODS
+"""Estimator names: eq. 3.8 and eq. 3.11 (the ``contact`` section's methods)."""
 
 def _check_method(method: str) -> None:
     if method not in METHODS:

@@ -9,17 +9,15 @@ force, and above the knee pdc is saturated, so the transfer can tell no more tha
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from biotac_calib.calibration.sections.pdc_section import transfer_arrays
 from biotac_calib.core.errors import CalibrationFileError
 from biotac_calib.core.geometry import SKIN_RADIUS_MM, nearest_electrodes
-from biotac_calib.fit.pdc_fit import transfer_arrays
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -132,47 +130,5 @@ def estimated_contact(electrodes_norm: npt.ArrayLike, contact_section: Mapping[s
                           radius_mm=radius)
 
 
-def force_error_summary(estimate_n: npt.ArrayLike, true_n: npt.ArrayLike) -> dict[str, Any]:
-    """Mean, median, RMSE and 95th percentile of |estimate - true| (N) over the samples with an
-    estimate, and how many those are (``samples``) and lack one (``undefined``)."""
-    from biotac_calib.evaluate.error_stats import error_figures
-
-    est = np.asarray(estimate_n, dtype=np.float64).reshape(-1)
-    ref = np.asarray(true_n, dtype=np.float64).reshape(-1)
-    ok = np.isfinite(est) & np.isfinite(ref)
-    f = error_figures(np.abs(est[ok] - ref[ok]))
-    nan = float("nan")
-    mean, median, rmse, p95 = (nan,) * 4 if f is None else f[:4]
-    return {"mean_abs_error_n": mean, "median_abs_error_n": median, "rmse_n": rmse,
-            "p95_abs_error_n": p95, "samples": int(ok.sum()), "undefined": int((~ok).sum())}
 
 
-def export_lab_force(section: Mapping[str, Any], folder: str | Path) -> Path:
-    """Write the lab runtime's ``force_calibration.yaml`` (key ``pdc_calibration``).
-
-    19 values, newtons per pdc count at electrode locations 1..19, which the runtime blends by
-    inverse distance over the 3 nearest electrodes (F = pdc * k). The format has no intercepts
-    and no knee: the header comment gives both so a reader knows what was left out.
-
-    Returns:
-        The file written.
-
-    Raises:
-        CalibrationFileError: A malformed section.
-    """
-    from biotac_calib.core.files import atomic_write_text
-    from biotac_calib.core.yamlio import dump_yaml
-
-    npc, intercept, top = transfer_arrays(section)
-    header = ("# pdc_calibration: newtons per pdc count at electrode locations 1..19 (F = pdc * "
-              "k,\n# blended by inverse distance over the 3 nearest electrodes); from "
-              "biotac-calib fit-pdc\n"
-              f"# linear up to {top:.3g} N (pdc saturates above); intercepts not in this format "
-              f"(largest |intercept| {float(np.max(np.abs(intercept))):.3g} N)\n")
-    if not all(math.isfinite(x) for x in npc):
-        raise CalibrationFileError("the pdc section holds non-finite newtons_per_count")
-    body = dump_yaml({"pdc_calibration": [float(x) for x in npc]},
-                     float_digits=SIGNIFICANT_DIGITS, width=100)
-    path = Path(folder) / "force_calibration.yaml"
-    atomic_write_text(path, header + body)
-    return path

@@ -32,6 +32,11 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.calibration import WRITERS, Calibration, require_section
+from biotac_calib.calibration.sections.learned_section import (
+    LearnedModel,
+    model_from_section,
+    n_power_columns,
+)
 from biotac_calib.core.errors import CalibrationFileError, OptionError
 from biotac_calib.core.geometry import (
     ELECTRODE_POSITIONS_MM,
@@ -41,7 +46,6 @@ from biotac_calib.core.geometry import (
 )
 from biotac_calib.estimators.contact_point import positions4
 from biotac_calib.estimators.force_idw import EXACT_HIT_MM, estimated_contact, normal_force_idw
-from biotac_calib.estimators.learned_model import LearnedModel, model_from_section, n_power_columns
 
 FloatArray = npt.NDArray[np.float64]
 Kind = Literal["idw", "learned"]
@@ -150,7 +154,7 @@ class IdwEstimator(ForceEstimator):
 
     def __init__(self, contact_section: Mapping[str, Any], pdc_section: Mapping[str, Any]
                  ) -> None:
-        from biotac_calib.fit.pdc_fit import transfer_arrays
+        from biotac_calib.calibration.sections.pdc_section import transfer_arrays
 
         exponent = contact_section.get("exponent", 1.0)
         if (isinstance(exponent, bool) or not isinstance(exponent, (int, float))

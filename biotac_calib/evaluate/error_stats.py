@@ -103,3 +103,16 @@ def fitted_on(cal: Calibration, recordings: Iterable[Path]) -> bool:
 
     digests = _provenance_digests(cal)
     return any(input_record(Path(p))["sha256"] in digests for p in recordings)
+
+
+def force_error_summary(estimate_n: npt.ArrayLike, true_n: npt.ArrayLike) -> dict[str, Any]:
+    """Mean, median, RMSE and 95th percentile of |estimate - true| (N) over the samples with an
+    estimate, and how many those are (``samples``) and lack one (``undefined``)."""
+    est = np.asarray(estimate_n, dtype=np.float64).reshape(-1)
+    ref = np.asarray(true_n, dtype=np.float64).reshape(-1)
+    ok = np.isfinite(est) & np.isfinite(ref)
+    f = error_figures(np.abs(est[ok] - ref[ok]))
+    nan = float("nan")
+    mean, median, rmse, p95 = (nan,) * 4 if f is None else f[:4]
+    return {"mean_abs_error_n": mean, "median_abs_error_n": median, "rmse_n": rmse,
+            "p95_abs_error_n": p95, "samples": int(ok.sum()), "undefined": int((~ok).sum())}

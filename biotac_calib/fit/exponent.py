@@ -20,10 +20,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from biotac_calib.core.checks import (  # noqa: F401  (re-exported: the grid's bounds)
+    MAX_EXPONENTS,
+    check_exponent_count,
+    exponent_count,
+)
 from biotac_calib.core.errors import FitError, param
 from biotac_calib.core.geometry import SKIN_RADIUS_MM
 from biotac_calib.estimators.contact_point import METHODS, iter_weighted_sums, log_ratios, undefined_mask
-from biotac_calib.options import MAX_EXPONENTS, check_exponent_count, exponent_count  # noqa: F401
 
 FloatArray = npt.NDArray[np.float64]
 F32Array = npt.NDArray[np.float32]

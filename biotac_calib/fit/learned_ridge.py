@@ -24,9 +24,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.core.errors import FitError, param
-from biotac_calib.core.geometry import project_to_surface
-from biotac_calib.estimators.learned_model import (
+from biotac_calib.calibration.sections.learned_section import (
     LearnedModel,
     check_inputs,
     features,
@@ -35,6 +33,8 @@ from biotac_calib.estimators.learned_model import (
     n_features,
     rounded,
 )
+from biotac_calib.core.errors import FitError, param
+from biotac_calib.core.geometry import project_to_surface
 from biotac_calib.fit.exponent import press_folds
 
 if TYPE_CHECKING:
@@ -535,3 +535,29 @@ def heldout_summary(force_pred: FloatArray, contact_pred: FloatArray, samples: P
         f"force_{k}": (None if v is None else round(v, 6)) for k, v in fm.items()}
     out.update({f"contact_{k}": (None if v is None else round(v, 4)) for k, v in cm.items()})
     return out
+
+
+def fit_learned(samples: ProbeSamples, options: LearnedOptions) -> LearnedModel:
+    """The force and contact models on every press, with their held-out figures
+    (``fit.learned.cross_fit``).
+
+    Raises:
+        FitError: Fewer than 3 press folds, or no sample in the force range.
+    """
+    model = cross_fit(samples, options).model
+    assert model is not None
+    return model
+
+
+def heldout_predictions(samples: ProbeSamples, options: LearnedOptions, *, folds: int = 5,
+                        seed: int = 0) -> tuple[FloatArray, FloatArray]:
+    """Force (m, N) and contact (m x 3, mm, on the skin) of every sample, each press
+    predicted by models fitted without it (degrees and alphas chosen without it too).
+
+    Samples never held out (press id -1, non-finite values) come out NaN.
+
+    Raises:
+        FitError: Fewer than 3 press folds, or no sample in the force range.
+    """
+    fit = cross_fit(samples, options, folds=folds, seed=seed, final=False)
+    return fit.force_n, fit.contact_mm

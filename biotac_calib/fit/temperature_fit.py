@@ -37,7 +37,7 @@ from biotac_calib.core.saved_runs import FIGURE_POINTS, SavedRun, prefixed, sub_
 from biotac_calib.ingest.quality import saturated_samples
 from biotac_calib.ingest.recording import Recording, SensorStream
 from biotac_calib.options import TemperatureOptions, options_from_dict
-from biotac_calib.pipeline.pipeline_config import DEFAULT_CONFIG, PipelineConfig
+from biotac_calib.options.pipeline_config import DEFAULT_CONFIG, PipelineConfig
 from biotac_calib.pipeline.replay import contact_intervals, replay
 
 FloatArray = npt.NDArray[np.float64]

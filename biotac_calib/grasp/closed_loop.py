@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -454,15 +453,3 @@ def _score(options: SimulateGraspOptions, t_s: FloatArray, force: FloatArray, x_
     return metrics, reasons
 
 
-def write_simulated_grasp_outputs(run: GraspSimRun, folder: Path) -> list[Path]:
-    """``metrics.json``, ``results.npz`` + ``options.yaml`` and ``grasp.png`` into ``folder``."""
-    import json
-
-    from biotac_calib.core.files import atomic_write_text
-    from biotac_calib.plots.grasp_figures import plot_simulated_grasp
-
-    folder.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(folder / "metrics.json",
-                      json.dumps(run.json_summary(), indent=2, sort_keys=True) + "\n")
-    return [folder / "metrics.json", *run.save(folder),
-            *plot_simulated_grasp(run, folder).values()]

@@ -242,9 +242,9 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
     from biotac_calib.calibration import temperature_alphas
     from biotac_calib.core.errors import UnknownSensorError, param
     from biotac_calib.estimators import ForceEstimator
-    from biotac_calib.pipeline.calibration_stage import steps_from_sections
+    from biotac_calib.options.pipeline_config import DEFAULT_CONFIG
     from biotac_calib.pipeline.contact_detector import contact_states
-    from biotac_calib.pipeline.pipeline_config import DEFAULT_CONFIG
+    from biotac_calib.pipeline.electrode_stage import steps_from_sections
     from biotac_calib.pipeline.replay import replay
 
     opts = options if options is not None else ReplayGraspOptions()
@@ -326,17 +326,6 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
                           summary=summary, notes=notes, options=opts)
 
 
-def write_grasp_replay_outputs(run: GraspReplayRun, folder: Path) -> list[Path]:
-    """``summary.json``, ``results.npz`` + ``options.yaml`` and ``grasp_replay.png``."""
-    import json
-
-    from biotac_calib.core.files import atomic_write_text
-    from biotac_calib.plots.grasp_figures import plot_grasp_replay
-
-    folder.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(folder / "summary.json",
-                      json.dumps(run.summary, indent=2, sort_keys=True) + "\n")
-    return [folder / "summary.json", *run.save(folder), *plot_grasp_replay(run, folder).values()]
 
 
 def grasp_truth(recording: Path) -> dict[str, Any] | None:

@@ -16,7 +16,6 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -390,7 +389,7 @@ def evaluate_samples(
 def _learned(samples: ProbeSamples, cal: Calibration | None, options: EvaluateOptions,
              held_out: bool, knee_n: float) -> tuple[FloatArray, FloatArray]:
     """Held-out learned force and contact per sample (or the stored model's)."""
-    from biotac_calib.estimators import learned_model as learned
+    from biotac_calib.calibration.sections import learned_section as learned
 
     stored = None if held_out or cal is None else cal.section(samples.sensor_id, "learned")
     if stored is not None:
@@ -403,17 +402,8 @@ def _learned(samples: ProbeSamples, cal: Calibration | None, options: EvaluateOp
     opts = LearnedOptions(sensor=samples.sensor_id, folds=options.folds, seed=options.seed,
                           min_force_n=options.min_force_n, max_force_n=knee_n,
                           max_offset_mm=options.max_offset_mm)
-    return learned.heldout_predictions(samples, opts, folds=opts.folds, seed=opts.seed)
+    from biotac_calib.fit.learned_ridge import heldout_predictions
+
+    return heldout_predictions(samples, opts, folds=opts.folds, seed=opts.seed)
 
 
-def write_evaluate_outputs(run: EvaluateRun, folder: Path) -> list[Path]:
-    """``metrics.json``, ``results.npz`` + ``options.yaml`` and the figures into ``folder``."""
-    import json
-
-    from biotac_calib.core.files import atomic_write_text
-    from biotac_calib.plots.evaluate_figures import plot_evaluate_run
-
-    folder.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(folder / "metrics.json", json.dumps(run.metrics, indent=2, sort_keys=True)
-                      + "\n")
-    return [folder / "metrics.json", *run.save(folder), *plot_evaluate_run(run, folder)]

@@ -18,8 +18,12 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 import numpy.typing as npt
 
+from biotac_calib.calibration.sections.learned_section import (
+    LearnedModel,
+    learned_section,
+    model_from_section,
+)
 from biotac_calib.core.saved_runs import SavedRun
-from biotac_calib.estimators.learned_model import LearnedModel, learned_section, model_from_section
 from biotac_calib.options import LearnedOptions, options_from_dict
 
 if TYPE_CHECKING:

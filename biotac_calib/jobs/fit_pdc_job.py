@@ -89,7 +89,7 @@ class PdcRun(SavedRun):
     def force_errors(self) -> dict[str, dict[str, dict[str, Any]]]:
         """Eq. 3.14 errors (``force.force_error_summary``) at the true and, if any, the
         estimated contact, over the linear range (force <= knee) and over all forces."""
-        from biotac_calib.estimators.force_idw import force_error_summary
+        from biotac_calib.evaluate.error_stats import force_error_summary
 
         lin = self.force_n <= self.fit.linear_max_newton
         out = {}

@@ -253,7 +253,7 @@ def replay_job(
                                             "in that span")
     if progress is not None:
         progress("replay")
-    from biotac_calib.pipeline.calibration_stage import steps_from_sections
+    from biotac_calib.pipeline.electrode_stage import steps_from_sections
 
     steps = ({sid: steps_from_sections(calibration.sensors.get(sid)) for sid in streams}
              if calibration is not None else None)

@@ -22,6 +22,7 @@ from biotac_calib.fit.exponent import (
     MethodSweep,
     SweepResult,
     errors_at,
+    exponent_grid,
     sweep_exponent,
 )
 from biotac_calib.jobs.replay_job import ReplayTrace
@@ -293,34 +294,9 @@ def sweep_job(
     if progress is not None:
         progress("ground truth and exponent sweep")
     run = sweep_recording(recording, rig, sensor_id=options.sensor, alpha=alpha, tags=tags,
-                          exponents=options.grid(), min_force_n=options.min_force_n,
-                          max_offset_mm=options.max_offset_mm, folds=options.folds,
-                          seed=options.seed)
+                          exponents=exponent_grid(options.n_min, options.n_max, options.n_step),
+                          min_force_n=options.min_force_n, max_offset_mm=options.max_offset_mm,
+                          folds=options.folds, seed=options.seed)
     return dataclasses.replace(run, options=options)
 
 
-def check_contact_section(value: Any, *, where: str) -> None:
-    """Validator of ``sensors.<id>.contact`` (registered in ``calibration.SECTION_CHECKS``).
-
-    Raises:
-        CalibrationFileError: Not a mapping, an unknown method, a non-positive exponent or
-            radius.
-    """
-    import math
-
-    from biotac_calib.core.errors import CalibrationFileError
-    from biotac_calib.estimators.contact_point import METHODS
-
-    if not isinstance(value, Mapping):
-        raise CalibrationFileError(f"{where} must be a mapping (method, exponent, radius_mm)")
-    # Keys are checked where present: the runtime needs method and exponent, and reports a
-    # missing one when it uses the section (``require_section``).
-    if "method" in value and value["method"] not in METHODS:
-        raise CalibrationFileError(f"{where}.method must be one of {', '.join(METHODS)}, not "
-                                   f"{value.get('method')!r}")
-    for key in ("exponent", "radius_mm"):
-        if key not in value:
-            continue
-        x = value[key]
-        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x <= 0:
-            raise CalibrationFileError(f"{where}.{key} must be a number > 0, not {x!r}")

@@ -9,12 +9,9 @@ and in the calibration's provenance.
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import TYPE_CHECKING, Any
 
 from biotac_calib.core.checks import MAX_EXPONENTS as MAX_EXPONENTS
 from biotac_calib.core.checks import (
@@ -26,51 +23,22 @@ from biotac_calib.core.checks import (
 )
 from biotac_calib.core.checks import check_positive as check_positive
 from biotac_calib.core.errors import OptionError, UsageError, param
+from biotac_calib.core.plain_options import options_dict as options_dict
+from biotac_calib.core.plain_options import options_from_dict as options_from_dict
 
 if TYPE_CHECKING:
-    import numpy as np
-    import numpy.typing as npt
 
-    from biotac_calib.pipeline.pipeline_config import PipelineConfig
+    from biotac_calib.options.pipeline_config import PipelineConfig
 
-OptionsT = TypeVar("OptionsT")
 
 STAGES = ("raw", "temperature", "filtered", "normalized", "calibrated")
 """Stages ``replay`` can export, in pipeline order."""
 
 
-def options_dict(options: Any) -> dict[str, Any]:
-    """A frozen options dataclass as plain data (tuples as lists, nested options as mappings)."""
-    out: dict[str, Any] = {}
-    for f in dataclasses.fields(options):
-        out[f.name] = _plain_option(getattr(options, f.name))
-    return out
 
 
-def _plain_option(value: Any) -> Any:
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return options_dict(value)
-    if isinstance(value, (tuple, list)):
-        return [_plain_option(v) for v in value]
-    if isinstance(value, Path):
-        return str(value)
-    return value
 
 
-def options_from_dict(cls: type[OptionsT], data: Mapping[str, Any]) -> OptionsT:
-    """Build ``cls`` from ``options_dict`` output; unknown keys are refused, lists become tuples.
-
-    Raises:
-        OptionError: An unknown key, or a value the options class refuses.
-    """
-    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(data) - set(fields))
-    if unknown:
-        raise OptionError(unknown[0], f"is not an option of {cls.__name__}")
-    kwargs: dict[str, Any] = {}
-    for name, value in data.items():
-        kwargs[name] = tuple(value) if isinstance(value, list) else value
-    return cls(**kwargs)
 
 
 @dataclass(frozen=True)
@@ -132,11 +100,6 @@ class SweepOptions:
             raise OptionError("n_max", f"must be at most 1000, not {self.n_max:g}")
         check_exponent_count(self.n_min, self.n_max, self.n_step)
 
-    def grid(self) -> npt.NDArray[np.float64]:
-        """The exponents scored."""
-        from biotac_calib.fit.exponent import exponent_grid
-
-        return exponent_grid(self.n_min, self.n_max, self.n_step)
 
 
 @dataclass(frozen=True)
@@ -189,7 +152,7 @@ class ReplayOptions:
     def config(self, t0_ns: int) -> PipelineConfig:
         """The pipeline settings, manual resets on the clock of a recording starting at
         ``t0_ns``."""
-        from biotac_calib.pipeline.pipeline_config import PipelineConfig
+        from biotac_calib.options.pipeline_config import PipelineConfig
 
         return PipelineConfig(
             ema_alpha=self.ema_alpha, skip=self.skip, history=self.history,

@@ -41,7 +41,7 @@ def write_pdc_outputs(
         save_calibration(pdc_calibration(run, base), calibration, provenance=provenance or {})
         out.files.append(calibration)
     if lab is not None:
-        from biotac_calib.estimators.force_idw import export_lab_force
+        from biotac_calib.calibration.lab_export import export_lab_force
 
         lab.mkdir(parents=True, exist_ok=True)
         out.files.append(export_lab_force(run.section(), lab))

@@ -7,8 +7,7 @@ electrode, partial-force transfer, or e / |e_min|) becomes ``pipeline.electrodes
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -19,28 +18,6 @@ CalibrationStep = Callable[[FloatArray, FloatArray], tuple[FloatArray, FloatArra
 """One step: (electrodes n x k, pdc n) -> (electrodes, pdc); must not modify its inputs."""
 
 
-def steps_from_sections(sections: Mapping[str, Any] | None) -> list[CalibrationStep]:
-    """The calibration steps a sensor's calibration-file sections ask for.
-
-    An ``electrodes`` section (3.4.4) becomes the step that replaces the normalized electrodes
-    by their calibrated values (``pipeline.electrodes.calibrated_values``). Sections this stage
-    does not use (``temperature`` is stage 1, ``contact`` is applied after the pipeline) are
-    ignored.
-
-    Args:
-        sections: ``Calibration.sensors[sensor_id]`` or None.
-
-    Returns:
-        Steps in application order (empty: identity).
-
-    Raises:
-        CalibrationFileError: A malformed ``electrodes`` section.
-    """
-    if not sections or sections.get("electrodes") is None:
-        return []
-    from biotac_calib.pipeline.electrode_stage import electrode_step
-
-    return [electrode_step(sections["electrodes"])]
 
 
 def calibrate(

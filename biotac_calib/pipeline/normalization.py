@@ -49,7 +49,7 @@ import numpy as np
 import numpy.typing as npt
 from numpy.lib.stride_tricks import sliding_window_view
 
-from biotac_calib.pipeline.pipeline_config import DEFAULT_CONFIG, PipelineConfig
+from biotac_calib.options.pipeline_config import DEFAULT_CONFIG, PipelineConfig
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]

@@ -14,10 +14,10 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.ingest.recording import SensorStream
+from biotac_calib.options.pipeline_config import DEFAULT_CONFIG, PipelineConfig
 from biotac_calib.pipeline.calibration_stage import CalibrationStep, calibrate
 from biotac_calib.pipeline.ema_filter import ema
 from biotac_calib.pipeline.normalization import normalize
-from biotac_calib.pipeline.pipeline_config import DEFAULT_CONFIG, PipelineConfig
 from biotac_calib.pipeline.temperature_stage import check_alpha, subtract_temperature_t
 
 FloatArray = npt.NDArray[np.float64]

@@ -31,8 +31,8 @@ from typing import Any, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 import numpy.typing as npt
 
+from biotac_calib.options.pipeline_config import DEFAULT_CONFIG, PipelineConfig
 from biotac_calib.pipeline.calibration_stage import CalibrationStep
-from biotac_calib.pipeline.pipeline_config import DEFAULT_CONFIG, PipelineConfig
 from biotac_calib.pipeline.temperature_stage import check_alpha
 
 FloatArray = npt.NDArray[np.float64]

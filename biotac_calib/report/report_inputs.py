@@ -1,15 +1,64 @@
-"""The report's probed sensor and grasp fingers, found from its recordings when not given."""
+"""What the report is given (``ReportInputs``), and its probed sensor and grasp fingers found
+from the recordings when not given."""
 
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 from biotac_calib.core.errors import param
 from biotac_calib.options import ReportOptions
 
 if TYPE_CHECKING:
-    from biotac_calib.report.run import ReportInputs
+    from biotac_calib.groundtruth import Rig
+    from biotac_calib.ingest.recording import Recording
+
+
+RECORD_COLDSTART = ("record a cold start: the hand idle and untouched for 30 minutes or more "
+                    "from power-on (biotac-calib fit-temperature)")
+
+
+RECORD_PROBE = ("record a probe session with the ATI Nano17 wrench and the AprilTags of the "
+                "rig (thesis 3.3), and give it to the report as the probe session with its rig file")
+
+
+RECORD_GRASP = "give the report a recorded grasp to replay it (replay-grasp)"
+
+
+@dataclass(frozen=True)
+class ReportInputs:
+    """What ``report_job`` is given; every recording is optional.
+
+    Attributes:
+        coldstart: An idle warm-up recording (temperature fit of every sensor).
+        probe: A probe session (with wrench and tags for the ground-truth steps).
+        rig: The probe session's rig (None: no ground truth).
+        grasp: A recorded grasp (replay-grasp).
+        grasp_truth: The truth file of a synthetic grasp (None: none).
+        builtin: The inputs are the built-in samples (said in the report).
+    """
+
+    coldstart: Recording | None = None
+    probe: Recording | None = None
+    rig: Rig | None = None
+    grasp: Recording | None = None
+    grasp_truth: Mapping[str, Any] | None = None
+    builtin: bool = False
+
+    def ground_truth(self) -> str | None:
+        """Why the ground-truth steps cannot run (None: they can)."""
+        if self.probe is None:
+            return f"no probe session: {RECORD_PROBE}"
+        if self.rig is None:
+            return ("no rig file for the probe session: give its rig file (or put "
+                    "<stem>.rig.yaml beside it)")
+        if self.probe.wrench is None or not len(self.probe.wrench):
+            return f"the probe session has no wrench stream: {RECORD_PROBE}"
+        if not self.probe.tags:
+            return f"the probe session has no AprilTag poses: {RECORD_PROBE}"
+        return None
 
 
 def resolve_report_options(inputs: ReportInputs, options: ReportOptions

@@ -23,6 +23,12 @@ import numpy as np
 from biotac_calib.core.errors import BiotacCalibError, FitError, param
 from biotac_calib.core.saved_runs import SavedRun, prefixed, sub_arrays
 from biotac_calib.options import ReportOptions, options_from_dict
+from biotac_calib.report.report_inputs import (
+    RECORD_COLDSTART,
+    RECORD_GRASP,
+    RECORD_PROBE,
+    ReportInputs,
+)
 
 if TYPE_CHECKING:
     from biotac_calib.calibration import Calibration
@@ -60,11 +66,6 @@ THESIS_CONTACT = {"method": "improved", "exponent": 1.1}
 
 ELECTRODE_METHODS = ("absolute", "partial", "minimum")
 
-RECORD_COLDSTART = ("record a cold start: the hand idle and untouched for 30 minutes or more "
-                    "from power-on (biotac-calib fit-temperature)")
-RECORD_PROBE = ("record a probe session with the ATI Nano17 wrench and the AprilTags of the "
-                "rig (thesis 3.3), and give it to the report as the probe session with its rig file")
-RECORD_GRASP = "give the report a recorded grasp to replay it (replay-grasp)"
 
 
 class ReportProgress(Protocol):
@@ -81,38 +82,6 @@ class ReportProgress(Protocol):
         """``step`` does not run for these inputs."""
 
 
-@dataclass(frozen=True)
-class ReportInputs:
-    """What ``report_job`` is given; every recording is optional.
-
-    Attributes:
-        coldstart: An idle warm-up recording (temperature fit of every sensor).
-        probe: A probe session (with wrench and tags for the ground-truth steps).
-        rig: The probe session's rig (None: no ground truth).
-        grasp: A recorded grasp (replay-grasp).
-        grasp_truth: The truth file of a synthetic grasp (None: none).
-        builtin: The inputs are the built-in samples (said in the report).
-    """
-
-    coldstart: Recording | None = None
-    probe: Recording | None = None
-    rig: Rig | None = None
-    grasp: Recording | None = None
-    grasp_truth: Mapping[str, Any] | None = None
-    builtin: bool = False
-
-    def ground_truth(self) -> str | None:
-        """Why the ground-truth steps cannot run (None: they can)."""
-        if self.probe is None:
-            return f"no probe session: {RECORD_PROBE}"
-        if self.rig is None:
-            return ("no rig file for the probe session: give its rig file (or put "
-                    "<stem>.rig.yaml beside it)")
-        if self.probe.wrench is None or not len(self.probe.wrench):
-            return f"the probe session has no wrench stream: {RECORD_PROBE}"
-        if not self.probe.tags:
-            return f"the probe session has no AprilTag poses: {RECORD_PROBE}"
-        return None
 
 
 @dataclass(frozen=True)

@@ -163,7 +163,7 @@ def write_report_outputs(run: ReportRun, folder: Path, *, provenance: Mapping[st
         out.extend(write_lab_temperature(folder / "calibration.yaml", lab))
     pdc = cal.section(run.options.probed, "pdc")
     if pdc is not None:
-        from biotac_calib.estimators.force_idw import export_lab_force
+        from biotac_calib.calibration.lab_export import export_lab_force
 
         lab.mkdir(parents=True, exist_ok=True)
         export_lab_force(pdc, lab)

@@ -28,7 +28,6 @@ from biotac_calib.sim.model import N_PAC, ContactTrack, SensorCounts
 
 if TYPE_CHECKING:
     from biotac_calib.ingest.recording_writer import RecordingWriter
-    from biotac_calib.sim.probe import ProbePlan
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -306,7 +305,7 @@ class Synthesis:
     contacts: dict[str, ContactTrack] = field(default_factory=dict)
     wrench: WrenchData | None = None
     tags: TagFrames | None = None
-    plan: ProbePlan | None = None
+    plan: Any = None  # a sim.probe.ProbePlan: typed loosely, sim.probe imports this module
 
 
 def write_synthesis(syn: Synthesis, path: Path | str, *, fmt: str = "bag") -> SynthResult:

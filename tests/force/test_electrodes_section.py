@@ -24,7 +24,7 @@ from biotac_calib.fit.electrode_fit import (
 )
 from biotac_calib.fit.probe_samples import ProbeSamples
 from biotac_calib.pipeline import replay
-from biotac_calib.pipeline.calibration_stage import steps_from_sections
+from biotac_calib.pipeline.electrode_stage import steps_from_sections
 
 
 def _poly_section(method: str = "absolute") -> dict[str, Any]:

@@ -16,12 +16,13 @@ import pytest
 from builders import pdc_probe
 
 from biotac_calib.calibration import Calibration
+from biotac_calib.calibration.sections.learned_section import LearnedModel, learned_section, n_features
 from biotac_calib.core.errors import CalibrationFileError, OptionError
 from biotac_calib.core.geometry import ELECTRODE_SURFACE_MM
 from biotac_calib.estimators import ForceEstimator, IdwEstimator, LearnedEstimator
 from biotac_calib.estimators.force_idw import estimated_contact, normal_force_idw
-from biotac_calib.estimators.learned_model import LearnedModel, fit_learned, learned_section, n_features
 from biotac_calib.fit.exponent import sweep_exponent
+from biotac_calib.fit.learned_ridge import fit_learned
 from biotac_calib.fit.pdc_fit import fit_pdc, pdc_section
 from biotac_calib.fit.probe_samples import ProbeSamples, probe_samples
 from biotac_calib.groundtruth import load_rig

@@ -12,8 +12,8 @@ from builders import assert_one_line_error, pdc_probe, run_cli, snapshot
 
 import biotac_calib_cli.cmd_fit_learned  # noqa: F401  (registers the command)
 from biotac_calib.calibration import Calibration, load_calibration, save_calibration
+from biotac_calib.calibration.sections.learned_section import model_from_section
 from biotac_calib.core.errors import FitError
-from biotac_calib.estimators.learned_model import model_from_section
 from biotac_calib.jobs.fit_learned_job import LearnedRun
 
 

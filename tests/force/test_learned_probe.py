@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from builders import pdc_probe
 
+from biotac_calib.calibration.sections.learned_section import learned_section, model_from_section
 from biotac_calib.estimators.force_idw import estimated_contact, normal_force_idw
-from biotac_calib.estimators.learned_model import heldout_predictions, learned_section, model_from_section
 from biotac_calib.fit.exponent import press_folds, sweep_exponent
-from biotac_calib.fit.learned_ridge import force_metrics
+from biotac_calib.fit.learned_ridge import force_metrics, heldout_predictions
 from biotac_calib.fit.pdc_fit import fit_pdc, pdc_section
 from biotac_calib.fit.probe_samples import ProbeSamples, probe_samples
 from biotac_calib.groundtruth import load_rig

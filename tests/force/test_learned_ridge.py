@@ -10,9 +10,14 @@ import re
 import numpy as np
 import pytest
 
+from biotac_calib.calibration.sections.learned_section import (
+    feature_names,
+    features,
+    model_columns,
+    n_features,
+)
 from biotac_calib.core.errors import FitError, OptionError
 from biotac_calib.core.geometry import ELECTRODE_SURFACE_MM
-from biotac_calib.estimators.learned_model import feature_names, features, model_columns, n_features
 from biotac_calib.fit.learned_ridge import _ridge_path, _Stats, cross_fit
 from biotac_calib.fit.probe_samples import ProbeSamples
 from biotac_calib.options import LearnedOptions

@@ -11,9 +11,13 @@ import numpy as np
 import pytest
 
 from biotac_calib.calibration import Calibration, load_calibration, save_calibration
+from biotac_calib.calibration.sections.learned_section import (
+    LearnedModel,
+    learned_section,
+    model_from_section,
+)
 from biotac_calib.core.errors import CalibrationFileError
 from biotac_calib.core.geometry import ELECTRODE_SURFACE_MM
-from biotac_calib.estimators.learned_model import LearnedModel, learned_section, model_from_section
 from biotac_calib.fit.learned_ridge import cross_fit
 from biotac_calib.fit.probe_samples import ProbeSamples
 from biotac_calib.options import LearnedOptions

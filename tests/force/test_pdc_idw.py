@@ -13,10 +13,10 @@ from biotac_calib.core.errors import CalibrationFileError
 from biotac_calib.core.geometry import ELECTRODE_SURFACE_MM, nearest_electrodes
 from biotac_calib.estimators.force_idw import (
     estimated_contact,
-    force_error_summary,
     normal_force_idw,
     transfer_forces,
 )
+from biotac_calib.evaluate.error_stats import force_error_summary
 
 
 def _section(top: float = 10.0, intercept: float = 0.0) -> dict[str, Any]:

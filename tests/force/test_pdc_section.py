@@ -14,8 +14,8 @@ import yaml
 from builders import pdc_samples
 
 from biotac_calib.calibration import Calibration, load_calibration, save_calibration
+from biotac_calib.calibration.lab_export import export_lab_force
 from biotac_calib.core.errors import CalibrationFileError
-from biotac_calib.estimators.force_idw import export_lab_force
 from biotac_calib.fit.pdc_fit import PdcFit, fit_pdc, pdc_section, transfer_arrays
 from biotac_calib.jobs.fit_pdc_job import PdcRun, pdc_run
 from biotac_calib.options import PdcOptions

@@ -17,7 +17,7 @@ from biotac_calib.calibration import load_calibration
 from biotac_calib.grasp.controller import PHASES
 from biotac_calib.grasp.grasp_replay import GraspReplayRun, grasp_truth, replay_grasp_job
 from biotac_calib.ingest import read_recording
-from biotac_calib.jobs.sample_calibration import sample_calibration
+from biotac_calib.outputs.sample_calibration import sample_calibration
 from biotac_calib.sim.builtin import sample_recording
 
 

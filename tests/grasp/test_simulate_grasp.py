@@ -14,8 +14,8 @@ from builders import run_cli
 from biotac_calib.calibration import Calibration, load_calibration, save_calibration
 from biotac_calib.grasp.closed_loop import GraspSimRun, simulate_grasp_job
 from biotac_calib.grasp.controller import PHASES
-from biotac_calib.jobs.sample_calibration import sample_calibration
 from biotac_calib.options import SimulateGraspOptions
+from biotac_calib.outputs.sample_calibration import sample_calibration
 from biotac_calib.plots.grasp_figures import plot_simulated_grasp
 
 JSON_KEYS = {"target_force_n", "steady_state_force_n", "steady_state_error_rel",

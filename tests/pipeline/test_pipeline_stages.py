@@ -10,7 +10,8 @@ from conftest import PENN, PENN_FILES, REPO, needs_penn
 from biotac_calib.core.errors import UsageError
 from biotac_calib.ingest import SensorStream
 from biotac_calib.pipeline import PipelineConfig, ReplayResult, contact_intervals, replay, replay_all
-from biotac_calib.pipeline.calibration_stage import calibrate, steps_from_sections
+from biotac_calib.pipeline.calibration_stage import calibrate
+from biotac_calib.pipeline.electrode_stage import steps_from_sections
 from biotac_calib.pipeline.ema_filter import ema, ema_reference
 from biotac_calib.pipeline.normalization import NormalizationResult, normalize, normalize_reference
 from biotac_calib.pipeline.temperature_stage import subtract_temperature

@@ -20,7 +20,8 @@ from biotac_calib.fit.electrode_fit import electrode_minima, electrode_section, 
 from biotac_calib.fit.probe_samples import ProbeSamples
 from biotac_calib.ingest import SensorStream, read_recording
 from biotac_calib.pipeline import PipelineConfig, ReplayResult, contact_intervals, replay
-from biotac_calib.pipeline.calibration_stage import CalibrationStep, steps_from_sections
+from biotac_calib.pipeline.calibration_stage import CalibrationStep
+from biotac_calib.pipeline.electrode_stage import steps_from_sections
 from biotac_calib.pipeline.streaming import (
     ElectrodeSampleStep,
     PipelineSample,

@@ -14,6 +14,7 @@ import pytest
 from builders import assert_one_line_error, run_cli
 
 from biotac_calib.core.errors import OptionError
+from biotac_calib.fit.exponent import exponent_grid
 from biotac_calib.options import (
     MAX_EXPONENTS,
     EvaluateOptions,
@@ -81,7 +82,7 @@ def test_any_exponent_grid_is_refused_or_fits(n_min: float, span: float, n_step:
     # accepted: the grid is small and is what the count says
     count = exponent_count(n_min, n_max, n_step)
     assert 1 <= count <= MAX_EXPONENTS
-    assert opts.grid().size == count
+    assert exponent_grid(opts.n_min, opts.n_max, opts.n_step).size == count
 
 
 @settings(max_examples=100, deadline=None, derandomize=True)

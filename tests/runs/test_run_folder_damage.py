@@ -102,7 +102,7 @@ def test_a_run_of_another_kind_names_the_file(folder: Path) -> None:
 
 def test_arrays_that_do_not_rebuild_the_run_are_a_recording_error(tmp_path: Path) -> None:
     """``SavedRun.load`` turns what rebuilding raises into one line naming results.npz."""
-    from biotac_calib import jobs
+    from biotac_calib import api as jobs
 
     save_run(tmp_path / "t", kind="temperature", arrays={"x": np.zeros(2)}, meta={},
              options={})

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from biotac_calib import jobs
+from biotac_calib import api as jobs
 from biotac_calib.core.errors import OptionError, RecordingError
 from biotac_calib.core.saved_runs import load_run
 from biotac_calib.groundtruth import load_rig

@@ -35,17 +35,13 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.core.errors import CalibrationFileError
 from biotac_calib.core.geometry import N_ELECTRODES, SKIN_RADIUS_MM, project_to_surface
-
-if TYPE_CHECKING:
-    from biotac_calib.fit.probe_samples import ProbeSamples
-    from biotac_calib.options import LearnedOptions
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -231,34 +227,8 @@ class LearnedModel:
 
 
 
-def fit_learned(samples: ProbeSamples, options: LearnedOptions) -> LearnedModel:
-    """The force and contact models on every press, with their held-out figures
-    (``fit.learned.cross_fit``).
-
-    Raises:
-        FitError: Fewer than 3 press folds, or no sample in the force range.
-    """
-    from biotac_calib.fit.learned_ridge import cross_fit
-
-    model = cross_fit(samples, options).model
-    assert model is not None
-    return model
 
 
-def heldout_predictions(samples: ProbeSamples, options: LearnedOptions, *, folds: int = 5,
-                        seed: int = 0) -> tuple[FloatArray, FloatArray]:
-    """Force (m, N) and contact (m x 3, mm, on the skin) of every sample, each press
-    predicted by models fitted without it (degrees and alphas chosen without it too).
-
-    Samples never held out (press id -1, non-finite values) come out NaN.
-
-    Raises:
-        FitError: Fewer than 3 press folds, or no sample in the force range.
-    """
-    from biotac_calib.fit.learned_ridge import cross_fit
-
-    fit = cross_fit(samples, options, folds=folds, seed=seed, final=False)
-    return fit.force_n, fit.contact_mm
 
 
 # ---------------------------------------------------------------------------------------------
