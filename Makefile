@@ -18,8 +18,14 @@ $(STAMP): pyproject.toml
 # oversubscription of the small matrices the fits solve (measured: 23 ms vs 0.75 s per eigh).
 BLAS := OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 
+# The suite in parallel (pytest-xdist), one worker per core of the project's 2-core machines
+# (WORKERS=0 runs it in this process), each test file whole on one worker (--dist loadfile):
+# a module's costly fixture (scope="module") is built once, not once per worker.
+WORKERS ?= 2
+XDIST := $(if $(filter 0,$(WORKERS)),-p no:xdist,-n $(WORKERS) --dist loadfile)
+
 test: $(STAMP)
-	$(BLAS) MPLBACKEND=Agg $(BIN)/python -m pytest -q
+	$(BLAS) MPLBACKEND=Agg $(BIN)/python -m pytest -q $(XDIST)
 
 demo: $(STAMP)
 	$(BLAS) MPLBACKEND=Agg bash recordings/demo.sh

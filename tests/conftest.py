@@ -38,8 +38,17 @@ def sample_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
     Session-scoped because ``biotac_calib.sim.builtin`` generates the built-in samples into it
     deterministically on first use: every test that runs a command without a recording shares
     one generation. A test that needs its own cache sets the variable itself (monkeypatch).
+
+    Under pytest-xdist every worker has its own temporary folder (``popen-gwN``) inside the
+    run's; the cache sits in the run's folder instead, so the workers share one generation
+    too. That is safe: ``sample_recording`` takes a lock per sample and moves a finished sample
+    into place with atomic renames (tested in tests/sim/test_builtin_samples.py).
     """
-    folder = tmp_path_factory.mktemp("biotac-calib-cache")
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        folder = tmp_path_factory.getbasetemp().parent / "biotac-calib-cache"
+        folder.mkdir(exist_ok=True)
+    else:
+        folder = tmp_path_factory.mktemp("biotac-calib-cache")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("BIOTAC_CALIB_CACHE", str(folder))
         yield folder
