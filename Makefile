@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: all test demo calibrate bench lint recordings clean
+.PHONY: all test test-fast demo calibrate bench lint recordings clean
 
 all: test
 
@@ -26,6 +26,11 @@ XDIST := $(if $(filter 0,$(WORKERS)),-p no:xdist,-n $(WORKERS) --dist loadfile)
 
 test: $(STAMP)
 	$(BLAS) MPLBACKEND=Agg $(BIN)/python -m pytest -q $(XDIST)
+
+# Everything but the tests marked slow (report, robustness, hypothesis, the long CLI chains):
+# under a minute.
+test-fast: $(STAMP)
+	$(BLAS) MPLBACKEND=Agg $(BIN)/python -m pytest -q $(XDIST) -m "not slow"
 
 demo: $(STAMP)
 	$(BLAS) MPLBACKEND=Agg bash recordings/demo.sh

@@ -24,6 +24,8 @@ from biotac_calib.sim import scenarios
 from biotac_calib_cli._app import flags_in
 from biotac_calib_cli.app import main
 
+pytestmark = pytest.mark.slow  # left out of make test-fast (docs/decisions.md, Test speed)
+
 
 def _cli(folder: Path, *argv: str) -> tuple[int, str, str]:
     """``biotac-calib ARGV`` run in ``folder``: (exit code, stdout, stderr)."""

@@ -14,6 +14,8 @@ import yaml
 
 from biotac_calib_cli.app import main
 
+pytestmark = pytest.mark.slow  # left out of make test-fast (docs/decisions.md, Test speed)
+
 README = Path(__file__).resolve().parents[2] / "README.md"
 
 

@@ -25,6 +25,8 @@ from biotac_calib.pipeline.job import ReplayTrace, auto_reset_notes, replay_summ
 from biotac_calib.pipeline.normalization import NormalizationResult, normalize, normalize_reference
 from biotac_calib.pipeline.stream import PipelineSample, StreamingPipeline
 
+pytestmark = pytest.mark.slow  # left out of make test-fast (docs/decisions.md, Test speed)
+
 THESIS = PipelineConfig(auto_reset_pushes=0)
 
 FIELDS = ("electrodes", "pdc", "contact", "reset_indices", "manual_reset_indices",

@@ -26,6 +26,8 @@ from biotac_calib.runs import OPTIONS_FILE, RESULTS_FILE, _write_npz
 from biotac_calib.sim import scenarios
 from biotac_calib_cli.app import main
 
+pytestmark = pytest.mark.slow  # left out of make test-fast (docs/decisions.md, Test speed)
+
 
 @pytest.fixture(scope="module")
 def run_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:

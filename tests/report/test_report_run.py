@@ -27,6 +27,8 @@ from biotac_calib.report.verdicts import STATUSES
 from biotac_calib.sim import scenarios
 from biotac_calib_cli.app import main
 
+pytestmark = pytest.mark.slow  # left out of make test-fast (docs/decisions.md, Test speed)
+
 EPOCH = "1700000000"
 """``SOURCE_DATE_EPOCH`` of the reproducible runs: 2023-11-14T22:13:20Z."""
 

@@ -23,6 +23,8 @@ from biotac_calib.report.writer import owns_report_file
 from biotac_calib.sim import scenarios
 from biotac_calib_cli.app import main
 
+pytestmark = pytest.mark.slow  # left out of make test-fast (docs/decisions.md, Test speed)
+
 
 @pytest.fixture(scope="module")
 def cold(tmp_path_factory: pytest.TempPathFactory) -> Path:

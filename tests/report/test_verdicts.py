@@ -22,6 +22,8 @@ from biotac_calib.report.verdicts import (
     verdicts,
 )
 
+pytestmark = pytest.mark.slow  # left out of make test-fast (docs/decisions.md, Test speed)
+
 
 def test_press_bootstrap_is_the_standard_error_over_presses() -> None:
     # two presses of 50 samples each, every sample of a press the same value: resampling the

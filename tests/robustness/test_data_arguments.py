@@ -28,6 +28,8 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
+pytestmark = pytest.mark.slow  # left out of make test-fast (docs/decisions.md, Test speed)
+
 HUGE = [
     (["sweep-exponent", "--n-max", "1e9"], "--n-max"),
     (["sweep-exponent", "--n-max", "900", "--n-step", "1e-6"], "--n-step"),

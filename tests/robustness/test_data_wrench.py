@@ -32,6 +32,8 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
+pytestmark = pytest.mark.slow  # left out of make test-fast (docs/decisions.md, Test speed)
+
 NAN, INF = 200, 10
 """The issue's case: 200 NaN messages in one press, 10 infinite ones in another."""
 

@@ -45,6 +45,8 @@ from hypothesis import HealthCheck, event, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from hypothesis.control import currently_in_test_context  # noqa: E402
 
+pytestmark = pytest.mark.slow  # left out of make test-fast (docs/decisions.md, Test speed)
+
 HANG_S = 30
 """A case that takes this long is a hang (the recordings are a few kB)."""
 TACTILE = ("sr_robot_msgs/msg/BiotacAll", "biotac_sensors/msg/BioTacHand")
