@@ -17,6 +17,8 @@ import chromium
 import pytest
 from chromium import ChromiumError, find_chromium, inspect_page, screenshot
 
+pytestmark = pytest.mark.slow  # left out of make test-fast (docs/decisions.md, Test speed)
+
 
 def _png_data_uri() -> str:
     """A small matplotlib figure as a PNG data URI (a real image of known size)."""

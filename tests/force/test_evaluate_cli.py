@@ -14,6 +14,8 @@ from biotac_calib.evaluate import EvaluateRun
 from biotac_calib.plots.evaluate import plot_evaluate_run
 from biotac_calib.sim.scenarios import probe
 
+pytestmark = pytest.mark.slow  # left out of make test-fast (docs/decisions.md, Test speed)
+
 
 @pytest.fixture(scope="module")
 def session(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:

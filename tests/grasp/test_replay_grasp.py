@@ -20,6 +20,8 @@ from biotac_calib.ingest import read_recording
 from biotac_calib.sample_calibration import sample_calibration
 from biotac_calib.sim.builtin import sample_recording
 
+pytestmark = pytest.mark.slow  # left out of make test-fast (docs/decisions.md, Test speed)
+
 
 @pytest.fixture(scope="module")
 def grasp_path() -> Path:

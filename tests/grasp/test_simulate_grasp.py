@@ -18,6 +18,8 @@ from biotac_calib.options import SimulateGraspOptions
 from biotac_calib.plots.grasp import plot_simulated_grasp
 from biotac_calib.sample_calibration import sample_calibration
 
+pytestmark = pytest.mark.slow  # left out of make test-fast (docs/decisions.md, Test speed)
+
 JSON_KEYS = {"target_force_n", "steady_state_force_n", "steady_state_error_rel",
              "object_displacement_mm", "settling_time_s", "contact_latency_ms", "phases",
              "calibration_ok"}

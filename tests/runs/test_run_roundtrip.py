@@ -18,6 +18,8 @@ from biotac_calib.options import options_dict
 from biotac_calib.runs import load_run
 from biotac_calib.sim.scenarios import coldstart, probe
 
+pytestmark = pytest.mark.slow  # left out of make test-fast (docs/decisions.md, Test speed)
+
 
 @pytest.fixture(scope="module")
 def sessions(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
