@@ -21,16 +21,20 @@ BLAS := OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 # The suite in parallel (pytest-xdist), one worker per core of the project's 2-core machines
 # (WORKERS=0 runs it in this process), each test file whole on one worker (--dist loadfile):
 # a module's costly fixture (scope="module") is built once, not once per worker.
+# PYTHONDONTWRITEBYTECODE (set on this project's machines) emptied: with it, every worker and
+# every command a test starts compiles the library and the tests again (measured: collecting
+# the suite takes 9.6 s of CPU without the __pycache__ folders, 3.7 s with them).
 WORKERS ?= 2
 XDIST := $(if $(filter 0,$(WORKERS)),-p no:xdist,-n $(WORKERS) --dist loadfile)
+PYTEST := $(BLAS) MPLBACKEND=Agg PYTHONDONTWRITEBYTECODE= $(BIN)/python -m pytest -q $(XDIST)
 
 test: $(STAMP)
-	$(BLAS) MPLBACKEND=Agg $(BIN)/python -m pytest -q $(XDIST)
+	$(PYTEST)
 
 # Everything but the tests marked slow (report, robustness, hypothesis, the long CLI chains):
 # under a minute.
 test-fast: $(STAMP)
-	$(BLAS) MPLBACKEND=Agg $(BIN)/python -m pytest -q $(XDIST) -m "not slow"
+	$(PYTEST) -m "not slow"
 
 demo: $(STAMP)
 	$(BLAS) MPLBACKEND=Agg bash recordings/demo.sh
