@@ -40,7 +40,7 @@ operations in the same order on both paths, and compared to the bit."""
 OTHER_MACHINE_ULP = 8
 """How far another machine's float32 log or exp may be from this one's: each within 4 ulp of
 the exact value (numpy's SIMD loops: 3.83 ulp log, 2.52 ulp exp; glibc's logf/expf under 1
-ulp; ``tests/contact/test_across_machines.py`` checks this machine's), so 8 ulp apart."""
+ulp; ``tests/estimators/test_across_machines.py`` checks this machine's), so 8 ulp apart."""
 FORCE_ACROSS_MACHINES_N = 1e-5
 """Eq. 3.14 on two machines, where the contact's three nearest electrodes are the same on both
 (measured 6e-7 N on the probe session with simulated 8-ulp log and exp differences)."""

@@ -3,7 +3,7 @@ machines"): the weighted sums are IEEE float32 operations in a fixed order, so e
 them the same bits; numpy's float32 log and exp give an element the same bits at any array
 length and layout (so one sample equals many on one machine) and are within 4 ulp of the
 exact value (so two machines are 8 ulp apart at most, the premise of the bound in
-tests/force/test_estimators.py); one pressed electrode, whose weights are exactly 0 and 1,
+tests/estimators/test_estimators.py); one pressed electrode, whose weights are exactly 0 and 1,
 is the same point everywhere."""
 
 from __future__ import annotations
