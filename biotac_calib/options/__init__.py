@@ -1,6 +1,8 @@
 """Every frozen options dataclass of the jobs (no numpy work): the room's public names."""
 
+from biotac_calib.options.reading_options import TIME_SOURCES, ReadingOptions
 from biotac_calib.options.report_options import CompareOptions, ReportOptions
+from biotac_calib.options.saved_options import SAVED_OPTIONS, load_saved_options, options_over_saved
 from biotac_calib.options.step_options import (
     ELECTRODE_METHODS,
     GRASP_ESTIMATORS,
@@ -34,7 +36,9 @@ __all__ = [
     "MAX_EXPONENTS",
     "MAX_GRASP_DURATION_S",
     "MAX_RIDGE_ALPHAS",
+    "SAVED_OPTIONS",
     "STAGES",
+    "TIME_SOURCES",
     "CameraTagOptions",
     "CompareOptions",
     "ElectrodeOptions",
@@ -42,6 +46,7 @@ __all__ = [
     "LearnedOptions",
     "OptionsT",
     "PdcOptions",
+    "ReadingOptions",
     "ReplayGraspOptions",
     "ReplayOptions",
     "ReportOptions",
@@ -51,6 +56,8 @@ __all__ = [
     "check_exponent_count",
     "check_positive",
     "exponent_count",
+    "load_saved_options",
     "options_dict",
     "options_from_dict",
+    "options_over_saved",
 ]
