@@ -28,6 +28,18 @@ if TYPE_CHECKING:
 OptionsT = TypeVar("OptionsT")
 
 
+def find_rig(rig: Path | None, recording: Path, *, what: str = "recording"
+             ) -> tuple[Path | None, list[str]]:
+    """The rig file: ``rig``, or ``<stem>.rig.yaml`` beside the recording (None: there is
+    none); and a note when the one beside was taken (``what`` names the recording in it)."""
+    if rig is not None:
+        return rig, []
+    beside = sidecar_paths(recording)[0]
+    if beside.is_file():
+        return beside, [f"using the rig file beside the {what}: {beside}"]
+    return None, []
+
+
 def resolve_rig(rig: Path | None, recording: Path) -> tuple[Path, list[str]]:
     """The rig file: ``rig``, or ``<stem>.rig.yaml`` beside the recording; and a note when the
     one beside was taken.
@@ -35,12 +47,11 @@ def resolve_rig(rig: Path | None, recording: Path) -> tuple[Path, list[str]]:
     Raises:
         UsageError: No rig given and none beside the recording.
     """
-    if rig is not None:
-        return rig, []
-    beside = sidecar_paths(recording)[0]
-    if beside.is_file():
-        return beside, [f"using the rig file beside the recording: {beside}"]
-    raise UsageError(f"no rig file: pass {param('rig')} RIG.yaml (none at {beside})")
+    path, notes = find_rig(rig, recording)
+    if path is None:
+        raise UsageError(f"no rig file: pass {param('rig')} RIG.yaml (none at "
+                         f"{sidecar_paths(recording)[0]})")
+    return path, notes
 
 
 def rig_for(rig: Path | None, recording: Path) -> tuple[Rig, Path, list[str]]:
