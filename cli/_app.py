@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
+
+if TYPE_CHECKING:
+    from biotac_calib.options import ReadingOptions
 
 app = typer.Typer(
     name="biotac-calib",
@@ -56,15 +59,6 @@ RecordingArg = Annotated[
     typer.Argument(help="Recording(s): ROS1 .bag (split bags merged), ROS2 bag folder, .mcap or .db3.",
                    metavar="RECORDING..."),
 ]
-MsgDirOpt = Annotated[
-    list[Path] | None,
-    typer.Option("--msg-dir", help="Folder of extra .msg definitions (package/msg/Name.msg).",
-                 metavar="DIR", rich_help_panel=INPUT),
-]
-TimeSourceOpt = Annotated[
-    str, typer.Option("--time-source", help="header (message stamps) or log (bag receive time).",
-                      metavar="header|log", rich_help_panel=INPUT)
-]
 
 
 def info(message: str) -> None:
@@ -97,20 +91,6 @@ def _root(
     STATE["strict"] = strict
 
 
-TactileTopicOpt = Annotated[
-    list[str] | None,
-    typer.Option("--tactile-topic", help="BioTac topic(s) to read (default: every BioTac topic).",
-                 metavar="TOPIC", rich_help_panel=INPUT),
-]
-WrenchTopicOpt = Annotated[
-    str | None, typer.Option("--wrench-topic", help="WrenchStamped topic (default /wireless_ft/wrench_3).",
-                             metavar="TOPIC", rich_help_panel=INPUT)
-]
-TagTopicOpt = Annotated[
-    str | None,
-    typer.Option("--tag-topic", help="AprilTag detections or /tf topic (default /tag_detections).",
-                 metavar="TOPIC", rich_help_panel=INPUT),
-]
 # Options of every command that scores or fits against the probe rig.
 RigOpt = Annotated[Path | None, typer.Option(
     "--rig", help="Rig file (default <stem>.rig.yaml beside the recording).", metavar="FILE",
@@ -131,17 +111,16 @@ JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object.", 
 RunForceOpt = Annotated[bool, typer.Option(
     "--force", help="Write the run into a folder that holds another kind of run.", metavar="",
     rich_help_panel=OUTPUT)]
+OutputFolderOpt = Annotated[Path, typer.Option("-o", "--output", help="Output folder.",
+                                               metavar="DIR", rich_help_panel=OUTPUT)]
+OutputCalibrationOpt = Annotated[Path, typer.Option(
+    "-o", "--output", help="Calibration file to write or update (other sections are kept).",
+    metavar="FILE", rich_help_panel=OUTPUT)]
 
 
 def examples(*lines: str) -> str:
     """A command's epilog: example invocations."""
     return "Examples:\n\n" + "\n\n".join(f"  $ {line}" for line in lines)
-
-
-def options(cls: Any, **values: Any) -> Any:
-    """Build a library options object from flag values (its own checks raise OptionError,
-    which ``main`` prints with the flags' names)."""
-    return cls(**values)
 
 
 def print_notes(notes: list[str]) -> list[str]:
@@ -174,17 +153,13 @@ def recording_paths(recordings: list[Path] | None, *, default: str | None = None
 
 def read_probe(
     recordings: list[Path] | None,
+    reading: ReadingOptions,
     *,
     rig: Path | None,
-    sensor: str,
+    sensor: str | None,
     calibration: Path | None = None,
     camera: Any = None,
     rig_needed: bool = True,
-    msg_dir: list[Path] | None = None,
-    time_source: str = "header",
-    tactile_topic: list[str] | None = None,
-    wrench_topic: str | None = None,
-    tag_topic: str | None = None,
 ) -> tuple[Any, Any]:
     """A probe session and its side inputs, for every command that fits or scores against the
     rig: (recording, ``inputs.ProbeInputs``).
@@ -201,34 +176,17 @@ def read_probe(
     paths = recording_paths(recordings, default="probe")
     rig_obj, rig_path, notes = (rig_for(rig, paths[0]) if rig_needed or rig is not None
                                 else (None, None, []))
-    topics: dict[str, Any] = {"msg_dir": msg_dir, "time_source": time_source,
-                              "tactile_topic": tactile_topic, "wrench_topic": wrench_topic,
-                              "tag_topic": tag_topic}
-    rec = read(paths, **topics)
+    rec = read(paths, reading)
     inputs = probe_inputs(rec, sensor=sensor, rig=rig_obj, rig_path=rig_path,
-                          calibration=calibration, camera=camera, reading=reading_options(
-                              **topics, camera=None if camera is None else options_dict(camera)))
+                          calibration=calibration, camera=camera, reading=reading.input_entry(
+                              camera=None if camera is None else options_dict(camera)))
     return rec, dataclasses.replace(inputs, notes=notes + inputs.notes)
-
-
-def reading_options(*, msg_dir: list[Path] | None = None, time_source: str = "header",
-                    tactile_topic: list[str] | None = None, wrench_topic: str | None = None,
-                    tag_topic: str | None = None, **extra: Any) -> dict[str, Any]:
-    """How the recordings were read, for the provenance's options (they change the results
-    as much as the job's own options do)."""
-    return {"msg_dirs": [str(p) for p in msg_dir or []], "time_source": time_source,
-            "tactile_topics": list(tactile_topic or []), "wrench_topic": wrench_topic,
-            "tag_topic": tag_topic, **extra}
 
 
 def read(
     recordings: list[Path] | None,
+    reading: ReadingOptions,
     *,
-    msg_dir: list[Path] | None = None,
-    time_source: str = "header",
-    tactile_topic: list[str] | None = None,
-    wrench_topic: str | None = None,
-    tag_topic: str | None = None,
     default: str | None = None,
     require_tactile: bool = True,
 ) -> Any:
@@ -240,11 +198,8 @@ def read(
     from biotac_calib.ingest import read_recording
 
     paths = recording_paths(recordings, default=default)
-    rec = read_recording(
-        paths, tactile_topics=tactile_topic, wrench_topic=wrench_topic, tag_topic=tag_topic,
-        time_source=time_source, msg_dirs=tuple(msg_dir or ()), require_tactile=require_tactile,
-        strict=bool(STATE["strict"]),
-    )
+    rec = read_recording(paths, **reading.read_arguments(), require_tactile=require_tactile,
+                         strict=bool(STATE["strict"]))
     for warning in rec.warnings:
         info(f"warning: {flags_in(warning)}")
     # said when the command has done its work: a failed run's stderr stays its one error line

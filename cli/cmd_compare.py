@@ -16,9 +16,9 @@ from biotac_calib_cli._app import (
     app,
     examples,
     info,
-    options,
     print_table,
 )
+from biotac_calib_cli._flags import options
 
 RunDirsArg = Annotated[list[Path] | None, typer.Argument(
     help="Run folders `biotac-calib report` wrote (each holds metrics.json); the last one is "

@@ -2,34 +2,27 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from biotac_calib.options import EvaluateOptions
+from biotac_calib.options import EvaluateOptions, ReadingOptions
 from biotac_calib_cli._app import (
     INPUT,
     METHOD,
-    OUTPUT,
     JsonOpt,
-    MsgDirOpt,
+    OutputFolderOpt,
     RecordingArg,
     RigOpt,
     RunForceOpt,
-    TactileTopicOpt,
-    TagTopicOpt,
-    TimeSourceOpt,
-    WrenchTopicOpt,
     app,
     examples,
-    info,
-    options,
-    print_notes,
     read,
     recording_paths,
 )
+from biotac_calib_cli._flags import options, reading_options
+from biotac_calib_cli._run import Done, Out, run_command
 
 CalibrationOpt = Annotated[Path | None, typer.Option(
     "--calibration", help="The calibration to score (without: every model is fitted per press "
@@ -45,15 +38,35 @@ CompareOpt = Annotated[bool, typer.Option(
     "--compare-electrode-methods", help="Also score uncalibrated vs the three electrode "
                                         "calibrations (fig. 3.23).", metavar="",
     rich_help_panel=METHOD)]
-OutputOpt = Annotated[Path, typer.Option("-o", "--output", help="Output folder.", metavar="DIR",
-                                         rich_help_panel=OUTPUT)]
+
+
+def _evaluate(recordings: list[Path] | None, reading: ReadingOptions, rig: Path | None,
+              calibration: Path | None, opts: EvaluateOptions) -> Done:
+    """The calibration, the rig, the probe session; the evaluation and its notes."""
+    from biotac_calib.calibration import load_calibration
+    from biotac_calib.ingest.quality import quality_notes
+    from biotac_calib.jobs.evaluate_job import evaluate_job
+    from biotac_calib.jobs.evaluate_policy import held_out_policy
+    from biotac_calib.jobs.probe_inputs import rig_for
+
+    cal = None if calibration is None else load_calibration(calibration)
+    paths = recording_paths(recordings, default="probe")
+    rig_obj, _, notes = rig_for(rig, paths[0])
+    rec = read(paths, reading)
+    here, held_out = held_out_policy(cal, calibration, paths)
+    run = evaluate_job(rec, rig_obj, cal, opts, fitted_here=here)
+    if opts.sensor is None:
+        notes.append(f"probed sensor found from the data: {run.sensor}")
+    return Done(run, notes + run.notes + quality_notes(rec, [run.sensor]) + held_out)
 
 
 @app.command("evaluate", short_help="Score contact (mm) and force (N) estimates against the "
              "rig's truth on held-out presses.", epilog=examples(
                  "biotac-calib evaluate probe.bag --calibration calibration.yaml -o eval/",
                  "biotac-calib evaluate probe.bag --compare-electrode-methods --json"))
+@reading_options()
 def evaluate_cmd(
+    reading: ReadingOptions,
     recordings: RecordingArg = None,
     rig: RigOpt = None,
     calibration: CalibrationOpt = None,
@@ -61,45 +74,17 @@ def evaluate_cmd(
     folds: FoldsOpt = EvaluateOptions.folds,
     seed: SeedOpt = EvaluateOptions.seed,
     compare_electrode_methods: CompareOpt = EvaluateOptions.compare_electrode_methods,
-    output: OutputOpt = Path("reports/evaluate"),
+    output: OutputFolderOpt = Path("reports/evaluate"),
     json_out: JsonOpt = False,
     force: RunForceOpt = False,
-    msg_dir: MsgDirOpt = None,
-    time_source: TimeSourceOpt = "header",
-    tactile_topic: TactileTopicOpt = None,
-    wrench_topic: WrenchTopicOpt = None,
-    tag_topic: TagTopicOpt = None,
 ) -> None:
     """Score contact (eq. 3.8, 3.11, learned) and normal force (eq. 3.14 at the true and the
     estimated contact, learned) on held-out presses; write metrics.json, results.npz, plots."""
-    from biotac_calib import jobs
-    from biotac_calib.calibration import load_calibration
-    from biotac_calib.evaluate.error_stats import fitted_on
-    from biotac_calib.ingest.quality import quality_notes
-    from biotac_calib.jobs.evaluate_job import evaluate_job, write_evaluate_outputs
+    from biotac_calib.jobs.evaluate_job import write_evaluate_outputs
 
     opts = options(EvaluateOptions, sensor=sensor, folds=folds, seed=seed,
                    compare_electrode_methods=compare_electrode_methods)
-    jobs.check_targets(("-o", output, None), inputs=[recordings, rig, calibration],
-                       runs={"-o": "evaluate"}, force=force)
-    cal = None if calibration is None else load_calibration(calibration)
-    paths = recording_paths(recordings, default="probe")
-    rig_obj, _, notes = jobs.rig_for(rig, paths[0])
-    rec = read(paths, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
-               wrench_topic=wrench_topic, tag_topic=tag_topic)
-    here = cal is None or fitted_on(cal, paths)
-    run = evaluate_job(rec, rig_obj, cal, opts, fitted_here=here)
-    if sensor is None:
-        notes.append(f"probed sensor found from the data: {run.sensor}")
-    notes += run.notes + quality_notes(rec, [run.sensor])
-    print_notes(notes + ([f"{calibration} was fitted on this recording, so its stored contact, "
-                          "pdc and learned values were not scored: every model was refitted "
-                          "per press fold (held out); evaluate it on another probe session to "
-                          "score the stored values"] if cal is not None and here else []))
-    with jobs.StagedOutputs() as staged:
-        files = staged.commit_all(write_evaluate_outputs(run, staged.folder(output, option="-o")))
-    if json_out:
-        print(json.dumps(run.metrics, indent=2, sort_keys=True))
-        info(f"wrote: {', '.join(map(str, files))}")
-        return
-    print("\n".join([*run.summary_lines(), f"wrote: {', '.join(map(str, files))}"]))
+    run_command(lambda: _evaluate(recordings, reading, rig, calibration, opts),
+                lambda d, out: write_evaluate_outputs(d.run, out["-o"]),
+                [Out("-o", output, run="evaluate")], inputs=[recordings, rig, calibration],
+                force=force, json_out=json_out, doc=lambda d, f, s: d.run.metrics)

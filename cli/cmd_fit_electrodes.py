@@ -2,36 +2,28 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from biotac_calib.options import ELECTRODE_METHODS, ElectrodeOptions
+from biotac_calib.options import ELECTRODE_METHODS, ElectrodeOptions, ReadingOptions
 from biotac_calib_cli._app import (
     INPUT,
     METHOD,
     OUTPUT,
     JsonOpt,
     MaxOffsetOpt,
-    MsgDirOpt,
+    OutputCalibrationOpt,
     ProbeCalibrationOpt,
     ProbedSensorOpt,
     RecordingArg,
     RunForceOpt,
-    TactileTopicOpt,
-    TagTopicOpt,
-    TimeSourceOpt,
-    WrenchTopicOpt,
     app,
-    command_line,
     examples,
-    info,
-    options,
-    print_notes,
-    read_probe,
 )
+from biotac_calib_cli._flags import options, reading_options
+from biotac_calib_cli._run import Out, Probe, probe_job, run_command
 
 RigOpt = Annotated[Path | None, typer.Option(
         "--rig", help="Rig file (default <stem>.rig.yaml beside the recording; the minimum "
@@ -53,10 +45,6 @@ MinForceOpt = Annotated[float, typer.Option(
         "--min-force", help="Least force of a fitted sample and press threshold (N).",
         metavar="FLOAT", rich_help_panel=METHOD)]
 
-OutputOpt = Annotated[Path, typer.Option(
-        "-o", "--output", help="Calibration file to write or update (other sections are kept).",
-        metavar="FILE", rich_help_panel=OUTPUT)]
-
 PlotOpt = Annotated[Path | None, typer.Option(
         "--plot", help="Folder for electrode_transfer.png (fig. 3.21) or electrode_minima.png "
                        "(fig. 3.22), electrodes.csv and the run's results.npz + options.yaml.",
@@ -68,7 +56,9 @@ PlotOpt = Annotated[Path | None, typer.Option(
                  "biotac-calib fit-electrodes probe.bag --rig probe.rig.yaml --method partial "
                  "--calibration calibration.yaml -o calibration.yaml --plot electrodes/",
                  "biotac-calib fit-electrodes presses.bag --method minimum -o calibration.yaml"))
+@reading_options()
 def fit_electrodes_cmd(
+    reading: ReadingOptions,
     recordings: RecordingArg = None,
     rig: RigOpt = None,
     method: MethodOpt = ElectrodeOptions.method,
@@ -76,51 +66,30 @@ def fit_electrodes_cmd(
     calibration: ProbeCalibrationOpt = None,
     degree: DegreeOpt = ElectrodeOptions.degree,
     min_samples: MinSamplesOpt = ElectrodeOptions.min_samples,
-    min_force: MinForceOpt = ElectrodeOptions.min_force_n,
-    max_offset: MaxOffsetOpt = ElectrodeOptions.max_offset_mm,
-    output: OutputOpt = Path("calibration.yaml"),
+    min_force_n: MinForceOpt = ElectrodeOptions.min_force_n,
+    max_offset_mm: MaxOffsetOpt = ElectrodeOptions.max_offset_mm,
+    output: OutputCalibrationOpt = Path("calibration.yaml"),
     plot: PlotOpt = None,
     json_out: JsonOpt = False,
     force: RunForceOpt = False,
-    msg_dir: MsgDirOpt = None,
-    time_source: TimeSourceOpt = "header",
-    tactile_topic: TactileTopicOpt = None,
-    wrench_topic: WrenchTopicOpt = None,
-    tag_topic: TagTopicOpt = None,
 ) -> None:
     """Calibrate the 19 electrodes so they weigh alike in the contact estimate (eq. 3.11):
     a polynomial per electrode from its value to the force (absolute, or the partial force of
     eq. 3.12) on the samples whose true contact is nearest to it, or its minimum over presses
     all over the surface (eq. 3.13, no rig). Writes sensors.<id>.electrodes to the calibration."""
-    from biotac_calib import jobs
-    from biotac_calib.ingest.quality import quality_notes
     from biotac_calib.jobs.fit_electrodes_job import fit_electrodes_job
     from biotac_calib.outputs.electrodes_outputs import write_electrode_outputs
 
     opts = options(ElectrodeOptions, method=method, sensor=sensor or ElectrodeOptions.sensor,
-                   degree=degree, min_samples=min_samples, min_force_n=min_force, max_offset_mm=max_offset)
-    jobs.check_targets(("-o", output, "calibration.yaml"), ("--plot", plot, None),
-                       inputs=[recordings, rig],
-                       runs={"--plot": "electrodes"}, force=force)
-    jobs.check_calibration_target(output, folder=plot, names=("-o", "--plot"))
-    rec, inputs = read_probe(recordings, rig=rig, sensor=sensor, calibration=calibration,
-                             rig_needed=method != "minimum", msg_dir=msg_dir,
-                             time_source=time_source, tactile_topic=tactile_topic,
-                             wrench_topic=wrench_topic, tag_topic=tag_topic)
-    sensor, opts = inputs.sensor, inputs.for_sensor(opts)
-    run = fit_electrodes_job(rec, inputs.rig, opts, alpha=inputs.alpha)
-    said = print_notes(inputs.notes + run.notes() + quality_notes(rec, [sensor], wrench=method != "minimum"))
-    with jobs.StagedOutputs() as staged:
-        folder = staged.folder_or_none(plot, option="--plot")
-        written = write_electrode_outputs(
-            run, folder, plots=folder, base=inputs.base,
-            calibration=staged.file(output, option="-o", example="calibration.yaml",
-                                    copy_existing=True),
-            provenance=inputs.provenance(command_line(), opts))
-        files = staged.commit_all(written.files)
-    print_notes(written.notes)
-    if json_out:
-        print(json.dumps({**run.json_summary(outputs=files), "notes": said}, indent=2, sort_keys=True))
-        info(f"wrote: {', '.join(map(str, files))}")
-        return
-    print("\n".join([*run.summary_lines(), f"wrote: {', '.join(map(str, files))}"]))
+                   degree=degree, min_samples=min_samples, min_force_n=min_force_n,
+                   max_offset_mm=max_offset_mm)
+    truth = opts.method != "minimum"
+    run_command(
+        probe_job(Probe(recordings, reading, rig, sensor, calibration, ground_truth=truth), opts,
+                  lambda rec, p, o: fit_electrodes_job(rec, p.rig, o, alpha=p.alpha)),
+        lambda d, out: write_electrode_outputs(
+            d.run, out["--plot"], plots=out["--plot"], base=d.base, calibration=out["-o"],
+            provenance=d.provenance),
+        [Out("-o", output, "calibration.yaml", update=True), Out("--plot", plot, run="electrodes")],
+        inputs=[recordings, rig], force=force, calibration=("-o", "--plot"),
+        staged_in=("--plot", "-o"), json_out=json_out)

@@ -2,50 +2,26 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import Annotated
 
 import typer
 
-from biotac_calib.options import TemperatureOptions
+from biotac_calib.options import ReadingOptions, TemperatureOptions
 from biotac_calib_cli._app import (
     METHOD,
     OUTPUT,
     JsonOpt,
-    MsgDirOpt,
+    OutputCalibrationOpt,
     RecordingArg,
     RunForceOpt,
-    TactileTopicOpt,
-    TimeSourceOpt,
     app,
     command_line,
     examples,
-    info,
-    options,
-    print_notes,
     read,
-    reading_options,
 )
-
-if TYPE_CHECKING:
-    from biotac_calib.fit.temperature_fit import TemperatureFit
-
-
-def _json(fit: TemperatureFit) -> dict[str, Any]:
-    from biotac_calib.core.yamlio import json_floats
-
-    return {"sensors": {
-        sid: {"alpha": json_floats(f.alpha), "residual_counts": json_floats(f.residual_counts),
-              "r2": json_floats(f.r2), "drift_before_counts": json_floats(f.drift_before_counts),
-              "drift_after_counts": json_floats(f.drift_after_counts), "idle_samples": f.n_idle,
-              "samples": f.n_samples, "tdc_range_counts": f.tdc_range_counts}
-        for sid, f in fit.sensors.items()}}
-
-
-OutputOpt = Annotated[Path, typer.Option(
-        "-o", "--output", help="Calibration file to write or update (other sections are kept).",
-        metavar="FILE", rich_help_panel=OUTPUT)]
+from biotac_calib_cli._flags import options, reading_options
+from biotac_calib_cli._run import Done, Out, run_command
 
 PlotOpt = Annotated[Path | None, typer.Option(
         "--plot", help="Folder for alpha_layout.png (fig. 3.8), compensation_<id>.png (fig. "
@@ -66,22 +42,38 @@ MinTdcRangeOpt = Annotated[float, typer.Option(
         metavar="FLOAT", rich_help_panel=METHOD)]
 
 
+def _fit(recordings: list[Path] | None, reading: ReadingOptions, opts: TemperatureOptions,
+         output: Path) -> Done:
+    """The calibration the fit merges into, the cold start read, the fit and its provenance."""
+    from biotac_calib.calibration import Calibration, load_calibration, make_provenance
+    from biotac_calib.fit.temperature_fit import fit_temperature_job
+    from biotac_calib.ingest.quality import quality_notes
+    from biotac_calib.options import options_dict
+
+    base = load_calibration(output) if output.exists() else Calibration()
+    rec = read(recordings, reading, default="coldstart")
+    fit = fit_temperature_job(rec, opts)
+    prov = make_provenance(command_line=command_line(), inputs=[s.path for s in rec.sources],
+                           time_window_ns=fit.time_window_ns, options={
+                               **options_dict(opts), "input": reading.input_entry()})
+    return Done(fit, quality_notes(rec, opts.sensors, wrench=False), base=base, provenance=prov)
+
+
 @app.command("fit-temperature", short_help="Fit the temperature coefficients alpha (eq. 3.6) on "
              "an idle cold start.", epilog=examples(
                  "biotac-calib fit-temperature coldstart.bag -o calibration.yaml --plot plots/",
                  "biotac-calib fit-temperature hand/ --sensor ff --export-lab lab/"))
+@reading_options(wrench=False)
 def fit_temperature_cmd(
+    reading: ReadingOptions,
     recordings: RecordingArg = None,
-    output: OutputOpt = Path("calibration.yaml"),
+    output: OutputCalibrationOpt = Path("calibration.yaml"),
     plot: PlotOpt = None,
     json_out: JsonOpt = False,
     force: RunForceOpt = False,
     export_lab: ExportLabOpt = None,
     sensor: SensorOpt = None,
     min_tdc_range: MinTdcRangeOpt = TemperatureOptions.min_tdc_range,
-    msg_dir: MsgDirOpt = None,
-    time_source: TimeSourceOpt = "header",
-    tactile_topic: TactileTopicOpt = None,
 ) -> None:
     """Fit alpha_i per sensor and electrode (e' = e - tdc * alpha, eq. 3.6) on idle samples.
 
@@ -89,39 +81,14 @@ def fit_temperature_cmd(
     normalization state machine sees as idle (contacts and a guard around them dropped).
     Writes sensors.<id>.temperature.alpha and the provenance to the calibration.
     """
-    from biotac_calib.calibration import Calibration, load_calibration, make_provenance
-    from biotac_calib.core.files import StagedOutputs, check_targets
-    from biotac_calib.fit.temperature_fit import fit_temperature_job
-    from biotac_calib.ingest.quality import quality_notes
-    from biotac_calib.options import options_dict
     from biotac_calib.outputs import write_temperature_outputs
 
-    opts = options(TemperatureOptions, sensors=tuple(sensor) if sensor else None,
-                   min_tdc_range=min_tdc_range)
-    check_targets(("-o", output, "calibration.yaml"), ("--export-lab", export_lab, None),
-                  ("--plot", plot, None), inputs=[recordings],
-                  runs={"--plot": "temperature"}, force=force)
-    base = load_calibration(output) if output.exists() else Calibration()
-    rec = read(recordings, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
-               default="coldstart")
-    fit = fit_temperature_job(rec, opts)
-    print_notes(quality_notes(rec, opts.sensors, wrench=False))
-    prov = make_provenance(command_line=command_line(), inputs=[s.path for s in rec.sources],
-                           time_window_ns=fit.time_window_ns, options={
-                               **options_dict(opts), "input": reading_options(
-                                   msg_dir=msg_dir, time_source=time_source,
-                                   tactile_topic=tactile_topic)})
-    with StagedOutputs() as staged:
-        written = write_temperature_outputs(
-            fit, calibration=staged.file(output, option="-o", example="calibration.yaml",
-                                         copy_existing=True),
-            base=base, provenance=prov, lab=staged.folder_or_none(export_lab, option="--export-lab"),
-            plots=staged.folder_or_none(plot, option="--plot"))
-        files = staged.commit_all(written.files)
-    print_notes(written.notes)
-    if json_out:
-        print(json.dumps(_json(fit), indent=2, sort_keys=True))
-        info(f"wrote: {', '.join(map(str, files))}")
-        return
-    print("\n".join(fit.summary_lines()))
-    print(f"wrote: {', '.join(map(str, files))}")
+    opts = options(TemperatureOptions, sensors=tuple(sensor) if sensor else None, min_tdc_range=min_tdc_range)
+    run_command(
+        lambda: _fit(recordings, reading, opts, output),
+        lambda d, out: write_temperature_outputs(
+            d.run, calibration=out["-o"], base=d.base, provenance=d.provenance,
+            lab=out["--export-lab"], plots=out["--plot"]),
+        [Out("-o", output, "calibration.yaml", update=True), Out("--export-lab", export_lab),
+         Out("--plot", plot, run="temperature")],
+        inputs=[recordings], force=force, json_out=json_out, doc=lambda d, f, s: d.run.json_summary())

@@ -8,33 +8,19 @@ from typing import Annotated, Any
 
 import typer
 
-from biotac_calib_cli._app import (
-    JsonOpt,
-    MsgDirOpt,
-    RecordingArg,
-    TactileTopicOpt,
-    TagTopicOpt,
-    TimeSourceOpt,
-    WrenchTopicOpt,
-    app,
-    examples,
-    info,
-    message_counts,
-    read,
-)
+from biotac_calib.options import ReadingOptions
+from biotac_calib_cli._app import JsonOpt, RecordingArg, app, examples, info, message_counts, read
+from biotac_calib_cli._flags import reading_options
 
 
 @app.command("inspect", short_help="Show container, topics, BioTac sensors, wrench and tag "
              "streams and gaps of a recording.", epilog=examples(
                  "biotac-calib inspect session.bag", "biotac-calib inspect rosbag2_folder/ --json"))
+@reading_options()
 def inspect_cmd(
+    reading: ReadingOptions,
     recordings: RecordingArg = None,
     json_out: JsonOpt = False,
-    msg_dir: MsgDirOpt = None,
-    time_source: TimeSourceOpt = "header",
-    tactile_topic: TactileTopicOpt = None,
-    wrench_topic: WrenchTopicOpt = None,
-    tag_topic: TagTopicOpt = None,
 ) -> None:
     """Show container, topics, BioTac sensors, wrench and tag streams and gaps."""
     from biotac_calib.core.errors import UsageError
@@ -43,12 +29,16 @@ def inspect_cmd(
 
     if not recordings:
         raise UsageError("inspect needs a recording: biotac-calib inspect RECORDING")
-    rec = read(recordings, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic,
-               wrench_topic=wrench_topic, tag_topic=tag_topic, require_tactile=False)
+    rec = read(recordings, reading, require_tactile=False)
     summary = {**summarize(rec), "saturated": saturation_summary(rec)}
     if json_out:
         print(json.dumps(summary, indent=2, sort_keys=True))
         return
+    _print_summary(summary)
+
+
+def _print_summary(summary: dict[str, Any]) -> None:
+    """The summary as lines: sources, duration, topics, sensors, wrench, tags, gaps."""
     for src in summary["sources"]:
         print(f"recording: {src['path']} ({src['container']}, {src['size_bytes'] / 1e6:.1f} MB)")
     fallback = sorted(t for t, used in summary["time_sources"].items()
@@ -91,22 +81,26 @@ def _print_saturated(rows: list[dict[str, Any]]) -> None:
               f"{spans}{more}")
 
 
+ExportRecordingsArg = Annotated[list[Path], typer.Argument(
+    help="Recording to export (several: split ROS1 bags, merged in time order).",
+    metavar="RECORDING...")]
+TableOpt = Annotated[Path, typer.Option("-o", "--output", help="FILE.csv or FILE.parquet.",
+                                        metavar="FILE", rich_help_panel="Output")]
+UnitsOpt = Annotated[bool, typer.Option("--units", help="Add physical-unit columns.", metavar="",
+                                        rich_help_panel="Output")]
+
+
 @app.command("export", short_help="Write one tidy table (time, sensor, channels) as CSV or "
              "Parquet.", epilog=examples(
                  "biotac-calib export session.bag -o session.parquet",
                  "biotac-calib export part_0.bag part_1.bag -o session.csv --units"))
+@reading_options(wrench=False)
 def export_cmd(
-    recordings: Annotated[list[Path], typer.Argument(
-        help="Recording to export (several: split ROS1 bags, merged in time order).",
-        metavar="RECORDING...")],
-    output: Annotated[Path, typer.Option("-o", "--output", help="FILE.csv or FILE.parquet.",
-                                         metavar="FILE", rich_help_panel="Output")],
-    units: Annotated[bool, typer.Option("--units", help="Add physical-unit columns.", metavar="",
-                                        rich_help_panel="Output")] = False,
+    reading: ReadingOptions,
+    recordings: ExportRecordingsArg,
+    output: TableOpt,
+    units: UnitsOpt = False,
     json_out: JsonOpt = False,
-    msg_dir: MsgDirOpt = None,
-    time_source: TimeSourceOpt = "header",
-    tactile_topic: TactileTopicOpt = None,
 ) -> None:
     """Write one tidy table (time, sensor, channels) as CSV or Parquet."""
     from biotac_calib.core.files import check_file_target
@@ -114,7 +108,7 @@ def export_cmd(
 
     fmt = table_format(output)  # checked before reading: a usage error costs no decoding
     check_file_target(output, option="-o", example="table.csv")
-    rec = read(recordings, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic)
+    rec = read(recordings, reading)
     rows = export_table(rec, output, units=units, fmt=fmt)
     info(f"wrote {output} ({rows} rows, {len(rec.sensors)} sensors)")
     if json_out:

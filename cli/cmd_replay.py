@@ -2,30 +2,25 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from biotac_calib.options import STAGES, ReplayOptions
+from biotac_calib.options import STAGES, ReadingOptions, ReplayOptions
 from biotac_calib_cli._app import (
     INPUT,
     METHOD,
     OUTPUT,
     JsonOpt,
-    MsgDirOpt,
     RecordingArg,
     RunForceOpt,
-    TactileTopicOpt,
-    TimeSourceOpt,
     app,
     examples,
-    info,
-    options,
-    print_notes,
     read,
 )
+from biotac_calib_cli._flags import options, reading_options
+from biotac_calib_cli._run import Done, Out, run_command
 
 STAGES_HELP = ", ".join(STAGES)
 
@@ -79,11 +74,36 @@ NoAutoResetOpt = Annotated[bool, typer.Option(
         metavar="", rich_help_panel=METHOD)]
 
 
+def _check_table(output: Path) -> None:
+    """Refuse a table name the replay cannot write, before anything is read."""
+    from biotac_calib.core.errors import UsageError
+
+    if output.suffix.lower() not in (".parquet", ".csv"):
+        raise UsageError(f"-o {output}: the output must end in .parquet or .csv")
+
+
+def _replay(recordings: list[Path] | None, reading: ReadingOptions, calibration: Path | None,
+            opts: ReplayOptions) -> Done:
+    """The calibration's alphas, the recording read and replayed, and the notes on it."""
+    from biotac_calib.calibration import load_calibration
+    from biotac_calib.ingest.quality import REPLAYED, quality_notes
+    from biotac_calib.jobs.replay_job import checked_alphas, replay_job
+
+    cal = None if calibration is None else load_calibration(calibration)
+    rec = read(recordings, reading, default="coldstart")
+    alphas, notes = checked_alphas(rec, opts, cal, source=str(calibration))
+    run = replay_job(rec, opts, alphas=alphas, calibration=cal)
+    return Done(run, notes + run.notes() + quality_notes(rec, list(run.traces), wrench=False,
+                                                         consequence=REPLAYED))
+
+
 @app.command("replay", short_help="Replay the preprocessing pipeline (temperature, EMA, "
              "normalization, calibration stage) offline.", epilog=examples(
                  "biotac-calib replay session.bag --calibration calibration.yaml -o replay.parquet",
                  "biotac-calib replay session.bag --stage normalized --plot plots/ --json"))
+@reading_options(wrench=False)
 def replay_cmd(
+    reading: ReadingOptions,
     recordings: RecordingArg = None,
     calibration: CalibrationOpt = None,
     output: OutputOpt = Path("reports/replay.parquet"),
@@ -99,9 +119,6 @@ def replay_cmd(
     electrode_threshold: ElectrodeThresholdOpt = ReplayOptions.electrode_threshold,
     reset_at: ResetAtOpt = None,
     no_auto_reset: NoAutoResetOpt = False,
-    msg_dir: MsgDirOpt = None,
-    time_source: TimeSourceOpt = "header",
-    tactile_topic: TactileTopicOpt = None,
 ) -> None:
     """Replay temperature subtraction, EMA filter, normalization and calibration stage.
 
@@ -110,36 +127,18 @@ def replay_cmd(
     contact() (onset and release as they happen) and of the normalization state machine, and
     warns at each automatic reset of a stuck offset.
     """
-    from biotac_calib.calibration import load_calibration
-    from biotac_calib.core.errors import UsageError
-    from biotac_calib.core.files import StagedOutputs, check_targets
-    from biotac_calib.ingest.quality import REPLAYED, quality_notes
-    from biotac_calib.jobs.replay_job import checked_alphas, replay_job, summary_text
+    from biotac_calib.jobs.replay_job import summary_text
     from biotac_calib.outputs import write_replay_outputs
 
-    if output.suffix.lower() not in (".parquet", ".csv"):
-        raise UsageError(f"-o {output}: the output must end in .parquet or .csv")
-    check_targets(("-o", output, "replay.parquet"), ("--plot", plot, None),
-                  runs={"--plot": "replay"}, force=force)
+    _check_table(output)
     opts = options(ReplayOptions, sensors=tuple(sensor) if sensor else None,
                    stages=tuple(stage) if stage else ReplayOptions.stages, ema_alpha=ema_alpha,
                    skip=skip, history=history, pdc_threshold=pdc_threshold,
                    electrode_threshold=electrode_threshold, reset_at_s=tuple(reset_at or ()),
                    auto_reset_pushes=0 if no_auto_reset else ReplayOptions.auto_reset_pushes)
-    cal = None if calibration is None else load_calibration(calibration)
-    rec = read(recordings, msg_dir=msg_dir, time_source=time_source,
-               tactile_topic=tactile_topic, default="coldstart")
-    alphas, notes = checked_alphas(rec, opts, cal, source=str(calibration))
-    run = replay_job(rec, opts, alphas=alphas, calibration=cal)
-    said = print_notes(notes + run.notes() + quality_notes(rec, list(run.traces), wrench=False,
-                                                           consequence=REPLAYED))
-    with StagedOutputs() as staged:
-        written = write_replay_outputs(
-            run, table=staged.file(output, option="-o", example="replay.parquet"),
-            plots=staged.folder_or_none(plot, option="--plot"))
-        files = staged.commit_all(written.files)
-    if json_out:
-        print(json.dumps({"sensors": run.summary, "notes": said}, indent=2, sort_keys=True))
-        info(f"wrote: {', '.join(map(str, files))}")
-        return
-    print(summary_text(run.summary) + f"wrote: {', '.join(map(str, files))}")
+    run_command(lambda: _replay(recordings, reading, calibration, opts),
+                lambda d, out: write_replay_outputs(d.run, table=out["-o"], plots=out["--plot"]),
+                [Out("-o", output, "replay.parquet"), Out("--plot", plot, run="replay")],
+                force=force, json_out=json_out, doc=lambda d, f, s: {"sensors": d.run.summary,
+                                                                     "notes": s},
+                lines=lambda d: summary_text(d.run.summary).splitlines())

@@ -2,31 +2,28 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from biotac_calib.options import ReplayGraspOptions
+from biotac_calib.options import ReadingOptions, ReplayGraspOptions
 from biotac_calib_cli._app import (
     INPUT,
     METHOD,
-    OUTPUT,
     JsonOpt,
-    MsgDirOpt,
+    OutputFolderOpt,
     RecordingArg,
     RunForceOpt,
-    TactileTopicOpt,
-    TimeSourceOpt,
     app,
     examples,
     info,
-    options,
     print_notes,
     read,
     recording_paths,
 )
+from biotac_calib_cli._flags import options, reading_options
+from biotac_calib_cli._run import Done, Out, run_command
 
 DEFAULT_FINGERS = ",".join(ReplayGraspOptions.fingers)
 
@@ -40,56 +37,48 @@ FingersOpt = Annotated[str, typer.Option(
 EstimatorOpt = Annotated[str, typer.Option(
     "--estimator", help="Force estimate: idw (eq. 3.14 at the estimated contact) or learned.",
     metavar="idw|learned", rich_help_panel=METHOD)]
-OutputOpt = Annotated[Path, typer.Option("-o", "--output", help="Output folder.", metavar="DIR",
-                                         rich_help_panel=OUTPUT)]
+
+
+def _replay_grasp(recordings: list[Path] | None, reading: ReadingOptions,
+                  calibration: Path | None, opts: ReplayGraspOptions) -> Done:
+    """The calibration (the sample one with the built-in grasp), the grasp's truth file, the
+    recording read and replayed."""
+    from biotac_calib.calibration import load_calibration
+    from biotac_calib.grasp.grasp_replay import grasp_truth, replay_grasp_job
+    from biotac_calib.jobs.grasp_calibration import grasp_calibration
+
+    paths = recording_paths(recordings, default="grasp")
+    path, notes = grasp_calibration(calibration, recording_given=bool(recordings), progress=info)
+    print_notes(notes)
+    cal = load_calibration(path)
+    truth = grasp_truth(paths[0])  # the small files first: a bad one costs no reading
+    rec = read(paths, reading)
+    run = replay_grasp_job(rec, cal, opts, truth=truth)
+    return Done(run, run.notes)
 
 
 @app.command("replay-grasp", short_help="Replay a recorded grasp through the pipeline and the "
              "controller's decisions: contacts, phases, efforts, force.", epilog=examples(
                  "biotac-calib replay-grasp grasp.bag --calibration calibration.yaml -o out/",
                  "biotac-calib replay-grasp --json"))
+@reading_options(wrench=False)
 def replay_grasp_cmd(
+    reading: ReadingOptions,
     recordings: RecordingArg = None,
     calibration: CalibrationOpt = None,
     fingers: FingersOpt = DEFAULT_FINGERS,
     estimator: EstimatorOpt = ReplayGraspOptions.estimator,
-    output: OutputOpt = Path("reports/replay-grasp"),
+    output: OutputFolderOpt = Path("reports/replay-grasp"),
     json_out: JsonOpt = False,
     force: RunForceOpt = False,
-    msg_dir: MsgDirOpt = None,
-    time_source: TimeSourceOpt = "header",
-    tactile_topic: TactileTopicOpt = None,
 ) -> None:
     """Per finger the contact onsets and releases of contact(), the force estimate, and the
     phases and efforts algorithm 1 would have chosen; errors against a truth file beside it."""
-    from biotac_calib import jobs
-    from biotac_calib.calibration import load_calibration
-    from biotac_calib.core.errors import UsageError
-    from biotac_calib.grasp.grasp_replay import grasp_truth, replay_grasp_job, write_grasp_replay_outputs
+    from biotac_calib.grasp.grasp_replay import write_grasp_replay_outputs
 
     opts = options(ReplayGraspOptions, fingers=tuple(f.strip() for f in fingers.split(",")),
                    estimator=estimator)
-    jobs.check_targets(("-o", output, None),
-                       runs={"-o": "replay-grasp"}, force=force)
-    if calibration is None and recordings:
-        raise UsageError("give the calibration of this hand with --calibration (the built-in "
-                         "sample calibration only goes with the built-in grasp sample)")
-    paths = recording_paths(recordings, default="grasp")
-    if calibration is None:
-        from biotac_calib.jobs.sample_calibration import sample_calibration
-
-        calibration = sample_calibration(progress=info)
-        info(f"no --calibration: using the built-in sample calibration {calibration}")
-    cal = load_calibration(calibration)
-    truth = grasp_truth(paths[0])  # the small files first: a bad one costs no reading
-    rec = read(paths, msg_dir=msg_dir, time_source=time_source, tactile_topic=tactile_topic)
-    run = replay_grasp_job(rec, cal, opts, truth=truth)
-    print_notes(run.notes)
-    with jobs.StagedOutputs() as staged:
-        files = staged.commit_all(write_grasp_replay_outputs(run, staged.folder(output,
-                                                                                 option="-o")))
-    if json_out:
-        print(json.dumps(run.summary, indent=2, sort_keys=True))
-        info(f"wrote: {', '.join(map(str, files))}")
-        return
-    print("\n".join([*run.summary_lines(), f"wrote: {', '.join(map(str, files))}"]))
+    run_command(lambda: _replay_grasp(recordings, reading, calibration, opts),
+                lambda d, out: write_grasp_replay_outputs(d.run, out["-o"]),
+                [Out("-o", output, run="replay-grasp")], force=force, json_out=json_out,
+                doc=lambda d, f, s: d.run.summary)

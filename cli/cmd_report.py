@@ -7,27 +7,21 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from biotac_calib.options import ReportOptions
+from biotac_calib.options import ReadingOptions, ReportOptions
 from biotac_calib_cli._app import (
     INPUT,
     METHOD,
     OUTPUT,
     JsonOpt,
-    MsgDirOpt,
-    TactileTopicOpt,
-    TagTopicOpt,
-    TimeSourceOpt,
-    WrenchTopicOpt,
     app,
     command_line,
     examples,
     info,
-    options,
     print_notes,
     print_table,
     read,
-    reading_options,
 )
+from biotac_calib_cli._flags import options, reading_options
 
 if TYPE_CHECKING:
     from biotac_calib.report import ReportInputs
@@ -95,39 +89,6 @@ def _jobs(jobs: int) -> int:
     return jobs or min(os.cpu_count() or 1, 4)
 
 
-def _inputs(coldstart: list[Path] | None, probe: list[Path] | None, grasp: list[Path] | None,
-            rig: Path | None, topics: dict[str, Any]) -> tuple[ReportInputs, list[Path],
-                                                                list[str]]:
-    """Read what was given; the built-in samples only when no recording is given at all."""
-    from biotac_calib.core.sidecars import rig_beside
-    from biotac_calib.grasp.grasp_replay import grasp_truth
-    from biotac_calib.groundtruth import load_rig
-    from biotac_calib.report import ReportInputs
-
-    builtin = not (coldstart or probe or grasp)
-    if builtin:
-        from biotac_calib.sim.builtin import sample_recording
-
-        coldstart, probe, grasp = ([sample_recording(k)] for k in ("coldstart", "probe",
-                                                                   "grasp"))
-        info("no recording given: using the built-in samples (cold start, probe session, "
-             "grasp)")
-    notes: list[str] = []
-    rig_path = rig if rig is not None or not probe else rig_beside(probe[0])
-    if rig_path is not None and rig is None:
-        notes.append(f"using the rig file beside the probe session: {rig_path}")
-    rig_obj = load_rig(rig_path) if rig_path is not None else None  # a bad rig fails first
-    wrench = {"wrench_topic": topics.pop("wrench_topic"), "tag_topic": topics.pop("tag_topic")}
-    cold = read(coldstart, **topics) if coldstart else None
-    probe_rec = read(probe, **topics, **wrench) if probe else None
-    grasp_rec = read(grasp, **topics) if grasp else None
-    truth = grasp_truth(grasp[0]) if grasp else None
-    files = [*(coldstart or []), *(probe or []), *([rig_path] if rig_path else []),
-             *(grasp or [])]
-    return (ReportInputs(coldstart=cold, probe=probe_rec, rig=rig_obj, grasp=grasp_rec,
-                         grasp_truth=truth, builtin=builtin), files, notes)
-
-
 def _default_output(inputs: list[Path]) -> Path:
     """``reports/<stem of the first input>-<UTC time>`` (``builtin-...`` on the samples)."""
     import datetime
@@ -144,7 +105,9 @@ def _default_output(inputs: list[Path]) -> Path:
                  "biotac-calib report",
                  "biotac-calib report --coldstart cold.bag --probe probe.bag --rig probe.rig.yaml",
                  "biotac-calib report --coldstart cold.bag -o reports/hand1 --fail-on attention"))
+@reading_options()
 def report_cmd(
+    reading: ReadingOptions,
     coldstart: ColdstartOpt = None,
     probe: ProbeOpt = None,
     rig: RigOpt = None,
@@ -159,66 +122,77 @@ def report_cmd(
     seed: SeedOpt = ReportOptions.seed,
     grasp_seeds: GraspSeedsOpt = ReportOptions.grasp_seeds,
     min_tdc_range: MinTdcRangeOpt = ReportOptions.min_tdc_range,
-    min_force: MinForceOpt = ReportOptions.min_force_n,
-    msg_dir: MsgDirOpt = None,
-    time_source: TimeSourceOpt = "header",
-    tactile_topic: TactileTopicOpt = None,
-    wrench_topic: WrenchTopicOpt = None,
-    tag_topic: TagTopicOpt = None,
+    min_force_n: MinForceOpt = ReportOptions.min_force_n,
 ) -> None:
     """Run every step the recordings allow (the built-in samples when none is given) and write
     the run folder: calibration.yaml, lab/, metrics.json, results.txt, the tables, results.npz,
     plots/, run.log, report.html and report.pdf. Missing inputs are marked "not calibrated"
     with what to record."""
-    import datetime
+    from biotac_calib.core.files import check_not_inputs
 
-    from biotac_calib.core.errors import UsageError
-    from biotac_calib.core.files import StagedRunFolder, check_not_inputs
-    from biotac_calib.report import report_job, write_report_outputs
-    from biotac_calib.report.writer import owns_report_file
-    from biotac_calib_cli.progress import ReportSteps
-
-    if fail_on is not None and fail_on not in FAIL_ON:
-        raise UsageError(f"--fail-on must be attention or not-calibrated, not {fail_on!r}")
+    _check_fail_on(fail_on)
     opts = options(ReportOptions, sensor=sensor, min_tdc_range=min_tdc_range,
-                   min_force_n=min_force, seed=seed, grasp_seeds=grasp_seeds,
+                   min_force_n=min_force_n, seed=seed, grasp_seeds=grasp_seeds,
                    fingers=None if fingers is None else tuple(fingers.split(",")))
     n_jobs = _jobs(jobs)
     target, given = output or _default_output(probe or coldstart or grasp or []), [
         coldstart, probe, grasp, rig]
     check_not_inputs([("-o", target)], given)
+    run, prov, target, files, notes = _run(target, opts, reading, given, n_jobs=n_jobs,
+                                           unique=output is None, force=force)
+    print_notes(notes + (_latest(target) if output is None else []))
+    _finish(run, prov, target, files, json_out=json_out, fail_on=fail_on)
+
+
+def _check_fail_on(fail_on: str | None) -> None:
+    from biotac_calib.core.errors import UsageError
+
+    if fail_on is not None and fail_on not in FAIL_ON:
+        raise UsageError(f"--fail-on must be attention or not-calibrated, not {fail_on!r}")
+
+
+def _run(target: Path, opts: ReportOptions, reading: ReadingOptions, given: list[Any], *,
+         n_jobs: int, unique: bool, force: bool
+         ) -> tuple[Any, dict[str, Any], Path, list[Path], list[str]]:
+    """Read, run and write the run folder (staged: a failed run leaves none): the run, its
+    provenance, the folder, the files written and the notes."""
+    import datetime
+
+    from biotac_calib.core.files import StagedRunFolder
+    from biotac_calib.report import report_job, write_report_outputs
+    from biotac_calib.report.writer import owns_report_file
+    from biotac_calib_cli.progress import ReportSteps
+
     started = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
-    topics = {"tactile_topic": tactile_topic, "msg_dir": msg_dir, "time_source": time_source,
-              "wrench_topic": wrench_topic, "tag_topic": tag_topic}
     with StagedRunFolder(target, option="-o", replace=force, kind="report",
-                         owns=owns_report_file, inputs=given, unique=output is None) as staged, \
+                         owns=owns_report_file, inputs=given, unique=unique) as staged, \
             ReportSteps() as steps:
-        inputs, notes, prov, opts = _read(steps, opts, coldstart, probe, grasp, rig, topics)
+        inputs, notes, prov, opts = _read(steps, opts, reading, *given)
         run = report_job(inputs, opts, jobs=n_jobs, progress=steps)
         written = write_report_outputs(run, staged.staging, provenance=prov, jobs=n_jobs,
                                        started_utc=started, notes=notes, progress=steps.figure)
         steps.done("figures", f"{sum(p.suffix == '.png' for p in written.files)} figures, "
                    "report.html, report.pdf")
         target = staged.commit()
-    print_notes(notes + staged.notes + (_latest(target) if output is None else []))
-    _finish(run, prov, target, written.files, json_out=json_out, fail_on=fail_on)
+    return run, prov, target, written.files, notes + staged.notes
 
 
-def _read(steps: Any, opts: ReportOptions, coldstart: list[Path] | None,
-          probe: list[Path] | None, grasp: list[Path] | None, rig: Path | None,
-          topics: dict[str, Any]
-          ) -> tuple[ReportInputs, list[str], dict[str, Any], ReportOptions]:
+def _read(steps: Any, opts: ReportOptions, reading: ReadingOptions,
+          coldstart: list[Path] | None, probe: list[Path] | None, grasp: list[Path] | None,
+          rig: Path | None) -> tuple[ReportInputs, list[str], dict[str, Any], ReportOptions]:
     """The recordings (a progress step), the notes on them, the run's provenance and the
     options with the sensor and fingers the recordings tell."""
     from biotac_calib.calibration import make_provenance
     from biotac_calib.report.report_inputs import resolve_report_options
+    from biotac_calib.report.report_reading import read_report_inputs
 
     steps.start("read")
-    inputs, files, notes = _inputs(coldstart, probe, grasp, rig, dict(topics))
+    inputs, files, notes = read_report_inputs(coldstart, probe, grasp, rig, reading, read=read,
+                                              say=info)
     steps.done("read", f"{sum(r.counts.read for r in _recordings(inputs)):,} messages")
     opts, found = resolve_report_options(inputs, opts)
     prov = make_provenance(command_line=command_line(), inputs=files, options={
-        **opts.resolved(), "input": reading_options(**topics)})
+        **opts.resolved(), "input": reading.input_entry()})
     return inputs, notes + found, prov, opts
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated
 
@@ -12,15 +11,16 @@ from biotac_calib.options import SimulateGraspOptions
 from biotac_calib_cli._app import (
     INPUT,
     METHOD,
-    OUTPUT,
     JsonOpt,
+    OutputFolderOpt,
     RunForceOpt,
     app,
     examples,
     info,
-    options,
     print_notes,
 )
+from biotac_calib_cli._flags import options
+from biotac_calib_cli._run import Done, Out, run_command
 
 CalibrationOpt = Annotated[Path | None, typer.Option(
     "--calibration", help="The calibration to verify (default: the built-in sample "
@@ -46,14 +46,24 @@ DurationOpt = Annotated[float, typer.Option("--duration", help="Simulated time (
 ReleaseOpt = Annotated[float | None, typer.Option(
     "--release-at", help="Open the gripper at this time and check that both sensors are idle "
                          "again within 3 s (s).", metavar="S", rich_help_panel=METHOD)]
-OutputOpt = Annotated[Path, typer.Option("-o", "--output", help="Output folder.", metavar="DIR",
-                                         rich_help_panel=OUTPUT)]
 
 
 DEFAULT_FINGERS = ",".join(SimulateGraspOptions.fingers)
 FingersOpt = Annotated[str, typer.Option(
     "--fingers", help="The calibration's sensors the simulated first finger and thumb use, "
                       "comma separated.", metavar="ID,ID", rich_help_panel=METHOD)]
+
+
+def _simulate(calibration: Path | None, opts: SimulateGraspOptions) -> Done:
+    """The calibration (the sample one by default) and the simulated grasp."""
+    from biotac_calib.calibration import load_calibration
+    from biotac_calib.grasp.closed_loop import simulate_grasp_job
+    from biotac_calib.jobs.grasp_calibration import grasp_calibration
+
+    path, notes = grasp_calibration(calibration, progress=info)
+    print_notes(notes)
+    run = simulate_grasp_job(load_calibration(path), opts)
+    return Done(run, run.notes)
 
 
 @app.command("simulate-grasp", short_help="Verify a calibration in closed loop: the thesis' "
@@ -64,47 +74,34 @@ FingersOpt = Annotated[str, typer.Option(
                  "biotac-calib simulate-grasp --target-pdc 150 --cold-start -o grasp/"))
 def simulate_grasp_cmd(
     calibration: CalibrationOpt = None,
-    target_force: TargetForceOpt = None,
+    target_force_n: TargetForceOpt = None,
     target_pdc: TargetPdcOpt = None,
     estimator: EstimatorOpt = SimulateGraspOptions.estimator,
     grasp_object: ObjectOpt = SimulateGraspOptions.object,
     cold_start: ColdOpt = SimulateGraspOptions.cold_start,
     seed: SeedOpt = SimulateGraspOptions.seed,
-    duration: DurationOpt = SimulateGraspOptions.duration_s,
-    release_at: ReleaseOpt = None,
+    duration_s: DurationOpt = SimulateGraspOptions.duration_s,
+    release_at_s: ReleaseOpt = None,
     fingers: FingersOpt = DEFAULT_FINGERS,
-    output: OutputOpt = Path("reports/simulate-grasp"),
+    output: OutputFolderOpt = Path("reports/simulate-grasp"),
     json_out: JsonOpt = False,
     force: RunForceOpt = False,
 ) -> None:
     """Close ffj3 and thj5 on an object, hold the target with the calibration's force estimate,
     and judge it: held force within 10 % of the target, object moved under 2 mm."""
-    from biotac_calib import jobs
-    from biotac_calib.calibration import load_calibration
-    from biotac_calib.grasp.closed_loop import simulate_grasp_job, write_simulated_grasp_outputs
+    from biotac_calib.grasp.closed_loop import write_simulated_grasp_outputs
+    from biotac_calib.options.grasp_targets import grasp_targets
+    from biotac_calib.outputs import Written
 
-    default_force = SimulateGraspOptions.target_force_n if target_pdc is None else None
-    opts = options(SimulateGraspOptions, target_force_n=target_force if target_force is not None
-                   else default_force, target_pdc=target_pdc, estimator=estimator,
-                   object=grasp_object, cold_start=cold_start, seed=seed, duration_s=duration,
-                   release_at_s=release_at, fingers=tuple(fingers.split(",")))
-    jobs.check_targets(("-o", output, None), runs={"-o": "simulate-grasp"}, force=force)
-    if calibration is None:
-        from biotac_calib.jobs.sample_calibration import sample_calibration
-
-        calibration = sample_calibration(progress=info)
-        info(f"no --calibration: using the built-in sample calibration {calibration}")
-    run = simulate_grasp_job(load_calibration(calibration), opts)
-    print_notes(run.notes)
-    with jobs.StagedOutputs() as staged:
-        files = staged.commit_all(write_simulated_grasp_outputs(
-            run, staged.folder(output, option="-o")))
-    for reason in run.reasons:
-        info(f"calibration not ok: {reason}")
-    if json_out:
-        print(json.dumps(run.json_summary(), indent=2, sort_keys=True))
-        info(f"wrote: {', '.join(map(str, files))}")
-    else:
-        print("\n".join([*run.summary_lines(), f"wrote: {', '.join(map(str, files))}"]))
-    if not run.calibration_ok:
+    opts = options(SimulateGraspOptions, estimator=estimator,
+                   **grasp_targets(target_force_n, target_pdc), object=grasp_object,
+                   cold_start=cold_start, seed=seed, duration_s=duration_s,
+                   release_at_s=release_at_s, fingers=tuple(fingers.split(",")))
+    done = run_command(
+        lambda: _simulate(calibration, opts),
+        lambda d, out: Written(write_simulated_grasp_outputs(d.run, out["-o"]), [
+            f"calibration not ok: {reason}" for reason in d.run.reasons]),
+        [Out("-o", output, run="simulate-grasp")], force=force, json_out=json_out,
+        doc=lambda d, f, s: d.run.json_summary())
+    if not done.run.calibration_ok:
         raise typer.Exit(1)

@@ -72,11 +72,35 @@ def _command_functions() -> list[tuple[Path, ast.FunctionDef]]:
     return out
 
 
-def test_command_functions_are_at_most_60_lines() -> None:
+def test_command_functions_are_at_most_40_lines() -> None:
     sizes = {f"{p.name}:{f.name}": (f.end_lineno or f.lineno) - f.lineno + 1
              for p, f in _command_functions()}
     assert len(sizes) == len(WORKFLOW), sizes
-    assert all(n <= 60 for n in sizes.values()), sizes
+    assert all(n <= 40 for n in sizes.values()), sizes
+
+
+READING_FLAGS = ("--msg-dir", "--time-source", "--tactile-topic", "--wrench-topic", "--tag-topic")
+"""How a command reads its recordings (``ReadingOptions``)."""
+
+
+def test_the_reading_flags_are_declared_once() -> None:
+    declared = dict.fromkeys(READING_FLAGS, 0)
+    for path in sorted((REPO / "cli").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "Option":
+                for arg in node.args:
+                    if isinstance(arg, ast.Constant) and arg.value in declared:
+                        declared[arg.value] += 1
+    assert declared == dict.fromkeys(READING_FLAGS, 1)
+    # ... and every command that reads a recording has them (the first three at least)
+    import typer
+
+    from biotac_calib_cli.app import app
+
+    commands = typer.main.get_command(app).commands  # type: ignore[attr-defined]
+    readers = [c for c in WORKFLOW if c not in (*SIMULATIONS, *RUN_READERS, "synth")]
+    flags = {c: {o for p in commands[c].params for o in p.opts} for c in readers}
+    assert {c: f for c, f in flags.items() if not set(READING_FLAGS[:3]) <= f} == {}
 
 
 def test_library_modules_are_at_most_600_lines() -> None:
