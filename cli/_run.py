@@ -15,6 +15,7 @@ from typing import Any
 
 from biotac_calib.options import ReadingOptions
 from biotac_calib_cli._app import command_line, info, print_notes, read_probe
+from biotac_calib_cli._flags import saved_value
 
 
 @dataclass(frozen=True)
@@ -77,7 +78,8 @@ def probe_job(probe: Probe, opts: Any, job: Callable[[Any, Any, Any], Any]) -> C
     def work() -> Done:
         from biotac_calib.ingest.quality import quality_notes
 
-        rec, inputs = read_probe(probe.recordings, probe.reading, rig=probe.rig, sensor=probe.sensor,
+        sensor = probe.sensor if probe.sensor is not None else saved_value("sensor")
+        rec, inputs = read_probe(probe.recordings, probe.reading, rig=probe.rig, sensor=sensor,
                                  calibration=probe.calibration, camera=probe.camera,
                                  rig_needed=probe.ground_truth)
         resolved = inputs.for_sensor(opts)

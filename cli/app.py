@@ -37,6 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else list(argv)
     STATE["argv"] = args
     STATE["after"] = []
+    STATE["saved"] = None  # the options --options gave back (the command's decorator reads them)
     debug = STATE["debug"] or "--debug" in args
     command = typer.main.get_command(app)
     try:

@@ -21,7 +21,7 @@ from biotac_calib_cli._app import (
     read,
     recording_paths,
 )
-from biotac_calib_cli._flags import options, reading_options
+from biotac_calib_cli._flags import options, options_file, reading_options
 from biotac_calib_cli._run import Done, Out, run_command
 
 CalibrationOpt = Annotated[Path | None, typer.Option(
@@ -64,6 +64,7 @@ def _evaluate(recordings: list[Path] | None, reading: ReadingOptions, rig: Path 
              "rig's truth on held-out presses.", epilog=examples(
                  "biotac-calib evaluate probe.bag --calibration calibration.yaml -o eval/",
                  "biotac-calib evaluate probe.bag --compare-electrode-methods --json"))
+@options_file("evaluate")
 @reading_options()
 def evaluate_cmd(
     reading: ReadingOptions,

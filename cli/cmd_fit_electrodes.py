@@ -22,7 +22,7 @@ from biotac_calib_cli._app import (
     app,
     examples,
 )
-from biotac_calib_cli._flags import options, reading_options
+from biotac_calib_cli._flags import options, options_file, reading_options
 from biotac_calib_cli._run import Out, Probe, probe_job, run_command
 
 RigOpt = Annotated[Path | None, typer.Option(
@@ -56,6 +56,7 @@ PlotOpt = Annotated[Path | None, typer.Option(
                  "biotac-calib fit-electrodes probe.bag --rig probe.rig.yaml --method partial "
                  "--calibration calibration.yaml -o calibration.yaml --plot electrodes/",
                  "biotac-calib fit-electrodes presses.bag --method minimum -o calibration.yaml"))
+@options_file("electrodes")
 @reading_options()
 def fit_electrodes_cmd(
     reading: ReadingOptions,

@@ -22,7 +22,7 @@ from biotac_calib_cli._app import (
     app,
     examples,
 )
-from biotac_calib_cli._flags import options, reading_options
+from biotac_calib_cli._flags import options, options_file, reading_options
 from biotac_calib_cli._run import Out, Probe, probe_job, run_command
 
 DegreeOpt = Annotated[list[int] | None, typer.Option(
@@ -57,6 +57,7 @@ PlotOpt = Annotated[Path | None, typer.Option(
                  "biotac-calib fit-learned probe.bag --rig probe.rig.yaml --calibration "
                  "calibration.yaml -o calibration.yaml --plot learned/",
                  "biotac-calib fit-learned probe.bag --degree 2 --max-force 2.2 --json"))
+@options_file("learned")
 @reading_options()
 def fit_learned_cmd(
     reading: ReadingOptions,
@@ -82,7 +83,8 @@ def fit_learned_cmd(
     from biotac_calib.jobs.fit_learned_job import fit_learned_job
     from biotac_calib.outputs.learned_outputs import write_learned_outputs
 
-    opts = options(LearnedOptions, sensor=sensor or LearnedOptions.sensor, folds=folds, seed=seed,
+    opts = options(LearnedOptions, given_by={"degrees": "degree", "ridge_alphas": "ridge_alpha"},
+                   sensor=sensor or LearnedOptions.sensor, folds=folds, seed=seed,
                    min_force_n=min_force_n, max_force_n=max_force_n, max_offset_mm=max_offset_mm,
                    degrees=tuple(degree or LearnedOptions.degrees),
                    ridge_alphas=tuple(ridge_alpha or LearnedOptions.ridge_alphas))

@@ -22,7 +22,7 @@ from biotac_calib_cli._app import (
     app,
     examples,
 )
-from biotac_calib_cli._flags import options, reading_options
+from biotac_calib_cli._flags import options, options_file, reading_options
 from biotac_calib_cli._run import Out, Probe, probe_job, run_command
 
 CalibrationOpt = Annotated[Path | None, typer.Option(
@@ -62,6 +62,7 @@ PlotOpt = Annotated[Path | None, typer.Option(
                  "biotac-calib fit-pdc probe.bag --rig probe.rig.yaml --calibration "
                  "calibration.yaml -o calibration.yaml --plot pdc/",
                  "biotac-calib fit-pdc probe.bag -o calibration.yaml --export-lab lab/"))
+@options_file("pdc")
 @reading_options()
 def fit_pdc_cmd(
     reading: ReadingOptions,

@@ -20,7 +20,7 @@ from biotac_calib_cli._app import (
     examples,
     read,
 )
-from biotac_calib_cli._flags import options, reading_options
+from biotac_calib_cli._flags import options, options_file, reading_options
 from biotac_calib_cli._run import Done, Out, run_command
 
 PlotOpt = Annotated[Path | None, typer.Option(
@@ -63,6 +63,7 @@ def _fit(recordings: list[Path] | None, reading: ReadingOptions, opts: Temperatu
              "an idle cold start.", epilog=examples(
                  "biotac-calib fit-temperature coldstart.bag -o calibration.yaml --plot plots/",
                  "biotac-calib fit-temperature hand/ --sensor ff --export-lab lab/"))
+@options_file("temperature")
 @reading_options(wrench=False)
 def fit_temperature_cmd(
     reading: ReadingOptions,
@@ -83,7 +84,8 @@ def fit_temperature_cmd(
     """
     from biotac_calib.outputs import write_temperature_outputs
 
-    opts = options(TemperatureOptions, sensors=tuple(sensor) if sensor else None, min_tdc_range=min_tdc_range)
+    opts = options(TemperatureOptions, given_by={"sensors": "sensor"},
+                   sensors=tuple(sensor) if sensor else None, min_tdc_range=min_tdc_range)
     run_command(
         lambda: _fit(recordings, reading, opts, output),
         lambda d, out: write_temperature_outputs(

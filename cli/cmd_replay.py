@@ -19,10 +19,13 @@ from biotac_calib_cli._app import (
     examples,
     read,
 )
-from biotac_calib_cli._flags import options, reading_options
+from biotac_calib_cli._flags import options, options_file, reading_options
 from biotac_calib_cli._run import Done, Out, run_command
 
 STAGES_HELP = ", ".join(STAGES)
+FLAG_OF = {"sensors": "sensor", "stages": "stage", "reset_at_s": "reset_at",
+           "auto_reset_pushes": "no_auto_reset"}
+"""The parameter of each option whose name is not the option's."""
 
 
 CalibrationOpt = Annotated[Path | None, typer.Option(
@@ -101,6 +104,7 @@ def _replay(recordings: list[Path] | None, reading: ReadingOptions, calibration:
              "normalization, calibration stage) offline.", epilog=examples(
                  "biotac-calib replay session.bag --calibration calibration.yaml -o replay.parquet",
                  "biotac-calib replay session.bag --stage normalized --plot plots/ --json"))
+@options_file("replay")
 @reading_options(wrench=False)
 def replay_cmd(
     reading: ReadingOptions,
@@ -131,7 +135,7 @@ def replay_cmd(
     from biotac_calib.outputs import write_replay_outputs
 
     _check_table(output)
-    opts = options(ReplayOptions, sensors=tuple(sensor) if sensor else None,
+    opts = options(ReplayOptions, given_by=FLAG_OF, sensors=tuple(sensor) if sensor else None,
                    stages=tuple(stage) if stage else ReplayOptions.stages, ema_alpha=ema_alpha,
                    skip=skip, history=history, pdc_threshold=pdc_threshold,
                    electrode_threshold=electrode_threshold, reset_at_s=tuple(reset_at or ()),

@@ -22,7 +22,7 @@ from biotac_calib_cli._app import (
     read,
     recording_paths,
 )
-from biotac_calib_cli._flags import options, reading_options
+from biotac_calib_cli._flags import options, options_file, reading_options
 from biotac_calib_cli._run import Done, Out, run_command
 
 DEFAULT_FINGERS = ",".join(ReplayGraspOptions.fingers)
@@ -61,6 +61,7 @@ def _replay_grasp(recordings: list[Path] | None, reading: ReadingOptions,
              "controller's decisions: contacts, phases, efforts, force.", epilog=examples(
                  "biotac-calib replay-grasp grasp.bag --calibration calibration.yaml -o out/",
                  "biotac-calib replay-grasp --json"))
+@options_file("replay-grasp")
 @reading_options(wrench=False)
 def replay_grasp_cmd(
     reading: ReadingOptions,

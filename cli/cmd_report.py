@@ -21,7 +21,7 @@ from biotac_calib_cli._app import (
     print_table,
     read,
 )
-from biotac_calib_cli._flags import options, reading_options
+from biotac_calib_cli._flags import options, options_file, reading_options
 
 if TYPE_CHECKING:
     from biotac_calib.report import ReportInputs
@@ -105,6 +105,7 @@ def _default_output(inputs: list[Path]) -> Path:
                  "biotac-calib report",
                  "biotac-calib report --coldstart cold.bag --probe probe.bag --rig probe.rig.yaml",
                  "biotac-calib report --coldstart cold.bag -o reports/hand1 --fail-on attention"))
+@options_file("report")
 @reading_options()
 def report_cmd(
     reading: ReadingOptions,

@@ -19,7 +19,7 @@ from biotac_calib_cli._app import (
     info,
     print_notes,
 )
-from biotac_calib_cli._flags import options
+from biotac_calib_cli._flags import options, options_file
 from biotac_calib_cli._run import Done, Out, run_command
 
 CalibrationOpt = Annotated[Path | None, typer.Option(
@@ -52,6 +52,10 @@ DEFAULT_FINGERS = ",".join(SimulateGraspOptions.fingers)
 FingersOpt = Annotated[str, typer.Option(
     "--fingers", help="The calibration's sensors the simulated first finger and thumb use, "
                       "comma separated.", metavar="ID,ID", rich_help_panel=METHOD)]
+FLAG_OF = {"target_force_n": ("target_force_n", "target_pdc"),
+           "target_pdc": ("target_pdc", "target_force_n"), "object": "grasp_object"}
+"""The parameters each option comes from, where it is not the one of the option's name: either
+target given replaces both saved ones (they exclude each other)."""
 
 
 def _simulate(calibration: Path | None, opts: SimulateGraspOptions) -> Done:
@@ -72,6 +76,7 @@ def _simulate(calibration: Path | None, opts: SimulateGraspOptions) -> Done:
                  "biotac-calib simulate-grasp --calibration calibration.yaml --target-force 1.5 "
                  "--object fragile --json",
                  "biotac-calib simulate-grasp --target-pdc 150 --cold-start -o grasp/"))
+@options_file("simulate-grasp")
 def simulate_grasp_cmd(
     calibration: CalibrationOpt = None,
     target_force_n: TargetForceOpt = None,
@@ -93,7 +98,7 @@ def simulate_grasp_cmd(
     from biotac_calib.options.grasp_targets import grasp_targets
     from biotac_calib.outputs import Written
 
-    opts = options(SimulateGraspOptions, estimator=estimator,
+    opts = options(SimulateGraspOptions, given_by=FLAG_OF, estimator=estimator,
                    **grasp_targets(target_force_n, target_pdc), object=grasp_object,
                    cold_start=cold_start, seed=seed, duration_s=duration_s,
                    release_at_s=release_at_s, fingers=tuple(fingers.split(",")))

@@ -22,7 +22,7 @@ from biotac_calib_cli._app import (
     app,
     examples,
 )
-from biotac_calib_cli._flags import flag_group, options, reading_options
+from biotac_calib_cli._flags import flag_group, options, options_file, reading_options
 from biotac_calib_cli._run import Out, Probe, probe_job, run_command
 
 RigOpt = Annotated[Path | None, typer.Option(
@@ -87,6 +87,7 @@ def _camera(camera_info: str | None, image_topic: str | None, tag_size: float | 
                  "calibration.yaml -o sweep/",
                  "biotac-calib sweep-exponent probe.bag --camera-info /camera/camera_info "
                  "--tag-size 0.015"))
+@options_file("sweep")
 @reading_options()
 @flag_group("camera", CAMERA_FLAGS, _camera)
 def sweep_exponent_cmd(

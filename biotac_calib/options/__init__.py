@@ -2,7 +2,12 @@
 
 from biotac_calib.options.reading_options import TIME_SOURCES, ReadingOptions
 from biotac_calib.options.report_options import CompareOptions, ReportOptions
-from biotac_calib.options.saved_options import SAVED_OPTIONS, load_saved_options, options_over_saved
+from biotac_calib.options.saved_options import (
+    SAVED_OPTIONS,
+    load_saved_options,
+    options_over_saved,
+    saved_options_path,
+)
 from biotac_calib.options.step_options import (
     ELECTRODE_METHODS,
     GRASP_ESTIMATORS,
@@ -60,4 +65,5 @@ __all__ = [
     "options_dict",
     "options_from_dict",
     "options_over_saved",
+    "saved_options_path",
 ]

@@ -44,6 +44,11 @@ DERIVED: dict[str, tuple[str, ...]] = {"report": ("steps",)}
 OPTIONS_NAME = "options.yaml"
 
 
+def saved_options_path(path: Path) -> Path:
+    """The ``options.yaml`` meant by ``path``: itself, or the one in a run folder."""
+    return path / OPTIONS_NAME if path.is_dir() else path
+
+
 def load_saved_options(path: Path, *, kind: str) -> dict[str, Any]:
     """The options of a run's ``options.yaml`` (``path`` may be the run folder holding it),
     derived entries left out.
@@ -56,7 +61,7 @@ def load_saved_options(path: Path, *, kind: str) -> dict[str, Any]:
 
     from biotac_calib.core.yamlio import load_yaml, yaml_error_text
 
-    file = path / OPTIONS_NAME if path.is_dir() else path
+    file = saved_options_path(path)
     way_out = f"give the {OPTIONS_NAME} of a run folder a biotac-calib command wrote"
     if not file.is_file():
         raise RecordingError(f"{file} {'is not a regular file' if file.exists() else 'does not exist'}"
