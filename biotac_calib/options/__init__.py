@@ -1,6 +1,13 @@
 """Every frozen options dataclass of the jobs (no numpy work): the room's public names."""
 
+from biotac_calib.options.reading_options import TIME_SOURCES, ReadingOptions
 from biotac_calib.options.report_options import CompareOptions, ReportOptions
+from biotac_calib.options.saved_options import (
+    SAVED_OPTIONS,
+    load_saved_options,
+    options_over_saved,
+    saved_options_path,
+)
 from biotac_calib.options.step_options import (
     ELECTRODE_METHODS,
     GRASP_ESTIMATORS,
@@ -33,13 +40,16 @@ __all__ = [
     "MAX_EXPONENTS",
     "MAX_GRASP_DURATION_S",
     "MAX_RIDGE_ALPHAS",
+    "SAVED_OPTIONS",
     "STAGES",
+    "TIME_SOURCES",
     "CameraTagOptions",
     "CompareOptions",
     "ElectrodeOptions",
     "EvaluateOptions",
     "LearnedOptions",
     "PdcOptions",
+    "ReadingOptions",
     "ReplayGraspOptions",
     "ReplayOptions",
     "ReportOptions",
@@ -49,6 +59,9 @@ __all__ = [
     "check_exponent_count",
     "check_positive",
     "exponent_count",
+    "load_saved_options",
     "options_dict",
     "options_from_dict",
+    "options_over_saved",
+    "saved_options_path",
 ]
