@@ -22,6 +22,7 @@ import numpy.typing as npt
 
 from biotac_calib.core.errors import FitError, param
 from biotac_calib.core.geometry import SKIN_RADIUS_MM
+from biotac_calib.core.saved_runs import saved_as
 from biotac_calib.estimators.contact_point import METHODS, iter_weighted_sums, log_ratios, undefined_mask
 from biotac_calib.options import MAX_EXPONENTS, check_exponent_count, exponent_count  # noqa: F401
 
@@ -63,7 +64,7 @@ class MethodSweep:
         undefined: Samples without an estimate for this method (before the common mask).
     """
 
-    method: str
+    method: str = field(metadata=saved_as(key=True))
     mean_mm: FloatArray
     median_mm: FloatArray
     p95_mm: FloatArray
@@ -97,7 +98,8 @@ class SweepResult:
     """
 
     exponents: FloatArray
-    methods: dict[str, MethodSweep]
+    methods: dict[str, MethodSweep] = field(metadata=saved_as(name="method", meta="methods",
+                                                              order="method_order"))
     samples: int
     presses: int
     folds: int

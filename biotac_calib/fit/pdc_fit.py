@@ -98,29 +98,6 @@ class PdcFit:
         """1-based electrodes whose line is not their own."""
         return [i + 1 for i, s in enumerate(self.source) if s != "electrode"]
 
-    def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
-        arrays = {k: getattr(self, k) for k in _FIT_ARRAYS}
-        meta = {k: getattr(self, k) for k in _FIT_SCALARS}
-        meta["source"] = list(self.source)
-        return arrays, meta
-
-    @classmethod
-    def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> PdcFit:
-        a = {k: np.asarray(arrays[k]) for k in _FIT_ARRAYS}
-        return cls(newtons_per_count=a["newtons_per_count"], intercept_newton=a["intercept_newton"],
-                   gain_counts_per_n=a["gain_counts_per_n"], offset_counts=a["offset_counts"],
-                   samples=a["samples"], rmse_newton=a["rmse_newton"],
-                   knee_grid_n=a["knee_grid_n"], knee_sse=a["knee_sse"],
-                   source=tuple(str(x) for x in meta["source"]),
-                   linear_max_newton=float(meta["linear_max_newton"]),
-                   fit_max_newton=float(meta["fit_max_newton"]),
-                   min_force_n=float(meta["min_force_n"]), knee_source=str(meta["knee_source"]))
-
-
-_FIT_ARRAYS = ("newtons_per_count", "intercept_newton", "gain_counts_per_n", "offset_counts",
-               "samples", "rmse_newton", "knee_grid_n", "knee_sse")
-_FIT_SCALARS = ("linear_max_newton", "fit_max_newton", "min_force_n", "knee_source")
-
 
 def nearest_electrode(contact_mm: npt.ArrayLike) -> IntArray:
     """0-based electrode nearest each contact point (on the skin), m."""

@@ -25,7 +25,7 @@ e_i and of e'_i over the idle samples, the drift eq. 3.6 leaves).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -33,10 +33,10 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.core.errors import FitError, UnknownSensorError, param
-from biotac_calib.core.saved_runs import FIGURE_POINTS, SavedRun, prefixed, sub_arrays, thin
+from biotac_calib.core.saved_runs import FIGURE_POINTS, SavedRun, saved_as, thin
 from biotac_calib.ingest.quality import saturated_samples
 from biotac_calib.ingest.recording import Recording, SensorStream
-from biotac_calib.options import TemperatureOptions, options_from_dict
+from biotac_calib.options import TemperatureOptions
 from biotac_calib.pipeline.pipeline_config import DEFAULT_CONFIG, PipelineConfig
 from biotac_calib.pipeline.replay import contact_intervals, replay
 
@@ -61,12 +61,13 @@ class SensorTemperatureFit:
         n_samples: Samples of the sensor over all inputs.
         n_idle: Idle samples used for the fit.
         tdc_range_counts: Largest idle tdc range (max - min) of one input stream.
-        idle_masks: Per input stream, the idle samples used.
+        idle_masks: Per input stream, the idle samples used (in memory only: empty after
+            ``TemperatureFit.load``).
         n_saturated: Samples left out for a saturated electrode or pdc (at 0 or 4095,
             ``biotac_calib.ingest.quality``); never idle.
     """
 
-    sensor_id: str
+    sensor_id: str = field(metadata=saved_as(key=True))
     alpha: FloatArray
     residual_counts: FloatArray
     r2: FloatArray
@@ -75,7 +76,7 @@ class SensorTemperatureFit:
     n_samples: int
     n_idle: int
     tdc_range_counts: float
-    idle_masks: tuple[BoolArray, ...]
+    idle_masks: tuple[BoolArray, ...] = field(default=(), metadata={"saved": False})
     n_saturated: int = 0
 
 
@@ -109,9 +110,6 @@ class CompensationTrace:
                    pdc=stream.pdc[sel].astype(np.float64))
 
 
-_FIT_ARRAYS = ("alpha", "residual_counts", "r2", "drift_before_counts", "drift_after_counts")
-
-
 @dataclass(frozen=True)
 class TemperatureFit(SavedRun):
     """Fits of all sensors: the result of ``fit_temperature`` and ``fit_temperature_job``.
@@ -126,49 +124,12 @@ class TemperatureFit(SavedRun):
 
     KIND: ClassVar[str] = "temperature"
 
-    sensors: dict[str, SensorTemperatureFit]
+    sensors: dict[str, SensorTemperatureFit] = field(
+        metadata=saved_as(name="fit", meta="sensors", order="order"))
     time_window_ns: tuple[int, int]
-    traces: dict[str, CompensationTrace] = field(default_factory=dict)
+    traces: dict[str, CompensationTrace] = field(
+        default_factory=dict, metadata=saved_as(name="trace", keys_like="sensors"))
     options: TemperatureOptions = field(default_factory=TemperatureOptions)
-
-    def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
-        """The arrays behind the figures and tables, and the rest as plain data."""
-        arrays: dict[str, Any] = {}
-        meta: dict[str, Any] = {"time_window_ns": list(self.time_window_ns), "sensors": {}}
-        for sid, f in self.sensors.items():
-            arrays.update(prefixed({k: getattr(f, k) for k in _FIT_ARRAYS}, f"fit/{sid}"))
-            meta["sensors"][sid] = {"n_samples": f.n_samples, "n_idle": f.n_idle,
-                                    "tdc_range_counts": f.tdc_range_counts,
-                                    "n_saturated": f.n_saturated}
-        for sid, tr in self.traces.items():
-            arrays.update(prefixed({"t_s": tr.t_s, "tdc": tr.tdc, "electrodes": tr.electrodes,
-                                    "idle": tr.idle, "pdc": tr.pdc}, f"trace/{sid}"))
-        meta["order"] = list(self.sensors)
-        return arrays, meta
-
-    @classmethod
-    def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
-                    options: Mapping[str, Any]) -> TemperatureFit:
-        """The inverse of ``to_arrays`` (the fits' full-length idle masks are not kept)."""
-        sensors: dict[str, SensorTemperatureFit] = {}
-        traces: dict[str, CompensationTrace] = {}
-        for sid in meta["order"]:
-            a = sub_arrays(arrays, f"fit/{sid}")
-            m = meta["sensors"][sid]
-            sensors[sid] = SensorTemperatureFit(
-                sensor_id=sid, **{k: np.asarray(a[k], np.float64) for k in _FIT_ARRAYS},
-                n_samples=int(m["n_samples"]), n_idle=int(m["n_idle"]),
-                tdc_range_counts=float(m["tdc_range_counts"]), idle_masks=(),
-                n_saturated=int(m.get("n_saturated", 0)))
-            t = sub_arrays(arrays, f"trace/{sid}")
-            if t:
-                # a run saved before the traces kept the pdc loads with an empty one
-                traces[sid] = CompensationTrace(
-                    t_s=t["t_s"], tdc=t["tdc"], electrodes=t["electrodes"], idle=t["idle"],
-                    pdc=np.asarray(t.get("pdc", np.zeros(0)), np.float64))
-        window = meta["time_window_ns"]
-        return cls(sensors=sensors, time_window_ns=(int(window[0]), int(window[1])),
-                   traces=traces, options=options_from_dict(TemperatureOptions, options))
 
     def summary_lines(self) -> list[str]:
         """One line of fit quality per sensor (what ``fit-temperature`` prints)."""

@@ -17,7 +17,7 @@ only the settling of the pdc grip and the displacement are judged.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -28,7 +28,7 @@ import numpy.typing as npt
 from biotac_calib.core.saved_runs import SavedRun
 from biotac_calib.grasp.controller import PHASES, TactileController, gains_for_unit
 from biotac_calib.grasp.plant import OBJECTS, Plant
-from biotac_calib.options import SimulateGraspOptions, options_from_dict
+from biotac_calib.options import SimulateGraspOptions
 
 if TYPE_CHECKING:
     from biotac_calib.calibration import Calibration
@@ -113,26 +113,9 @@ class GraspSimRun(SavedRun):
     notes: list[str] = field(default_factory=list)
     options: SimulateGraspOptions = field(default_factory=SimulateGraspOptions)
 
-    _ARRAYS: ClassVar[tuple[str, ...]] = (
-        "t_s", "q_rad", "effort_nm", "true_force_n", "object_mm", "tactile_t_s", "pdc",
-        "force_estimate_n", "contact", "state_contact")
-
     @property
     def calibration_ok(self) -> bool:
         return bool(self.metrics["calibration_ok"])
-
-    def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
-        arrays = {k: getattr(self, k) for k in self._ARRAYS}
-        return arrays, {"phases": self.phases, "metrics": self.metrics, "reasons": self.reasons,
-                        "notes": self.notes}
-
-    @classmethod
-    def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
-                    options: Mapping[str, Any]) -> GraspSimRun:
-        return cls(**{k: np.asarray(arrays[k]) for k in cls._ARRAYS},
-                   phases=list(meta["phases"]), metrics=dict(meta["metrics"]),
-                   reasons=list(meta["reasons"]), notes=list(meta["notes"]),
-                   options=options_from_dict(SimulateGraspOptions, options))
 
     def json_summary(self) -> dict[str, Any]:
         """The ``--json`` object."""

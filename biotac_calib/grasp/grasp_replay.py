@@ -27,7 +27,7 @@ import numpy.typing as npt
 from biotac_calib.core.saved_runs import SavedRun
 from biotac_calib.grasp.controller import PHASES, TactileController, gains_for_unit
 from biotac_calib.grasp.plant import FF_J3, TH_J5
-from biotac_calib.options import ReplayGraspOptions, options_from_dict
+from biotac_calib.options import ReplayGraspOptions
 
 if TYPE_CHECKING:
     from biotac_calib.calibration import Calibration
@@ -81,22 +81,6 @@ class GraspReplayRun(SavedRun):
     summary: dict[str, Any]
     notes: list[str] = field(default_factory=list)
     options: ReplayGraspOptions = field(default_factory=ReplayGraspOptions)
-
-    _ARRAYS: ClassVar[tuple[str, ...]] = ("t_s", "pdc", "force_estimate_n", "contact",
-                                          "state_contact", "phase", "mode", "effort_nm",
-                                          "true_force_n")
-
-    def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
-        return ({k: getattr(self, k) for k in self._ARRAYS},
-                {"fingers": list(self.fingers), "summary": self.summary, "notes": self.notes})
-
-    @classmethod
-    def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
-                    options: Mapping[str, Any]) -> GraspReplayRun:
-        return cls(fingers=(str(meta["fingers"][0]), str(meta["fingers"][1])),
-                   **{k: np.asarray(arrays[k]) for k in cls._ARRAYS},
-                   summary=dict(meta["summary"]), notes=list(meta["notes"]),
-                   options=options_from_dict(ReplayGraspOptions, options))
 
     @property
     def phases(self) -> list[dict[str, Any]]:

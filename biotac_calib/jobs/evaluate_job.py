@@ -22,16 +22,16 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.core.saved_runs import SavedRun, prefixed, sub_arrays
+from biotac_calib.core.saved_runs import SavedRun, saved_as
 from biotac_calib.evaluate.error_stats import contact_stats, force_stats
-from biotac_calib.options import EvaluateOptions, PdcOptions, options_from_dict
+from biotac_calib.jobs.fit_pdc_job import PdcRun  # at run time: a saved field's type
+from biotac_calib.options import EvaluateOptions, PdcOptions
 
 if TYPE_CHECKING:
     from biotac_calib.calibration import Calibration
     from biotac_calib.fit.probe_samples import ProbeSamples
     from biotac_calib.groundtruth import Rig
     from biotac_calib.ingest.recording import Recording
-    from biotac_calib.jobs.fit_pdc_job import PdcRun
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -74,65 +74,22 @@ class EvaluateRun(SavedRun):
     t_s: FloatArray
     press_id: IntArray
     force_n: FloatArray
-    force_estimates_n: dict[str, FloatArray]
+    force_estimates_n: dict[str, FloatArray] = field(
+        metadata=saved_as(name="force", order="force_order"))
     contact_mask: npt.NDArray[np.bool_]
     contact_mm: FloatArray
-    contact_errors_mm: dict[str, FloatArray]
+    contact_errors_mm: dict[str, FloatArray] = field(
+        metadata=saved_as(name="contact", order="contact_order"))
     linear_max_newton: float
     metrics: dict[str, Any]
-    electrode_methods: dict[str, Any] = field(default_factory=dict)
-    electrode_errors_mm: dict[str, FloatArray] = field(default_factory=dict)
+    electrode_methods: dict[str, Any] = field(
+        default_factory=dict, metadata=saved_as(order="electrode_method_order"))
+    electrode_errors_mm: dict[str, FloatArray] = field(
+        default_factory=dict, metadata=saved_as(name="electrodes", order="electrode_order"))
     electrode_contact_mm: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
     pdc: PdcRun | None = None
     options: EvaluateOptions = field(default_factory=EvaluateOptions)
     notes: list[str] = field(default_factory=list)
-
-    def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
-        arrays: dict[str, Any] = {"t_s": self.t_s, "press_id": self.press_id,
-                                  "force_n": self.force_n, "contact_mask": self.contact_mask,
-                                  "contact_mm": self.contact_mm,
-                                  "electrode_contact_mm": self.electrode_contact_mm}
-        arrays.update(prefixed(self.force_estimates_n, "force"))
-        arrays.update(prefixed(self.contact_errors_mm, "contact"))
-        arrays.update(prefixed(self.electrode_errors_mm, "electrodes"))
-        pdc_meta: dict[str, Any] | None = None
-        if self.pdc is not None:
-            pdc_arrays, pdc_meta = self.pdc.to_arrays()
-            arrays.update(prefixed(pdc_arrays, "pdc"))
-            pdc_meta = {"meta": pdc_meta, "options": self.pdc.options_data()}
-        meta = {"pdc": pdc_meta,"sensor": self.sensor, "held_out": self.held_out,
-                "linear_max_newton": self.linear_max_newton, "metrics": self.metrics,
-                "electrode_methods": self.electrode_methods,
-                "force_order": list(self.force_estimates_n),
-                "contact_order": list(self.contact_errors_mm),
-                "electrode_order": list(self.electrode_errors_mm),
-                "electrode_method_order": list(self.electrode_methods), "notes": self.notes}
-        return arrays, meta
-
-    @classmethod
-    def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
-                    options: Mapping[str, Any]) -> EvaluateRun:
-        force, contact = sub_arrays(arrays, "force"), sub_arrays(arrays, "contact")
-        electrodes = sub_arrays(arrays, "electrodes")
-        pdc = None
-        if meta.get("pdc") is not None:
-            from biotac_calib.jobs.fit_pdc_job import PdcRun
-
-            pdc = PdcRun.from_arrays(sub_arrays(arrays, "pdc"), meta["pdc"]["meta"],
-                                     meta["pdc"]["options"])
-        return cls(pdc=pdc,
-            sensor=str(meta["sensor"]), held_out=bool(meta["held_out"]), t_s=arrays["t_s"],
-            press_id=arrays["press_id"], force_n=arrays["force_n"],
-            force_estimates_n={k: force[k] for k in meta["force_order"]},
-            contact_mask=arrays["contact_mask"], contact_mm=arrays["contact_mm"],
-            contact_errors_mm={k: contact[k] for k in meta["contact_order"]},
-            linear_max_newton=float(meta["linear_max_newton"]), metrics=dict(meta["metrics"]),
-            electrode_methods={k: meta["electrode_methods"][k]
-                               for k in meta["electrode_method_order"]},
-            electrode_errors_mm={k: electrodes[k] for k in meta["electrode_order"]},
-            electrode_contact_mm=arrays["electrode_contact_mm"],
-            options=options_from_dict(EvaluateOptions, options),
-            notes=list(meta.get("notes", [])))
 
     def summary_lines(self) -> list[str]:
         """The text ``evaluate`` prints."""

@@ -9,7 +9,7 @@ the fit and what fig. 3.21 draws, saves into a run folder and loads back without
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -19,7 +19,7 @@ import numpy.typing as npt
 
 from biotac_calib.core.errors import FitError, UsageError, param
 from biotac_calib.core.geometry import N_ELECTRODES
-from biotac_calib.core.saved_runs import SavedRun, prefixed, sub_arrays
+from biotac_calib.core.saved_runs import SavedRun
 from biotac_calib.fit.electrode_fit import (
     ElectrodeFit,
     assign_electrodes,
@@ -28,7 +28,7 @@ from biotac_calib.fit.electrode_fit import (
     fit_electrodes,
     fit_targets,
 )
-from biotac_calib.options import ElectrodeOptions, options_from_dict
+from biotac_calib.options import ElectrodeOptions
 
 if TYPE_CHECKING:
     from biotac_calib.fit.probe_samples import ProbeSamples
@@ -37,11 +37,6 @@ if TYPE_CHECKING:
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
-
-_FIT_ARRAYS = ("calibrated", "samples", "residual_n", "domain", "coef", "minima")
-_SAMPLE_ARRAYS = ("assigned", "assigned_value", "target_force_n", "normal_force_n", "press_id",
-                  "contact_mm")
-
 
 @dataclass(frozen=True)
 class ElectrodeRun(SavedRun):
@@ -150,32 +145,6 @@ class ElectrodeRun(SavedRun):
                 "calibrated": int(self.fit.calibrated.sum()), "flagged": self.flagged(),
                 "electrodes": self.electrode_rows(),
                 "outputs": [str(p) for p in outputs or []]}
-
-    def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
-        arrays: dict[str, Any] = prefixed({k: getattr(self.fit, k) for k in _FIT_ARRAYS}, "fit")
-        arrays.update({k: getattr(self, k) for k in _SAMPLE_ARRAYS})
-        meta = {"fit": {"method": self.fit.method, "degree": self.fit.degree,
-                        "min_samples": self.fit.min_samples},
-                "minima_samples": self.minima_samples, "counts": self.counts,
-                "presses": self.presses}
-        return arrays, meta
-
-    @classmethod
-    def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
-                    options: Mapping[str, Any]) -> ElectrodeRun:
-        a, m = sub_arrays(arrays, "fit"), meta["fit"]
-        fit = ElectrodeFit(method=str(m["method"]), degree=int(m["degree"]),
-                           min_samples=int(m["min_samples"]),
-                           calibrated=np.asarray(a["calibrated"], bool),
-                           samples=np.asarray(a["samples"], np.int64),
-                           **{k: np.asarray(a[k], np.float64)
-                              for k in ("residual_n", "domain", "coef", "minima")})
-        loaded: dict[str, Any] = {k: arrays[k] for k in _SAMPLE_ARRAYS}
-        return cls(fit=fit, **loaded,
-                   minima_samples=int(meta["minima_samples"]),
-                   counts={k: int(v) for k, v in meta["counts"].items()},
-                   presses=int(meta["presses"]),
-                   options=options_from_dict(ElectrodeOptions, options))
 
 
 def _empty_samples() -> dict[str, Any]:

@@ -10,7 +10,7 @@ held-out predictions, and for comparison on the same press folds the held-out eq
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -18,9 +18,9 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.core.saved_runs import SavedRun
+from biotac_calib.core.saved_runs import SavedRun, saved_as
 from biotac_calib.estimators.learned_model import LearnedModel, learned_section, model_from_section
-from biotac_calib.options import LearnedOptions, options_from_dict
+from biotac_calib.options import LearnedOptions
 
 if TYPE_CHECKING:
     from biotac_calib.fit.learned_ridge import CrossFit
@@ -94,7 +94,7 @@ class LearnedRun(SavedRun):
 
     KIND: ClassVar[str] = "learned"
 
-    model: LearnedModel
+    model: LearnedModel = field(metadata=saved_as(codec=(learned_section, model_from_section)))
     force_n: FloatArray
     contact_mm: FloatArray
     press_id: IntArray
@@ -207,37 +207,6 @@ class LearnedRun(SavedRun):
     def calibration_line(self, path: Path) -> str:
         """Where the calibration went."""
         return f"calibration: {path} (learned: {self.options.sensor})"
-
-    def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
-        arrays = {"force_n": self.force_n, "contact_mm": self.contact_mm,
-                  "press_id": self.press_id, "fold": self.fold,
-                  "heldout_force_n": self.heldout_force_n,
-                  "heldout_contact_mm": self.heldout_contact_mm,
-                  "baseline_force_n": self.baseline_force_n,
-                  "analytic_error_mm": self.analytic_error_mm, "alphas": self.alphas,
-                  "cv_force": self.cv_force, "cv_contact": self.cv_contact}
-        meta = {"model": learned_section(self.model), "analytic_fold_n": list(self.analytic_fold_n),
-                "degrees": list(self.degrees), "fold_choices": [list(c) for c in self.fold_choices],
-                "counts": self.counts, "presses": self.presses}
-        return arrays, meta
-
-    @classmethod
-    def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
-                    options: Mapping[str, Any]) -> LearnedRun:
-        return cls(model=model_from_section(meta["model"]), force_n=arrays["force_n"],
-                   contact_mm=arrays["contact_mm"], press_id=arrays["press_id"],
-                   fold=arrays["fold"], heldout_force_n=arrays["heldout_force_n"],
-                   heldout_contact_mm=arrays["heldout_contact_mm"],
-                   baseline_force_n=arrays["baseline_force_n"],
-                   analytic_error_mm=arrays["analytic_error_mm"],
-                   analytic_fold_n=tuple(float(x) for x in meta["analytic_fold_n"]),
-                   degrees=tuple(int(d) for d in meta["degrees"]), alphas=arrays["alphas"],
-                   cv_force=arrays["cv_force"], cv_contact=arrays["cv_contact"],
-                   fold_choices=tuple((int(a), float(b), int(c), float(d))
-                                      for a, b, c, d in meta["fold_choices"]),
-                   counts={k: int(v) for k, v in meta["counts"].items()},
-                   presses=int(meta["presses"]),
-                   options=options_from_dict(LearnedOptions, options))
 
 
 def learned_run(samples: ProbeSamples, options: LearnedOptions) -> LearnedRun:

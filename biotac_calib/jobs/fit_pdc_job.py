@@ -19,9 +19,9 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.core.saved_runs import SavedRun, prefixed, sub_arrays
+from biotac_calib.core.saved_runs import SavedRun
 from biotac_calib.fit.pdc_fit import PdcFit, fit_pdc, pdc_section
-from biotac_calib.options import PdcOptions, options_from_dict
+from biotac_calib.options import PdcOptions
 
 if TYPE_CHECKING:
     from biotac_calib.fit.probe_samples import ProbeSamples
@@ -30,9 +30,6 @@ if TYPE_CHECKING:
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
-
-_SAMPLE_ARRAYS = ("t_ns", "force_n", "pdc", "contact_mm", "press_id", "electrode", "idw_true_n")
-
 
 def _json_safe(value: Any) -> Any:
     """NaN and infinities as None, recursively (JSON has no NaN)."""
@@ -147,24 +144,6 @@ class PdcRun(SavedRun):
                            "presses": int(np.unique(self.press_id).size), "pdc": self.section(),
                            "force": self.force_errors(),
                            "outputs": [str(p) for p in outputs or []]})
-
-    def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
-        fit_arrays, fit_meta = self.fit.to_arrays()
-        arrays: dict[str, Any] = dict(prefixed(fit_arrays, "fit"))
-        arrays.update({k: getattr(self, k) for k in _SAMPLE_ARRAYS})
-        if self.idw_estimated_n is not None:
-            arrays["idw_estimated_n"] = self.idw_estimated_n
-        return arrays, {"fit": fit_meta, "contact": self.contact, "counts": self.counts,
-                        "presses": self.presses}
-
-    @classmethod
-    def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
-                    options: Mapping[str, Any]) -> PdcRun:
-        return cls(fit=PdcFit.from_arrays(sub_arrays(arrays, "fit"), meta["fit"]),
-                   **{k: arrays[k] for k in _SAMPLE_ARRAYS},
-                   idw_estimated_n=arrays.get("idw_estimated_n"), contact=meta["contact"],
-                   counts={k: int(v) for k, v in meta["counts"].items()},
-                   presses=int(meta["presses"]), options=options_from_dict(PdcOptions, options))
 
 
 def pdc_run(samples: ProbeSamples, options: PdcOptions | None = None, *,

@@ -23,9 +23,16 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.core.errors import OptionError, UsageError
-from biotac_calib.core.saved_runs import FIGURE_POINTS, SavedRun, prefixed, sub_arrays, thin
+from biotac_calib.core.saved_runs import (
+    FIGURE_POINTS,
+    SavedRun,
+    dataclass_from_arrays,
+    fields_to_arrays,
+    saved_as,
+    thin,
+)
 from biotac_calib.ingest.recording import Recording
-from biotac_calib.options import STAGES, ReplayOptions, options_from_dict  # noqa: F401  (also re-exported)
+from biotac_calib.options import STAGES, ReplayOptions  # noqa: F401  (also re-exported)
 from biotac_calib.pipeline.replay import ReplayResult, contact_intervals, replay_all
 
 if TYPE_CHECKING:
@@ -55,7 +62,7 @@ class ReplayTrace:
         temperature_compensated: Whether the temperature stage ran.
     """
 
-    sensor_id: str
+    sensor_id: str = field(metadata=saved_as(key=True))
     t_s: FloatArray
     raw_electrodes: FloatArray
     normalized_electrodes: FloatArray
@@ -67,12 +74,8 @@ class ReplayTrace:
     reset_t_s: FloatArray
     reset_pdc: FloatArray
     auto_reset_t_s: FloatArray
-    idle_pdc_median: float
-    temperature_compensated: bool
-
-    _ARRAYS = ("t_s", "raw_electrodes", "normalized_electrodes", "raw_pdc", "filtered_pdc",
-               "normalized_pdc", "contacts_s", "state_contacts_s", "reset_t_s", "reset_pdc",
-               "auto_reset_t_s")
+    idle_pdc_median: float = field(metadata=saved_as(array=True))
+    temperature_compensated: bool = field(metadata=saved_as(array=True))
 
     @classmethod
     def of(cls, result: ReplayResult, *, t0_ns: int) -> ReplayTrace:
@@ -97,16 +100,12 @@ class ReplayTrace:
         )
 
     def to_arrays(self) -> dict[str, Any]:
-        out: dict[str, Any] = {k: getattr(self, k) for k in self._ARRAYS}
-        out["temperature_compensated"] = np.array(self.temperature_compensated)
-        out["idle_pdc_median"] = np.array(self.idle_pdc_median)
-        return out
+        """Its entries (the scalars as 0-d arrays; the sensor id is its key, not saved)."""
+        return fields_to_arrays(self)[0]
 
     @classmethod
     def from_arrays(cls, sensor_id: str, arrays: Mapping[str, np.ndarray]) -> ReplayTrace:
-        return cls(sensor_id=sensor_id, **{k: np.asarray(arrays[k]) for k in cls._ARRAYS},
-                   idle_pdc_median=float(arrays["idle_pdc_median"]),
-                   temperature_compensated=bool(arrays["temperature_compensated"]))
+        return dataclass_from_arrays(cls, arrays, {}, key=sensor_id)
 
 
 def touch_intervals(result: ReplayResult) -> list[tuple[int, int]]:
@@ -181,28 +180,15 @@ class ReplayRun(SavedRun):
     KIND: ClassVar[str] = "replay"
 
     t0_ns: int
-    traces: dict[str, ReplayTrace]
+    traces: dict[str, ReplayTrace] = field(metadata=saved_as(name="trace", order="order"))
     summary: dict[str, dict[str, Any]]
     options: ReplayOptions = field(default_factory=ReplayOptions)
-    results: dict[str, ReplayResult] = field(default_factory=dict, repr=False)
+    results: dict[str, ReplayResult] = field(default_factory=dict, repr=False,
+                                             metadata={"saved": False})
 
     def notes(self) -> list[str]:
         """Warnings worth telling the user: each reset of a stuck offset (sensor and time)."""
         return auto_reset_notes(self.summary, pushes=self.options.auto_reset_pushes)
-
-    def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
-        arrays: dict[str, Any] = {}
-        for sid, tr in self.traces.items():
-            arrays.update(prefixed(tr.to_arrays(), f"trace/{sid}"))
-        return arrays, {"t0_ns": self.t0_ns, "order": list(self.traces), "summary": self.summary}
-
-    @classmethod
-    def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
-                    options: Mapping[str, Any]) -> ReplayRun:
-        traces = {sid: ReplayTrace.from_arrays(sid, sub_arrays(arrays, f"trace/{sid}"))
-                  for sid in meta["order"]}
-        return cls(t0_ns=int(meta["t0_ns"]), traces=traces, summary=dict(meta["summary"]),
-                   options=options_from_dict(ReplayOptions, options))
 
 
 

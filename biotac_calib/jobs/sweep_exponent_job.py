@@ -17,15 +17,14 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 import numpy.typing as npt
 
-from biotac_calib.core.saved_runs import SavedRun, prefixed, sub_arrays
+from biotac_calib.core.saved_runs import SavedRun, saved_as
 from biotac_calib.fit.exponent import (
-    MethodSweep,
     SweepResult,
     errors_at,
     sweep_exponent,
 )
 from biotac_calib.jobs.replay_job import ReplayTrace
-from biotac_calib.options import SweepOptions, options_from_dict
+from biotac_calib.options import SweepOptions
 
 if TYPE_CHECKING:
     from biotac_calib.groundtruth import Rig, Truth
@@ -34,46 +33,6 @@ if TYPE_CHECKING:
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
-
-
-_METHOD_ARRAYS = ("mean_mm", "median_mm", "p95_mm")
-_METHOD_SCALARS = ("best_index", "best_n", "best_mean_mm", "best_median_mm", "best_p95_mm",
-                   "heldout_mean_mm", "heldout_median_mm", "heldout_p95_mm", "undefined")
-_RESULT_SCALARS = ("samples", "presses", "folds", "seed", "radius_mm", "dropped_truth",
-                   "dropped_undefined")
-
-
-def _result_to_arrays(result: SweepResult) -> tuple[dict[str, Any], dict[str, Any]]:
-    arrays: dict[str, Any] = {"exponents": result.exponents, "scored_mask": result.scored_mask}
-    meta: dict[str, Any] = {k: getattr(result, k) for k in _RESULT_SCALARS}
-    meta["methods"] = {}
-    for name, m in result.methods.items():
-        arrays.update(prefixed({k: getattr(m, k) for k in _METHOD_ARRAYS}, f"method/{name}"))
-        meta["methods"][name] = {k: getattr(m, k) for k in _METHOD_SCALARS}
-        meta["methods"][name]["fold_best_n"] = list(m.fold_best_n)
-    meta["method_order"] = list(result.methods)
-    return arrays, meta
-
-
-def _result_from_arrays(arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any]) -> SweepResult:
-    methods: dict[str, MethodSweep] = {}
-    for name in meta["method_order"]:
-        a = sub_arrays(arrays, f"method/{name}")
-        s = dict(meta["methods"][name])
-        methods[name] = MethodSweep(
-            method=name, **{k: np.asarray(a[k], np.float64) for k in _METHOD_ARRAYS},
-            best_index=int(s["best_index"]), best_n=float(s["best_n"]),
-            best_mean_mm=float(s["best_mean_mm"]), best_median_mm=float(s["best_median_mm"]),
-            best_p95_mm=float(s["best_p95_mm"]), heldout_mean_mm=float(s["heldout_mean_mm"]),
-            heldout_median_mm=float(s["heldout_median_mm"]),
-            heldout_p95_mm=float(s["heldout_p95_mm"]),
-            fold_best_n=tuple(float(x) for x in s["fold_best_n"]), undefined=int(s["undefined"]))
-    return SweepResult(
-        exponents=np.asarray(arrays["exponents"], np.float64), methods=methods,
-        samples=int(meta["samples"]), presses=int(meta["presses"]), folds=int(meta["folds"]),
-        seed=int(meta["seed"]), radius_mm=float(meta["radius_mm"]),
-        dropped_truth=int(meta["dropped_truth"]), dropped_undefined=int(meta["dropped_undefined"]),
-        scored_mask=np.asarray(arrays["scored_mask"], bool))
 
 
 @dataclass(frozen=True)
@@ -101,14 +60,15 @@ class SweepRun(SavedRun):
     electrodes_norm: FloatArray
     contact_mm: FloatArray
     press_id: IntArray
-    best_errors_mm: dict[str, FloatArray]
+    best_errors_mm: dict[str, FloatArray] = field(metadata=saved_as(keys_like="result.methods"))
     counts: dict[str, int]
     presses: int
     presses_csv: str
-    replay: ReplayTrace
+    replay: ReplayTrace = field(metadata=saved_as(key_meta="replay_sensor"))
     options: SweepOptions = field(default_factory=SweepOptions)
-    truth: Truth | None = field(default=None, repr=False)
-    replay_result: ReplayResult | None = field(default=None, repr=False)
+    truth: Truth | None = field(default=None, repr=False, metadata={"saved": False})
+    replay_result: ReplayResult | None = field(default=None, repr=False,
+                                               metadata={"saved": False})
 
     @classmethod
     def of(cls, *, truth: Truth, result: SweepResult, electrodes_norm: FloatArray,
@@ -180,31 +140,6 @@ class SweepRun(SavedRun):
         win = self.result.winner
         return (f"calibration: {path} (contact: {win}, n = "
                 f"{self.result.methods[win].best_n:g})")
-
-    def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
-        arrays, meta = _result_to_arrays(self.result)
-        arrays = prefixed(arrays, "result")
-        arrays.update({"electrodes_norm": self.electrodes_norm, "contact_mm": self.contact_mm,
-                       "press_id": self.press_id})
-        arrays.update(prefixed(self.best_errors_mm, "best_errors_mm"))
-        arrays.update(prefixed(self.replay.to_arrays(), "replay"))
-        return arrays, {"result": meta, "counts": self.counts, "presses": self.presses,
-                        "presses_csv": self.presses_csv, "replay_sensor": self.replay.sensor_id}
-
-    @classmethod
-    def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
-                    options: Mapping[str, Any]) -> SweepRun:
-        result = _result_from_arrays(sub_arrays(arrays, "result"), meta["result"])
-        best = sub_arrays(arrays, "best_errors_mm")
-        return cls(result=result, electrodes_norm=arrays["electrodes_norm"],
-                   contact_mm=arrays["contact_mm"], press_id=arrays["press_id"],
-                   best_errors_mm={k: best[k] for k in result.methods},
-                   counts={k: int(v) for k, v in meta["counts"].items()},
-                   presses=int(meta["presses"]), presses_csv=str(meta["presses_csv"]),
-                   replay=ReplayTrace.from_arrays(meta["replay_sensor"],
-                                                  sub_arrays(arrays, "replay")),
-                   options=options_from_dict(SweepOptions, options))
-
 
 
 def sweep_recording(

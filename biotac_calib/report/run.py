@@ -13,6 +13,7 @@ step name, so ``render`` redraws the report without the recordings.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -123,7 +124,12 @@ class StepLog:
     status: str  # "done", "skipped" or "failed"
     count: str = ""
     reason: str = ""
-    seconds: float = 0.0
+    seconds: float = field(default=0.0, metadata={"saved": False})  # same input, same files
+
+
+_PART = {"saved": "hook"}
+"""A field ``ReportRun`` saves itself: a step's result, with its kind and options, under its
+part name."""
 
 
 @dataclass(frozen=True)
@@ -145,15 +151,16 @@ class ReportRun(SavedRun):
 
     KIND: ClassVar[str] = "report"
 
-    temperature: TemperatureFit | None = None
-    replay: ReplayRun | None = None
-    sweep: SweepRun | None = None
-    electrodes: dict[str, ElectrodeRun] = field(default_factory=dict)
-    pdc: PdcRun | None = None
-    learned: LearnedRun | None = None
-    evaluate: EvaluateRun | None = None
-    grasp_sims: list[GraspSimRun] = field(default_factory=list)
-    grasp_replay: GraspReplayRun | None = None
+    # the steps' results: saved by ``to_arrays`` below, each under its part name (``parts``)
+    temperature: TemperatureFit | None = field(default=None, metadata=_PART)
+    replay: ReplayRun | None = field(default=None, metadata=_PART)
+    sweep: SweepRun | None = field(default=None, metadata=_PART)
+    electrodes: dict[str, ElectrodeRun] = field(default_factory=dict, metadata=_PART)
+    pdc: PdcRun | None = field(default=None, metadata=_PART)
+    learned: LearnedRun | None = field(default=None, metadata=_PART)
+    evaluate: EvaluateRun | None = field(default=None, metadata=_PART)
+    grasp_sims: list[GraspSimRun] = field(default_factory=list, metadata=_PART)
+    grasp_replay: GraspReplayRun | None = field(default=None, metadata=_PART)
     contact: dict[str, Any] = field(default_factory=dict)
     skipped: dict[str, str] = field(default_factory=dict)
     failed: dict[str, str] = field(default_factory=dict)
@@ -184,43 +191,43 @@ class ReportRun(SavedRun):
                                  contact=self.contact, pdc=self.pdc, learned=self.learned)
 
     def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
-        arrays: dict[str, Any] = {}
+        """The generic fields, and each part under its name: its arrays under ``<name>/`` and
+        ``meta["parts"][<name>]`` its kind, meta and options."""
+        arrays, meta = super().to_arrays()
         parts_meta: dict[str, Any] = {}
         for name, part in self.parts().items():
             a, m = part.to_arrays()
             arrays.update(prefixed(a, name))
             parts_meta[name] = {"kind": part.KIND, "meta": m, "options": part.options_data()}
-        meta = {"parts": parts_meta, "contact": self.contact, "skipped": self.skipped,
-                "failed": self.failed, "inputs": self.inputs, "builtin": self.builtin,
-                "electrode_methods": list(self.electrodes), "grasp_sims": len(self.grasp_sims),
-                "log": [{"step": s.step, "status": s.status, "count": s.count,
-                         "reason": s.reason} for s in self.log]}
+        meta.update(parts=parts_meta, electrode_methods=list(self.electrodes),
+                    grasp_sims=len(self.grasp_sims))
         return arrays, meta
 
     def options_data(self) -> dict[str, Any]:
         return self.options.resolved()
 
     @classmethod
+    def options_from(cls, options: Mapping[str, Any]) -> ReportOptions:
+        # options.yaml holds the resolved options of every step too: the report's own here
+        own = {k: v for k, v in options.items() if k in ReportOptions.__dataclass_fields__}
+        return options_from_dict(ReportOptions, own)
+
+    @classmethod
     def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
                     options: Mapping[str, Any]) -> ReportRun:
+        run = super().from_arrays(arrays, meta, options)
         classes = _part_classes()
         parts: dict[str, Any] = {}
         for name, pm in meta["parts"].items():
             parts[name] = classes[pm["kind"]].from_arrays(sub_arrays(arrays, name), pm["meta"],
                                                           pm["options"])
-        own = {k: v for k, v in options.items() if k in ReportOptions.__dataclass_fields__}
-        return cls(
-            temperature=parts.get("temperature"), replay=parts.get("replay"),
+        return dataclasses.replace(
+            run, temperature=parts.get("temperature"), replay=parts.get("replay"),
             sweep=parts.get("sweep"), pdc=parts.get("pdc"), learned=parts.get("learned"),
             evaluate=parts.get("evaluate"),
             electrodes={m: parts[f"electrodes_{m}"] for m in meta["electrode_methods"]},
             grasp_sims=[parts[f"grasp_sim_{i}"] for i in range(int(meta["grasp_sims"]))],
-            grasp_replay=parts.get("grasp_replay"), contact=dict(meta["contact"]),
-            skipped=dict(meta["skipped"]), failed=dict(meta["failed"]),
-            inputs={k: list(v) for k, v in meta["inputs"].items()},
-            builtin=bool(meta["builtin"]),
-            log=[StepLog(**s) for s in meta["log"]],
-            options=options_from_dict(ReportOptions, own))
+            grasp_replay=parts.get("grasp_replay"))
 
 
 def _part_classes() -> dict[str, type[SavedRun]]:
