@@ -61,7 +61,7 @@ def compare_cmd(
     result = compare_job(run_dirs or [], opts)
     written = [] if plot is None else [write_compare_plot(result, plot)]
     if json_out:
-        print(json.dumps(result.to_json(), indent=2, sort_keys=True))
+        print(json.dumps(result.json_summary(), indent=2, sort_keys=True))
     else:
         print_table(result.table_header(), result.table_rows())
         print(result.worse_line())

@@ -99,7 +99,7 @@ def evaluate_cmd(
     with jobs.StagedOutputs() as staged:
         files = staged.commit_all(write_evaluate_outputs(run, staged.folder(output, option="-o")))
     if json_out:
-        print(json.dumps(run.metrics, indent=2, sort_keys=True))
+        print(json.dumps(run.json_summary(), indent=2, sort_keys=True))
         info(f"wrote: {', '.join(map(str, files))}")
         return
     print("\n".join([*run.summary_lines(), f"wrote: {', '.join(map(str, files))}"]))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import Annotated
 
 import typer
 
@@ -27,21 +27,6 @@ from biotac_calib_cli._app import (
     read,
     reading_options,
 )
-
-if TYPE_CHECKING:
-    from biotac_calib.fit.temperature_fit import TemperatureFit
-
-
-def _json(fit: TemperatureFit) -> dict[str, Any]:
-    from biotac_calib.core.yamlio import json_floats
-
-    return {"sensors": {
-        sid: {"alpha": json_floats(f.alpha), "residual_counts": json_floats(f.residual_counts),
-              "r2": json_floats(f.r2), "drift_before_counts": json_floats(f.drift_before_counts),
-              "drift_after_counts": json_floats(f.drift_after_counts), "idle_samples": f.n_idle,
-              "samples": f.n_samples, "tdc_range_counts": f.tdc_range_counts}
-        for sid, f in fit.sensors.items()}}
-
 
 OutputOpt = Annotated[Path, typer.Option(
         "-o", "--output", help="Calibration file to write or update (other sections are kept).",
@@ -120,7 +105,7 @@ def fit_temperature_cmd(
         files = staged.commit_all(written.files)
     print_notes(written.notes)
     if json_out:
-        print(json.dumps(_json(fit), indent=2, sort_keys=True))
+        print(json.dumps(fit.json_summary(), indent=2, sort_keys=True))
         info(f"wrote: {', '.join(map(str, files))}")
         return
     print("\n".join(fit.summary_lines()))

@@ -114,7 +114,7 @@ def replay_cmd(
     from biotac_calib.core.errors import UsageError
     from biotac_calib.core.files import StagedOutputs, check_targets
     from biotac_calib.ingest.quality import REPLAYED, quality_notes
-    from biotac_calib.jobs.replay_job import checked_alphas, replay_job, summary_text
+    from biotac_calib.jobs.replay_job import checked_alphas, replay_job
     from biotac_calib.outputs import write_replay_outputs
 
     if output.suffix.lower() not in (".parquet", ".csv"):
@@ -139,7 +139,7 @@ def replay_cmd(
             plots=staged.folder_or_none(plot, option="--plot"))
         files = staged.commit_all(written.files)
     if json_out:
-        print(json.dumps({"sensors": run.summary, "notes": said}, indent=2, sort_keys=True))
+        print(json.dumps(run.json_summary(notes=said), indent=2, sort_keys=True))
         info(f"wrote: {', '.join(map(str, files))}")
         return
-    print(summary_text(run.summary) + f"wrote: {', '.join(map(str, files))}")
+    print("\n".join([*run.summary_lines(), f"wrote: {', '.join(map(str, files))}"]))

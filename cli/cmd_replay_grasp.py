@@ -89,7 +89,7 @@ def replay_grasp_cmd(
         files = staged.commit_all(write_grasp_replay_outputs(run, staged.folder(output,
                                                                                  option="-o")))
     if json_out:
-        print(json.dumps(run.summary, indent=2, sort_keys=True))
+        print(json.dumps(run.json_summary(), indent=2, sort_keys=True))
         info(f"wrote: {', '.join(map(str, files))}")
         return
     print("\n".join([*run.summary_lines(), f"wrote: {', '.join(map(str, files))}"]))

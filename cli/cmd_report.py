@@ -235,9 +235,7 @@ def _finish(run: Any, prov: dict[str, Any], target: Path, files: list[Path], *, 
     """Print the verdicts (or the --json object) and apply --fail-on."""
     import json
 
-    from biotac_calib.report.verdicts import metrics_document
-
-    doc = metrics_document(run, prov)
+    doc = run.json_summary(provenance=prov)
     if json_out:
         print(json.dumps({"run_dir": str(target), **doc}, indent=2, sort_keys=True))
     else:

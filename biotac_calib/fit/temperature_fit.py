@@ -146,6 +146,25 @@ class TemperatureFit(SavedRun):
                 + (f", {f.n_saturated} saturated samples left out" if f.n_saturated else ""))
         return lines
 
+    def json_summary(self) -> dict[str, Any]:
+        """The JSON ``fit-temperature`` prints: per sensor alpha and the fit's quality."""
+        from biotac_calib.core.yamlio import json_floats
+
+        return {"sensors": {
+            sid: {"alpha": json_floats(f.alpha), "residual_counts": json_floats(f.residual_counts),
+                  "r2": json_floats(f.r2), "drift_before_counts": json_floats(f.drift_before_counts),
+                  "drift_after_counts": json_floats(f.drift_after_counts), "idle_samples": f.n_idle,
+                  "samples": f.n_samples, "tdc_range_counts": f.tdc_range_counts}
+            for sid, f in self.sensors.items()}}
+
+    def notes(self) -> list[str]:
+        """None: what the fit left out is in its summary lines."""
+        return []
+
+    def calibration_sections(self) -> dict[str, dict[str, Any]]:
+        """The ``temperature`` section of every fitted sensor."""
+        return {sid: {"temperature": temperature_section(f)} for sid, f in self.sensors.items()}
+
 
 
 def idle_mask(

@@ -121,6 +121,10 @@ class GraspSimRun(SavedRun):
         """The ``--json`` object."""
         return dict(self.metrics)
 
+    def calibration_sections(self) -> dict[str, dict[str, Any]]:
+        """None: the simulated grasp verifies a calibration and writes none."""
+        return {}
+
     def summary_lines(self) -> list[str]:
         """What the command prints without ``--json``."""
         m = self.metrics

@@ -86,6 +86,14 @@ class GraspReplayRun(SavedRun):
     def phases(self) -> list[dict[str, Any]]:
         return list(self.summary["phases"])
 
+    def json_summary(self) -> dict[str, Any]:
+        """The ``--json`` object (``summary``, as ``summary.json`` holds it)."""
+        return dict(self.summary)
+
+    def calibration_sections(self) -> dict[str, dict[str, Any]]:
+        """None: a replayed grasp writes no calibration."""
+        return {}
+
     def summary_lines(self) -> list[str]:
         """What the command prints without ``--json``."""
         lines = []

@@ -91,6 +91,14 @@ class EvaluateRun(SavedRun):
     options: EvaluateOptions = field(default_factory=EvaluateOptions)
     notes: list[str] = field(default_factory=list)
 
+    def json_summary(self) -> dict[str, Any]:
+        """The JSON ``evaluate`` prints (``metrics``, as ``metrics.json`` holds it)."""
+        return dict(self.metrics)
+
+    def calibration_sections(self) -> dict[str, dict[str, Any]]:
+        """None: an evaluation scores a calibration and writes none."""
+        return {}
+
     def summary_lines(self) -> list[str]:
         """The text ``evaluate`` prints."""
         m = self.metrics

@@ -76,6 +76,10 @@ class ElectrodeRun(SavedRun):
         """The ``sensors.<id>.electrodes`` section."""
         return electrode_section(self.fit)
 
+    def calibration_sections(self) -> dict[str, dict[str, Any]]:
+        """The probed sensor's ``electrodes`` section."""
+        return {self.options.sensor: {"electrodes": self.section()}}
+
     def flagged(self) -> list[int]:
         """Electrodes (1-based) left uncalibrated for too few samples."""
         return [int(i) + 1 for i in np.flatnonzero(~self.fit.calibrated)]

@@ -204,6 +204,10 @@ class LearnedRun(SavedRun):
                           "alpha_contact": mod.alpha_contact},
                 "outputs": [str(p) for p in outputs or []]}
 
+    def calibration_sections(self) -> dict[str, dict[str, Any]]:
+        """The probed sensor's ``learned`` section (the model)."""
+        return {self.options.sensor: {"learned": learned_section(self.model)}}
+
     def calibration_line(self, path: Path) -> str:
         """Where the calibration went."""
         return f"calibration: {path} (learned: {self.options.sensor})"

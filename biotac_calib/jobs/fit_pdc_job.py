@@ -83,6 +83,10 @@ class PdcRun(SavedRun):
         """The ``sensors.<id>.pdc`` section."""
         return pdc_section(self.fit)
 
+    def calibration_sections(self) -> dict[str, dict[str, Any]]:
+        """The probed sensor's ``pdc`` section."""
+        return {self.options.sensor: {"pdc": self.section()}}
+
     def force_errors(self) -> dict[str, dict[str, dict[str, Any]]]:
         """Eq. 3.14 errors (``force.force_error_summary``) at the true and, if any, the
         estimated contact, over the linear range (force <= knee) and over all forces."""

@@ -190,6 +190,19 @@ class ReplayRun(SavedRun):
         """Warnings worth telling the user: each reset of a stuck offset (sensor and time)."""
         return auto_reset_notes(self.summary, pushes=self.options.auto_reset_pushes)
 
+    def summary_lines(self) -> list[str]:
+        """The text ``replay`` prints (``summary_text``)."""
+        return summary_text(self.summary).splitlines()
+
+    def json_summary(self, *, notes: list[str] | None = None) -> dict[str, Any]:
+        """The JSON ``replay`` prints: ``summary`` by sensor, and the notes (the command's
+        ``notes`` as it said them, else the run's own)."""
+        return {"sensors": self.summary, "notes": self.notes() if notes is None else notes}
+
+    def calibration_sections(self) -> dict[str, dict[str, Any]]:
+        """None: a replay writes no calibration."""
+        return {}
+
 
 
 def recording_duration_s(recording: Recording) -> float:

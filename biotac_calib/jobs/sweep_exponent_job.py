@@ -135,6 +135,10 @@ class SweepRun(SavedRun):
                          f"median {m.best_median_mm:.2f} mm, p95 {m.best_p95_mm:.2f} mm{held}")
         return lines
 
+    def calibration_sections(self) -> dict[str, dict[str, Any]]:
+        """The probed sensor's ``contact`` section (the winning method and its exponent)."""
+        return {self.options.sensor: {"contact": contact_section(self.result)}}
+
     def calibration_line(self, path: Path) -> str:
         """Where the calibration went and what it holds now."""
         win = self.result.winner

@@ -3,6 +3,7 @@
 from biotac_calib.outputs.run_outputs import (
     Written,
     temperature_calibration,
+    with_sections,
     write_lab_temperature,
     write_replay_outputs,
     write_replay_table,
@@ -13,6 +14,7 @@ from biotac_calib.outputs.run_outputs import (
 __all__ = [
     "Written",
     "temperature_calibration",
+    "with_sections",
     "write_lab_temperature",
     "write_replay_outputs",
     "write_replay_table",

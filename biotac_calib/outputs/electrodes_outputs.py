@@ -18,10 +18,9 @@ CSV_FILE = "electrodes.csv"
 
 def electrode_calibration(run: ElectrodeRun, base: Calibration | None = None) -> Calibration:
     """``base`` with the run's ``sensors.<id>.electrodes`` section."""
-    from biotac_calib.calibration import Calibration
+    from biotac_calib.outputs import with_sections
 
-    cal = base if base is not None else Calibration()
-    return cal.with_section(run.options.sensor, "electrodes", run.section())
+    return with_sections(run, base)
 
 
 def write_electrode_outputs(

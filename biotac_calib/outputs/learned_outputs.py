@@ -15,11 +15,9 @@ if TYPE_CHECKING:
 
 def learned_calibration(run: LearnedRun, base: Calibration | None = None) -> Calibration:
     """``base`` (or an empty calibration) with the run's ``learned`` section for its sensor."""
-    from biotac_calib.calibration import Calibration
-    from biotac_calib.estimators.learned_model import learned_section
+    from biotac_calib.outputs import with_sections
 
-    cal = base if base is not None else Calibration()
-    return cal.with_section(run.options.sensor, "learned", learned_section(run.model))
+    return with_sections(run, base)
 
 
 def write_learned_outputs(

@@ -15,10 +15,9 @@ if TYPE_CHECKING:
 
 def pdc_calibration(run: PdcRun, base: Calibration | None = None) -> Calibration:
     """``base`` (or an empty calibration) with the run's ``pdc`` section for its sensor."""
-    from biotac_calib.calibration import Calibration
+    from biotac_calib.outputs import with_sections
 
-    cal = base if base is not None else Calibration()
-    return cal.with_section(run.options.sensor, "pdc", run.section())
+    return with_sections(run, base)
 
 
 def write_pdc_outputs(

@@ -17,6 +17,7 @@ if TYPE_CHECKING:
     import pandas as pd
 
     from biotac_calib.calibration import Calibration
+    from biotac_calib.core.results import Result
     from biotac_calib.fit.temperature_fit import TemperatureFit
     from biotac_calib.jobs.replay_job import ReplayRun
     from biotac_calib.jobs.sweep_exponent_job import SweepRun
@@ -41,14 +42,19 @@ def _calibration(base: Calibration | None) -> Calibration:
     return base if base is not None else Calibration()
 
 
+def with_sections(result: Result, base: Calibration | None = None) -> Calibration:
+    """``base`` (or an empty calibration) with every section of ``result``
+    (``calibration_sections``); its other sections are kept."""
+    cal = _calibration(base)
+    for sid, sections in result.calibration_sections().items():
+        for name, value in sections.items():
+            cal = cal.with_section(sid, name, value)
+    return cal
+
+
 def temperature_calibration(fit: TemperatureFit, base: Calibration | None = None) -> Calibration:
     """``base`` with the temperature section of every fitted sensor."""
-    from biotac_calib.fit.temperature_fit import temperature_section
-
-    cal = _calibration(base)
-    for sid, f in fit.sensors.items():
-        cal = cal.with_section(sid, "temperature", temperature_section(f))
-    return cal
+    return with_sections(fit, base)
 
 
 def write_lab_temperature(calibration_file: Path, folder: Path) -> Written:
@@ -112,11 +118,8 @@ def write_sweep_outputs(
     out.files += run.save(folder)
     if calibration is not None:
         from biotac_calib.calibration import save_calibration
-        from biotac_calib.jobs.sweep_exponent_job import contact_section
 
-        cal = _calibration(base).with_section(run.options.sensor, "contact",
-                                              contact_section(run.result))
-        save_calibration(cal, calibration, provenance=provenance or {})
+        save_calibration(with_sections(run, base), calibration, provenance=provenance or {})
         out.files.append(calibration)
     if plots is not None:
         from biotac_calib.plots.contact_figures import plot_sweep

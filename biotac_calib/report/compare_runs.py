@@ -296,6 +296,26 @@ class CompareResult:
                             + ("" if c.regression == WORSE else f" {self.why(row, c, run)}")
                             for run, row, c in self.regressions()))
 
+    def summary_lines(self) -> list[str]:
+        """The table as aligned text (what ``compare`` prints off a terminal) and the line of
+        what got worse."""
+        table = [self.table_header(), *self.table_rows()]
+        widths = [max(len(r[i]) for r in table) for i in range(len(table[0]))]
+        return ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip()
+                for r in table] + [self.worse_line()]
+
+    def json_summary(self) -> dict[str, Any]:
+        """The JSON ``compare`` prints (``to_json``)."""
+        return self.to_json()
+
+    def notes(self) -> list[str]:
+        """None: what got worse is in the summary lines and the JSON."""
+        return []
+
+    def calibration_sections(self) -> dict[str, dict[str, Any]]:
+        """None: a comparison writes no calibration."""
+        return {}
+
     def to_json(self) -> dict[str, Any]:
         """Stable keys, floats at ``SIGNIFICANT`` significant digits, runs baseline last."""
         names = self.names

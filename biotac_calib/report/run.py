@@ -171,18 +171,35 @@ class ReportRun(SavedRun):
 
     def parts(self) -> dict[str, SavedRun]:
         """The saved sub-runs by their name in ``results.npz``."""
-        out: dict[str, SavedRun] = {}
-        for name in ("temperature", "replay", "sweep", "pdc", "learned", "evaluate"):
-            part = getattr(self, name)
-            if part is not None:
-                out[name] = part
-        for method, run in self.electrodes.items():
-            out[f"electrodes_{method}"] = run
-        for i, sim in enumerate(self.grasp_sims):
-            out[f"grasp_sim_{i}"] = sim
+        single = ("temperature", "replay", "sweep", "pdc", "learned", "evaluate")
+        out: dict[str, SavedRun] = {n: getattr(self, n) for n in single
+                                    if getattr(self, n) is not None}
+        out.update({f"electrodes_{method}": run for method, run in self.electrodes.items()})
+        out.update({f"grasp_sim_{i}": sim for i, sim in enumerate(self.grasp_sims)})
         if self.grasp_replay is not None:
             out["grasp_replay"] = self.grasp_replay
         return out
+
+    def summary_lines(self) -> list[str]:
+        """Per verdict: part, deciding figure and value, target, verdict (``report``'s table)."""
+        from biotac_calib.report.verdicts import verdicts
+
+        return [f"{v.title}: {v.figure} = {'-' if v.value is None else f'{v.value:.3f} {v.unit}'.strip()}"
+                f" (target {v.target}): {v.status}" for v in verdicts(self)]
+
+    def json_summary(self, *, provenance: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """``metrics.json`` (``metrics_document``; ``provenance`` names the inputs)."""
+        from biotac_calib.report.verdicts import metrics_document
+
+        return metrics_document(self, provenance or {})
+
+    def notes(self) -> list[str]:
+        """Each step whose fit refused the inputs, with its message."""
+        return [f"{STEP_TITLES[s]} refused the inputs: {text}" for s, text in self.failed.items()]
+
+    def calibration_sections(self) -> dict[str, dict[str, Any]]:
+        """The sections of the run's calibration (``calibration``), by sensor."""
+        return {sid: dict(secs) for sid, secs in self.calibration().sensors.items()}
 
     def calibration(self) -> Calibration:
         """The calibration the run makes: temperature of every sensor of the cold start, and
@@ -191,8 +208,8 @@ class ReportRun(SavedRun):
                                  contact=self.contact, pdc=self.pdc, learned=self.learned)
 
     def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
-        """The generic fields, and each part under its name: its arrays under ``<name>/`` and
-        ``meta["parts"][<name>]`` its kind, meta and options."""
+        """The generic fields; each part's arrays under ``<name>/``, its kind, meta, options in
+        ``meta["parts"][<name>]``."""
         arrays, meta = super().to_arrays()
         parts_meta: dict[str, Any] = {}
         for name, part in self.parts().items():
@@ -215,16 +232,15 @@ class ReportRun(SavedRun):
     @classmethod
     def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
                     options: Mapping[str, Any]) -> ReportRun:
-        run = super().from_arrays(arrays, meta, options)
         classes = _part_classes()
-        parts: dict[str, Any] = {}
-        for name, pm in meta["parts"].items():
-            parts[name] = classes[pm["kind"]].from_arrays(sub_arrays(arrays, name), pm["meta"],
-                                                          pm["options"])
+        parts: dict[str, Any] = {
+            name: classes[pm["kind"]].from_arrays(sub_arrays(arrays, name), pm["meta"],
+                                                  pm["options"])
+            for name, pm in meta["parts"].items()}
         return dataclasses.replace(
-            run, temperature=parts.get("temperature"), replay=parts.get("replay"),
-            sweep=parts.get("sweep"), pdc=parts.get("pdc"), learned=parts.get("learned"),
-            evaluate=parts.get("evaluate"),
+            super().from_arrays(arrays, meta, options), temperature=parts.get("temperature"),
+            replay=parts.get("replay"), sweep=parts.get("sweep"), pdc=parts.get("pdc"),
+            learned=parts.get("learned"), evaluate=parts.get("evaluate"),
             electrodes={m: parts[f"electrodes_{m}"] for m in meta["electrode_methods"]},
             grasp_sims=[parts[f"grasp_sim_{i}"] for i in range(int(meta["grasp_sims"]))],
             grasp_replay=parts.get("grasp_replay"))
