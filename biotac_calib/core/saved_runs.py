@@ -6,13 +6,17 @@ the resolved options, every default included), after mrcal's model files and evo
 files. Both are written deterministically: the same result gives the same bytes (zip entries
 carry a fixed date, keys are sorted, floats of the YAML have fixed precision).
 
-Result classes implement ``to_arrays() -> (arrays, meta)`` and ``from_arrays(arrays, meta)``
-and use ``save_run`` / ``load_run``; options classes are frozen dataclasses of plain fields,
-written with ``options_dict`` and read back with ``options_from_dict``.
+Result classes are frozen dataclasses with the ``SavedRun`` mixin, whose ``to_arrays`` /
+``from_arrays`` are generic over their fields (``core.run_layout``: which entries and meta keys
+each kind of field becomes, ``saved_as`` for the exceptions). A class whose layout changes
+sets ``FORMAT`` (written as ``meta["format"]``): a run of another format is refused with one
+line naming the file and both versions. Options classes are frozen dataclasses of plain
+fields, written with ``options_dict`` and read back with ``options_from_dict``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import zipfile
@@ -24,7 +28,22 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.core.errors import OptionError, RecordingError
-from biotac_calib.core.plain_options import options_dict
+from biotac_calib.core.plain_options import options_dict, options_from_dict
+from biotac_calib.core.run_layout import (
+    dataclass_from_arrays,
+    field_type,
+    fields_from_arrays,
+    fields_to_arrays,
+    prefixed,
+    saved_as,
+    sub_arrays,
+)
+
+__all__ = [
+    "COMMANDS", "DAMAGE", "FIGURE_POINTS", "OPTIONS_FILE", "RESULTS_FILE", "FormatVersionError",
+    "SavedRun", "damaged", "dataclass_from_arrays", "fields_from_arrays", "fields_to_arrays",
+    "load_run", "prefixed", "save_run", "saved_as", "sub_arrays", "thin",
+]
 
 RESULTS_FILE = "results.npz"
 OPTIONS_FILE = "options.yaml"
@@ -199,47 +218,66 @@ def load_run(folder: str | Path, *, kind: str) -> tuple[dict[str, np.ndarray], d
     return arrays, meta, dict(options_doc.get("options") or {})
 
 
-def sub_arrays(arrays: Mapping[str, np.ndarray], prefix: str) -> dict[str, np.ndarray]:
-    """The entries under ``prefix/``, with the prefix taken off."""
-    p = prefix.rstrip("/") + "/"
-    return {k[len(p):]: v for k, v in arrays.items() if k.startswith(p)}
-
-
-def prefixed(arrays: Mapping[str, npt.ArrayLike], prefix: str) -> dict[str, npt.ArrayLike]:
-    """The entries of ``arrays`` under ``prefix/``."""
-    p = prefix.rstrip("/") + "/"
-    return {p + k: v for k, v in arrays.items()}
-
-
 def thin(n: int, max_points: int) -> slice:
     """A stride that keeps at most ``max_points`` of ``n`` samples, the first one included
     (the thinning the time-series figures draw with)."""
     return slice(None, None, max(1, -(-n // max_points)))
 
 
+class FormatVersionError(ValueError):
+    """A run written in another format version of its class than this version reads."""
+
+
 RunT = TypeVar("RunT", bound="SavedRun")
 
 
 class SavedRun:
-    """Mixin of the result classes: ``save`` / ``load`` through ``to_arrays`` / ``from_arrays``.
+    """Mixin of the result classes (frozen dataclasses): ``save`` / ``load`` through the
+    generic ``to_arrays`` / ``from_arrays`` over their fields (see the module docstring).
 
-    A subclass sets ``KIND`` (the name in its files) and implements ``to_arrays() -> (arrays,
-    meta)`` and ``from_arrays(arrays, meta, options)``; ``options_data`` is what goes into
-    ``options.yaml`` (``options_dict(self.options)`` unless overridden).
+    A subclass sets ``KIND`` (the name in its files), and ``FORMAT`` when its layout changed
+    (0: the layout of the first version, written without a format key). ``options_data`` is
+    what goes into ``options.yaml`` (``options_dict(self.options)`` unless overridden) and
+    ``options_from`` what reads it back. A class with a field saved its own way marks it
+    ``{"saved": "hook"}`` and extends ``to_arrays`` / ``from_arrays``.
     """
 
     KIND: ClassVar[str]
+    FORMAT: ClassVar[int] = 0
 
     def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
-        raise NotImplementedError
+        """The arrays behind the figures and tables, and the rest as plain data."""
+        arrays, meta = fields_to_arrays(self)
+        if self.FORMAT:
+            meta["format"] = self.FORMAT
+        return arrays, meta
 
     @classmethod
     def from_arrays(cls: type[RunT], arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
                     options: Mapping[str, Any]) -> RunT:
-        raise NotImplementedError
+        """The inverse of ``to_arrays`` (``options``: what ``options_data`` gave).
+
+        Raises:
+            FormatVersionError: A run of another ``FORMAT``.
+            KeyError, IndexError, ValueError, TypeError: Arrays or meta that do not rebuild
+                the run (``DAMAGE``).
+        """
+        found = meta.get("format", 0)
+        if found != cls.FORMAT:
+            raise FormatVersionError(f"holds a {cls.KIND} run of format version {found}; this "
+                                     f"version of biotac-calib reads format {cls.FORMAT}")
+        values = fields_from_arrays(cls, arrays, meta)
+        if any(f.name == "options" for f in dataclasses.fields(cls)):  # type: ignore[arg-type]
+            values["options"] = cls.options_from(options)
+        return cls(**values)
 
     def options_data(self) -> dict[str, Any]:
         return options_dict(getattr(self, "options"))  # noqa: B009  (every result has options)
+
+    @classmethod
+    def options_from(cls, options: Mapping[str, Any]) -> Any:
+        """The ``options`` field from what ``options_data`` wrote."""
+        return options_from_dict(field_type(cls, "options"), options)
 
     def save(self, folder: str | Path) -> list[Path]:
         """``results.npz`` + ``options.yaml`` into ``folder``."""
@@ -252,12 +290,16 @@ class SavedRun:
         """A run saved with ``save``.
 
         Raises:
-            RecordingError: Unreadable files (``load_run``), or arrays that do not rebuild the
-                run (missing, of another shape: ``damaged``).
+            RecordingError: Unreadable files (``load_run``), a run of another format version,
+                or arrays that do not rebuild the run (missing, of another shape: ``damaged``).
         """
         arrays, meta, options = load_run(folder, kind=cls.KIND)
         try:
             return cls.from_arrays(arrays, meta, options)
+        except FormatVersionError as exc:
+            raise RecordingError(
+                f"{Path(folder) / RESULTS_FILE} {exc}; re-run `biotac-calib "
+                f"{COMMANDS.get(cls.KIND, cls.KIND)}` to write it again") from exc
         except DAMAGE as exc:
             raise damaged(folder, cls.KIND, exc) from exc
         except OptionError as exc:

@@ -27,6 +27,7 @@ from biotac_calib.core.checks import (  # noqa: F401  (re-exported: the grid's b
 )
 from biotac_calib.core.errors import FitError, param
 from biotac_calib.core.geometry import SKIN_RADIUS_MM
+from biotac_calib.core.saved_runs import saved_as
 from biotac_calib.estimators.contact_point import METHODS, iter_weighted_sums, log_ratios, undefined_mask
 
 FloatArray = npt.NDArray[np.float64]
@@ -67,7 +68,7 @@ class MethodSweep:
         undefined: Samples without an estimate for this method (before the common mask).
     """
 
-    method: str
+    method: str = field(metadata=saved_as(key=True))
     mean_mm: FloatArray
     median_mm: FloatArray
     p95_mm: FloatArray
@@ -101,7 +102,8 @@ class SweepResult:
     """
 
     exponents: FloatArray
-    methods: dict[str, MethodSweep]
+    methods: dict[str, MethodSweep] = field(metadata=saved_as(name="method", meta="methods",
+                                                              order="method_order"))
     samples: int
     presses: int
     folds: int

@@ -13,6 +13,7 @@ step name, so ``render`` redraws the report without the recordings.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -92,7 +93,12 @@ class StepLog:
     status: str  # "done", "skipped" or "failed"
     count: str = ""
     reason: str = ""
-    seconds: float = 0.0
+    seconds: float = field(default=0.0, metadata={"saved": False})  # same input, same files
+
+
+_PART = {"saved": "hook"}
+"""A field ``ReportRun`` saves itself: a step's result, with its kind and options, under its
+part name."""
 
 
 @dataclass(frozen=True)
@@ -114,15 +120,16 @@ class ReportRun(SavedRun):
 
     KIND: ClassVar[str] = "report"
 
-    temperature: TemperatureFit | None = None
-    replay: ReplayRun | None = None
-    sweep: SweepRun | None = None
-    electrodes: dict[str, ElectrodeRun] = field(default_factory=dict)
-    pdc: PdcRun | None = None
-    learned: LearnedRun | None = None
-    evaluate: EvaluateRun | None = None
-    grasp_sims: list[GraspSimRun] = field(default_factory=list)
-    grasp_replay: GraspReplayRun | None = None
+    # the steps' results: saved by ``to_arrays`` below, each under its part name (``parts``)
+    temperature: TemperatureFit | None = field(default=None, metadata=_PART)
+    replay: ReplayRun | None = field(default=None, metadata=_PART)
+    sweep: SweepRun | None = field(default=None, metadata=_PART)
+    electrodes: dict[str, ElectrodeRun] = field(default_factory=dict, metadata=_PART)
+    pdc: PdcRun | None = field(default=None, metadata=_PART)
+    learned: LearnedRun | None = field(default=None, metadata=_PART)
+    evaluate: EvaluateRun | None = field(default=None, metadata=_PART)
+    grasp_sims: list[GraspSimRun] = field(default_factory=list, metadata=_PART)
+    grasp_replay: GraspReplayRun | None = field(default=None, metadata=_PART)
     contact: dict[str, Any] = field(default_factory=dict)
     skipped: dict[str, str] = field(default_factory=dict)
     failed: dict[str, str] = field(default_factory=dict)
@@ -133,18 +140,35 @@ class ReportRun(SavedRun):
 
     def parts(self) -> dict[str, SavedRun]:
         """The saved sub-runs by their name in ``results.npz``."""
-        out: dict[str, SavedRun] = {}
-        for name in ("temperature", "replay", "sweep", "pdc", "learned", "evaluate"):
-            part = getattr(self, name)
-            if part is not None:
-                out[name] = part
-        for method, run in self.electrodes.items():
-            out[f"electrodes_{method}"] = run
-        for i, sim in enumerate(self.grasp_sims):
-            out[f"grasp_sim_{i}"] = sim
+        single = ("temperature", "replay", "sweep", "pdc", "learned", "evaluate")
+        out: dict[str, SavedRun] = {n: getattr(self, n) for n in single
+                                    if getattr(self, n) is not None}
+        out.update({f"electrodes_{method}": run for method, run in self.electrodes.items()})
+        out.update({f"grasp_sim_{i}": sim for i, sim in enumerate(self.grasp_sims)})
         if self.grasp_replay is not None:
             out["grasp_replay"] = self.grasp_replay
         return out
+
+    def summary_lines(self) -> list[str]:
+        """Per verdict: part, deciding figure and value, target, verdict (``report``'s table)."""
+        from biotac_calib.report.verdicts import verdicts
+
+        return [f"{v.title}: {v.figure} = {'-' if v.value is None else f'{v.value:.3f} {v.unit}'.strip()}"
+                f" (target {v.target}): {v.status}" for v in verdicts(self)]
+
+    def json_summary(self, *, provenance: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """``metrics.json`` (``metrics_document``; ``provenance`` names the inputs)."""
+        from biotac_calib.report.verdicts import metrics_document
+
+        return metrics_document(self, provenance or {})
+
+    def notes(self) -> list[str]:
+        """Each step whose fit refused the inputs, with its message."""
+        return [f"{STEP_TITLES[s]} refused the inputs: {text}" for s, text in self.failed.items()]
+
+    def calibration_sections(self) -> dict[str, dict[str, Any]]:
+        """The sections of the run's calibration (``calibration``), by sensor."""
+        return {sid: dict(secs) for sid, secs in self.calibration().sensors.items()}
 
     def calibration(self) -> Calibration:
         """The calibration the run makes: temperature of every sensor of the cold start, and
@@ -153,43 +177,42 @@ class ReportRun(SavedRun):
                                  contact=self.contact, pdc=self.pdc, learned=self.learned)
 
     def to_arrays(self) -> tuple[dict[str, Any], dict[str, Any]]:
-        arrays: dict[str, Any] = {}
+        """The generic fields; each part's arrays under ``<name>/``, its kind, meta, options in
+        ``meta["parts"][<name>]``."""
+        arrays, meta = super().to_arrays()
         parts_meta: dict[str, Any] = {}
         for name, part in self.parts().items():
             a, m = part.to_arrays()
             arrays.update(prefixed(a, name))
             parts_meta[name] = {"kind": part.KIND, "meta": m, "options": part.options_data()}
-        meta = {"parts": parts_meta, "contact": self.contact, "skipped": self.skipped,
-                "failed": self.failed, "inputs": self.inputs, "builtin": self.builtin,
-                "electrode_methods": list(self.electrodes), "grasp_sims": len(self.grasp_sims),
-                "log": [{"step": s.step, "status": s.status, "count": s.count,
-                         "reason": s.reason} for s in self.log]}
+        meta.update(parts=parts_meta, electrode_methods=list(self.electrodes),
+                    grasp_sims=len(self.grasp_sims))
         return arrays, meta
 
     def options_data(self) -> dict[str, Any]:
         return self.options.resolved()
 
     @classmethod
+    def options_from(cls, options: Mapping[str, Any]) -> ReportOptions:
+        # options.yaml holds the resolved options of every step too: the report's own here
+        own = {k: v for k, v in options.items() if k in ReportOptions.__dataclass_fields__}
+        return options_from_dict(ReportOptions, own)
+
+    @classmethod
     def from_arrays(cls, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any],
                     options: Mapping[str, Any]) -> ReportRun:
         classes = _part_classes()
-        parts: dict[str, Any] = {}
-        for name, pm in meta["parts"].items():
-            parts[name] = classes[pm["kind"]].from_arrays(sub_arrays(arrays, name), pm["meta"],
-                                                          pm["options"])
-        own = {k: v for k, v in options.items() if k in ReportOptions.__dataclass_fields__}
-        return cls(
-            temperature=parts.get("temperature"), replay=parts.get("replay"),
-            sweep=parts.get("sweep"), pdc=parts.get("pdc"), learned=parts.get("learned"),
-            evaluate=parts.get("evaluate"),
+        parts: dict[str, Any] = {
+            name: classes[pm["kind"]].from_arrays(sub_arrays(arrays, name), pm["meta"],
+                                                  pm["options"])
+            for name, pm in meta["parts"].items()}
+        return dataclasses.replace(
+            super().from_arrays(arrays, meta, options), temperature=parts.get("temperature"),
+            replay=parts.get("replay"), sweep=parts.get("sweep"), pdc=parts.get("pdc"),
+            learned=parts.get("learned"), evaluate=parts.get("evaluate"),
             electrodes={m: parts[f"electrodes_{m}"] for m in meta["electrode_methods"]},
             grasp_sims=[parts[f"grasp_sim_{i}"] for i in range(int(meta["grasp_sims"]))],
-            grasp_replay=parts.get("grasp_replay"), contact=dict(meta["contact"]),
-            skipped=dict(meta["skipped"]), failed=dict(meta["failed"]),
-            inputs={k: list(v) for k, v in meta["inputs"].items()},
-            builtin=bool(meta["builtin"]),
-            log=[StepLog(**s) for s in meta["log"]],
-            options=options_from_dict(ReportOptions, own))
+            grasp_replay=parts.get("grasp_replay"))
 
 
 def _part_classes() -> dict[str, type[SavedRun]]:

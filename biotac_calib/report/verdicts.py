@@ -12,13 +12,44 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
 if TYPE_CHECKING:
-    from biotac_calib.report.run import ReportRun
+    from biotac_calib.fit.temperature_fit import TemperatureFit
+    from biotac_calib.grasp.closed_loop import GraspSimRun
+    from biotac_calib.grasp.grasp_replay import GraspReplayRun
+    from biotac_calib.jobs.evaluate_job import EvaluateRun
+    from biotac_calib.jobs.sweep_exponent_job import SweepRun
+    from biotac_calib.options import ReportOptions
+
+
+class ReportRun(Protocol):
+    """What the verdicts read of a report run (``report.run.ReportRun``): named here, not
+    imported, because the run's own ``summary_lines`` and ``json_summary`` call this module."""
+
+    @property
+    def temperature(self) -> TemperatureFit | None: ...
+    @property
+    def sweep(self) -> SweepRun | None: ...
+    @property
+    def evaluate(self) -> EvaluateRun | None: ...
+    @property
+    def grasp_sims(self) -> list[GraspSimRun]: ...
+    @property
+    def grasp_replay(self) -> GraspReplayRun | None: ...
+    @property
+    def contact(self) -> dict[str, Any]: ...
+    @property
+    def skipped(self) -> dict[str, str]: ...
+    @property
+    def failed(self) -> dict[str, str]: ...
+    @property
+    def builtin(self) -> bool: ...
+    @property
+    def options(self) -> ReportOptions: ...
 
 PASS = "pass"
 ATTENTION = "attention"
@@ -257,7 +288,7 @@ def _worst_median(fingers: Mapping[str, Any], key: str) -> float | None:
 
 def verdicts(run: ReportRun, metrics: Mapping[str, Metric] | None = None) -> list[Verdict]:
     """One verdict per part, in report order."""
-    from biotac_calib.report.run import RECORD_COLDSTART, RECORD_GRASP, RECORD_PROBE
+    from biotac_calib.report.report_inputs import RECORD_COLDSTART, RECORD_GRASP, RECORD_PROBE
 
     m = dict(metrics) if metrics is not None else headline_metrics(run)
     out: list[Verdict] = []
