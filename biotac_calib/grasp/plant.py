@@ -95,7 +95,8 @@ OBJECTS: dict[str, ObjectParams] = {
                             damping_n_s_per_m=2.0, static_friction=0.5, kinetic_friction=0.35,
                             width_m=0.04, break_force_n=2.5),
 }
-"""The objects of ``--object``: a soft foam block, a rigid box and a light fragile cup."""
+"""The objects a simulated grasp can hold (``SimulateGraspOptions.object``): a soft foam
+block, a rigid box and a light fragile cup."""
 
 SKIN_STIFFNESS_N_PER_M = 1500.0
 """BioTac skin over its fluid (~1.5 N/mm for a fingertip press); in series with the object."""

@@ -7,7 +7,7 @@ it, and it got *worse* when it moved in its worse direction by more than
 ``sigma * sqrt(noise_run^2 + noise_baseline^2)`` (unknown noise counts as 0) plus a float floor
 (``1e-9 + 1e-6 |baseline|``), so two equal runs never differ.
 
-Two more changes fail ``--fail-if-worse``, for a figure with a direction (``better`` lower or
+Two more changes fail the CI gate, for a figure with a direction (``better`` lower or
 higher) whose baseline value is a finite number: the run *lost* it (absent, null, NaN or
 infinite there: a broken run must not pass for "nothing got worse"), or its *unit changed*
 (``mN`` against ``N``: the numbers are not compared at all, both units are named). A figure
@@ -34,7 +34,7 @@ COMPARE_FORMAT = "biotac-calib-compare/1"
 BETTER = ("lower", "higher")
 """Directions a figure can improve in; a figure with ``better`` null is shown, never worse."""
 WORSE, LOST, UNIT_CHANGED = "worse", "lost", "unit changed"
-"""What fails ``--fail-if-worse`` (``Cell.regression``): moved the wrong way beyond the noise;
+"""What fails the CI gate (``Cell.regression``): moved the wrong way beyond the noise;
 finite in the baseline but absent, null, NaN or infinite in the run; another unit."""
 SIGNIFICANT = 6
 """Significant digits of every float in ``to_json`` (same runs, same JSON)."""
@@ -146,7 +146,7 @@ class Cell:
         ratio: value / baseline, None when either is missing, the units differ or the
             baseline is 0 (1 when both are 0).
         threshold: How far the figure may move in its worse direction before it is worse.
-        regression: Why it fails ``--fail-if-worse``: ``WORSE``, ``LOST`` or
+        regression: Why it fails the CI gate: ``WORSE``, ``LOST`` or
             ``UNIT_CHANGED``; None when it does not.
     """
 
@@ -160,7 +160,7 @@ class Cell:
 
     @property
     def worse(self) -> bool:
-        """Whether it fails ``--fail-if-worse`` (got worse, was lost or changed its unit)."""
+        """Whether it fails the CI gate (got worse, was lost or changed its unit)."""
         return self.regression is not None
 
     def to_json(self) -> dict[str, Any]:
@@ -238,12 +238,12 @@ class CompareResult:
         return self.runs[-1].name
 
     def worse(self) -> list[tuple[str, str]]:
-        """(run, metric key) of every figure that fails ``--fail-if-worse`` (got worse, was
+        """(run, metric key) of every figure that fails the CI gate (got worse, was
         lost or changed its unit), in row then run order."""
         return [(run, row.key) for run, row, _ in self.regressions()]
 
     def regressions(self) -> list[tuple[str, CompareRow, Cell]]:
-        """(run, row, cell) of every figure that fails ``--fail-if-worse``, in row then run
+        """(run, row, cell) of every figure that fails the CI gate, in row then run
         order."""
         return [(self.runs[i].name, row, c) for row in self.rows
                 for i, c in enumerate(row.cells) if c.worse]
