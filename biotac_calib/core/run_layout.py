@@ -60,7 +60,7 @@ def saved_as(*, name: str | None = None, meta: str | None = None, order: str | N
             when it differs from ``name``.
         order: For a dict: the meta key that keeps its key order.
         keys_like: For a dict without ``order``: its keys are in the order of this other
-            field's dict (a dotted path: ``result.methods``); the keys come from the entries.
+            field's dict (a dotted path: ``result.methods``), the others after them sorted.
         key_meta: For a nested dataclass with a ``key`` field: the meta key that holds it.
         array: A scalar saved as a 0-d array entry instead of in meta.
         key: In a dataclass kept in a dict: this field is the dict key (not saved).
@@ -298,7 +298,13 @@ def _keys(f: _Field, arrays: Mapping[str, Any], meta: Mapping[str, Any], entry: 
     if f.opts.get("order"):
         return [str(k) for k in meta[f.opts["order"]]]
     head = f"{entry}/"
-    found = {k[len(head):].split("/", 1)[0] for k in arrays if k.startswith(head)}
+    return _like(f, {k[len(head):].split("/", 1)[0] for k in arrays if k.startswith(head)},
+                 values)
+
+
+def _like(f: _Field, keys: Any, values: Mapping[str, Any]) -> list[str]:
+    """``keys`` in the order of the field's ``keys_like`` dict, the others after them sorted
+    (all sorted without ``keys_like``)."""
     rank: dict[str, int] = {}
     if f.opts.get("keys_like"):
         first, *rest = str(f.opts["keys_like"]).split(".")
@@ -306,7 +312,7 @@ def _keys(f: _Field, arrays: Mapping[str, Any], meta: Mapping[str, Any], entry: 
         for part in rest:
             like = getattr(like, part)
         rank = {k: i for i, k in enumerate(like)}
-    return sorted(found, key=lambda k: (rank.get(k, len(rank)), k))
+    return sorted(keys, key=lambda k: (rank.get(k, len(rank)), k))
 
 
 def _load(f: _Field, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any], entry: str,
@@ -343,6 +349,8 @@ def _load(f: _Field, arrays: Mapping[str, np.ndarray], meta: Mapping[str, Any], 
     value = codec[1](meta[f.entry]) if codec else _from_plain(f.full_hint, meta[f.entry])
     if f.opts.get("order") and value is not None:
         value = {k: value[k] for k in meta[f.opts["order"]]}
+    elif f.opts.get("keys_like") and isinstance(value, dict):
+        value = {k: value[k] for k in _like(f, value, values)}
     return value
 
 

@@ -104,7 +104,8 @@ class EvaluateRun(SavedRun):
         m = self.metrics
         how = "held out per press fold" if self.held_out else "stored calibration"
         lines = [f"sensor {self.sensor}: {m['samples']} samples in {m['presses']} presses ({how})"]
-        for name, s in m["contact"].items():
+        for name in (n for n in CONTACT_METHODS if n in m["contact"]):  # saved meta: sorted
+            s = m["contact"][name]
             lines.append(f"  contact {name:<9} mean {_fmt(s['mean_error_mm'])} mm, median "
                          f"{_fmt(s['median_error_mm'])} mm, p95 {_fmt(s['p95_error_mm'])} mm")
         lines.append(f"  force (linear range up to {m['force']['linear_max_newton']:.2f} N):")

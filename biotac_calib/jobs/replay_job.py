@@ -181,7 +181,7 @@ class ReplayRun(SavedRun):
 
     t0_ns: int
     traces: dict[str, ReplayTrace] = field(metadata=saved_as(name="trace", order="order"))
-    summary: dict[str, dict[str, Any]]
+    summary: dict[str, dict[str, Any]] = field(metadata=saved_as(keys_like="traces"))
     options: ReplayOptions = field(default_factory=ReplayOptions)
     results: dict[str, ReplayResult] = field(default_factory=dict, repr=False,
                                              metadata={"saved": False})

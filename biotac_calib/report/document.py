@@ -153,7 +153,10 @@ def _contact(run: ReportRun, m: Mapping[str, Metric]) -> list[Table]:
              for name, ms in res.methods.items()]))
     if run.evaluate is not None:
         rows = []
-        for method, s in run.evaluate.metrics["contact"].items():
+        from biotac_calib.jobs.evaluate_job import CONTACT_METHODS
+
+        contact = run.evaluate.metrics["contact"]  # a loaded run's is sorted: the fixed order
+        for method, s in ((k, contact[k]) for k in CONTACT_METHODS if k in contact):
             noise = m.get(f"contact.{method}.mean_error_mm")
             rows.append([method, fmt(s.get("mean_error_mm")),
                          fmt(noise.noise if noise else None), fmt(s.get("median_error_mm")),

@@ -60,6 +60,7 @@ class Demo(SavedRun):
     inner: Inner
     items: dict[str, Item] = field(metadata=saved_as(name="item", meta="items", order="order"))
     window: tuple[int, int]
+    labels: dict[str, str] = field(metadata=saved_as(keys_like="items"))
     steps: list[Step]
     coded: complex = field(metadata=saved_as(codec=(lambda z: [z.real, z.imag],
                                                     lambda v: complex(v[0], v[1]))))
@@ -74,7 +75,8 @@ def _demo() -> Demo:
                 errors={"zeta": np.ones(2), "alpha": np.zeros(2)},
                 inner=Inner(grid=np.linspace(0, 1, 3), label="g"),
                 items={"b": Item("b", np.ones(1), 1, 0.5), "a": Item("a", np.zeros(2), 2, 1.5)},
-                window=(1, 2), steps=[Step("x", 3.0)], coded=1 + 2j,
+                window=(1, 2), labels={"x": "last", "a": "A", "b": "B"},
+                steps=[Step("x", 3.0)], coded=1 + 2j,
                 lookup={"z": 1, "a": 2}, notes=["n"], options=ReplayOptions(sensors=("ff",)),
                 cache={"big": object()})
 
@@ -86,7 +88,8 @@ def test_each_kind_of_field_has_its_entries_and_meta_keys() -> None:
     assert arrays["item/a/scale"].shape == ()  # a scalar kept as a 0-d array
     assert meta == {"err_order": ["zeta", "alpha"], "inner": {"label": "g"},
                     "items": {"b": {"count": 1}, "a": {"count": 2}}, "order": ["b", "a"],
-                    "window": [1, 2], "steps": [{"step": "x"}], "coded": [1.0, 2.0],
+                    "window": [1, 2], "labels": {"x": "last", "a": "A", "b": "B"},
+                    "steps": [{"step": "x"}], "coded": [1.0, 2.0],
                     "lookup": {"z": 1, "a": 2}, "lookup_order": ["z", "a"], "notes": ["n"]}
 
 
@@ -97,6 +100,7 @@ def test_a_saved_run_loads_back_with_its_orders_and_types(tmp_path: Path) -> Non
     assert again.maybe is None and again.cache == {}
     assert list(again.errors) == ["zeta", "alpha"] and list(again.items) == ["b", "a"]
     assert list(again.lookup) == ["z", "a"]
+    assert list(again.labels) == ["b", "a", "x"]  # like items, the others after them
     assert again.items["a"] == Item("a", again.items["a"].values, 2, 1.5)
     assert isinstance(again.items["a"].scale, float) and again.window == (1, 2)
     assert again.steps == [Step("x")] and again.coded == 1 + 2j

@@ -41,6 +41,7 @@ def report_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
     every = figures.figure_specs()
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(figures, "figure_specs", lambda: [s for s in every if s.key == "alpha_layout"])
+        mp.setenv("SOURCE_DATE_EPOCH", "1700000000")
         code = main(["report", "--coldstart", str(cold.recording), "--probe",
                      str(probe.recording), "--grasp", str(grasp.recording), "--grasp-seeds", "1",
                      "--jobs", "1", "-o", str(root / "rep")])
@@ -126,3 +127,19 @@ def test_the_old_names_give_what_json_summary_gives(results: dict[str, Any],
     assert compared.json_summary() == compared.to_json()
     assert compared.summary_lines()[-1] == compared.worse_line()
     assert result_notes(compared) == [] and compared.calibration_sections() == {}
+
+
+def test_a_rendered_report_is_the_report_the_run_wrote(report_folder: Path, tmp_path: Path,
+                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    """What a loaded run prints in its tables is in the order the fresh run had (a plain
+    mapping of the saved meta comes back sorted: the report orders its rows itself)."""
+    import biotac_calib.report.figures as figures
+    from biotac_calib.report import render_report
+
+    every = figures.figure_specs()
+    monkeypatch.setattr(figures, "figure_specs",
+                        lambda: [s for s in every if s.key == "alpha_layout"])
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1700000000")
+    render_report(report_folder, tmp_path, jobs=1)
+    for name in ("report.html", "report.pdf"):
+        assert (tmp_path / name).read_bytes() == (report_folder / name).read_bytes(), name
