@@ -14,7 +14,8 @@ import typer
 from biotac_calib_cli._app import STATE, app, flags_in
 
 COMMAND_MODULES = ("cmd_inspect", "cmd_synth", "cmd_replay", "cmd_fit_temperature", "cmd_sweep",
-                   "cmd_fit_electrodes", "cmd_fit_pdc", "cmd_fit_learned", "cmd_evaluate",
+                   "cmd_fit_electrodes", "cmd_fit_pdc", "cmd_fit_sensor_model", "cmd_fit_learned",
+                   "cmd_evaluate",
                    "cmd_simulate_grasp", "cmd_replay_grasp", "cmd_report", "cmd_compare")
 """Imported in the order of the workflow: ``--help`` lists the commands in registration order
 (inspect and export live in ``cmd_inspect``)."""

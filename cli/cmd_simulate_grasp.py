@@ -43,6 +43,10 @@ SeedOpt = Annotated[int, typer.Option("--seed", help="Seed of the grasp (contact
                                       "noise).", metavar="INT", rich_help_panel=METHOD)]
 DurationOpt = Annotated[float, typer.Option("--duration", help="Simulated time (s).",
                                             metavar="S", rich_help_panel=METHOD)]
+SensorModelOpt = Annotated[Path | None, typer.Option(
+    "--sensor-model", help="The fingertips respond as this probed sensor did "
+                           "(fit-sensor-model); default: the built-in simulated hand.",
+    metavar="FILE", rich_help_panel=INPUT)]
 ReleaseOpt = Annotated[float | None, typer.Option(
     "--release-at", help="Open the gripper at this time and check that both sensors are idle "
                          "again within 3 s (s).", metavar="S", rich_help_panel=METHOD)]
@@ -58,15 +62,18 @@ FLAG_OF = {"target_force_n": ("target_force_n", "target_pdc"),
 target given replaces both saved ones (they exclude each other)."""
 
 
-def _simulate(calibration: Path | None, opts: SimulateGraspOptions) -> Done:
-    """The calibration (the sample one by default) and the simulated grasp."""
+def _simulate(calibration: Path | None, opts: SimulateGraspOptions,
+              sensor_model: Path | None) -> Done:
+    """The calibration (the sample one by default), the sensor model and the simulated grasp."""
     from biotac_calib.calibration import load_calibration
     from biotac_calib.grasp.closed_loop import simulate_grasp_job
     from biotac_calib.outputs.grasp_calibration import grasp_calibration
+    from biotac_calib.sim.sensor_model import load_sensor_model
 
+    model = None if sensor_model is None else load_sensor_model(sensor_model)
     path, notes = grasp_calibration(calibration, progress=info)
     print_notes(notes)
-    run = simulate_grasp_job(load_calibration(path), opts)
+    run = simulate_grasp_job(load_calibration(path), opts, sensor_model=model)
     return Done(run, run.notes)
 
 
@@ -75,10 +82,13 @@ def _simulate(calibration: Path | None, opts: SimulateGraspOptions) -> Done:
                  "biotac-calib simulate-grasp -o grasp/",
                  "biotac-calib simulate-grasp --calibration calibration.yaml --target-force 1.5 "
                  "--object fragile --json",
+                 "biotac-calib simulate-grasp --calibration calibration.yaml --sensor-model "
+                 "sensor_model.yaml -o grasp/",
                  "biotac-calib simulate-grasp --target-pdc 150 --cold-start -o grasp/"))
 @options_file("simulate-grasp")
 def simulate_grasp_cmd(
     calibration: CalibrationOpt = None,
+    sensor_model: SensorModelOpt = None,
     target_force_n: TargetForceOpt = None,
     target_pdc: TargetPdcOpt = None,
     estimator: EstimatorOpt = SimulateGraspOptions.estimator,
@@ -103,10 +113,11 @@ def simulate_grasp_cmd(
                    cold_start=cold_start, seed=seed, duration_s=duration_s,
                    release_at_s=release_at_s, fingers=tuple(fingers.split(",")))
     done = run_command(
-        lambda: _simulate(calibration, opts),
+        lambda: _simulate(calibration, opts, sensor_model),
         lambda d, out: Written(write_simulated_grasp_outputs(d.run, out["-o"]), [
             f"calibration not ok: {reason}" for reason in d.run.reasons]),
-        [Out("-o", output, run="simulate-grasp")], force=force, json_out=json_out,
+        [Out("-o", output, run="simulate-grasp")], inputs=[calibration, sensor_model],
+        force=force, json_out=json_out,
         doc=lambda d, f, s: d.run.json_summary())
     if not done.run.calibration_ok:
         raise typer.Exit(1)

@@ -76,6 +76,8 @@ class PdcFit:
         knee_source: ``data``, ``regions`` or ``thesis`` (``KNEE_SOURCES``).
         knee_grid_n: Knees tried (N).
         knee_sse: Hinge residual sum of squares at each (counts^2; NaN if not tried).
+        slopes_for: ``nearest electrode`` (each slope from its location's samples) or
+            ``estimated contact`` (refitted for eq. 3.14's blend there, ``blend_slopes``).
     """
 
     newtons_per_count: FloatArray
@@ -91,6 +93,7 @@ class PdcFit:
     knee_source: str
     knee_grid_n: FloatArray
     knee_sse: FloatArray
+    slopes_for: str = "nearest electrode"
 
     def transfer(self, pdc: npt.ArrayLike) -> FloatArray:
         """Force (N) of every location's transfer for each pdc: m x 19, unclipped."""
@@ -287,6 +290,65 @@ def fit_pdc(
                   knee_grid_n=grid, knee_sse=sse)
 
 
+BLEND_MIN_WEIGHT = 20.0
+"""Least summed blend weight (in samples) of a location for its slope to be refitted."""
+
+
+def blend_slopes(fit: PdcFit, pdc: npt.ArrayLike, force_n: npt.ArrayLike,
+                 contact_mm: npt.ArrayLike) -> PdcFit:
+    """The slopes refitted for eq. 3.14's blend at the contacts it will be given.
+
+    Eq. 3.14 blends the transfers of the 3 electrodes nearest the contact by inverse
+    distance, but ``fit_pdc`` fits each location's line on the samples nearest it: where the
+    gain field peaks (the pad centre) or falls (the tip), the blend of those lines is biased,
+    by 10-20 % at the pad centre on the simulated sensors. Here the 19 slopes (the intercepts
+    kept) are the least-squares ones of the blended force on the linear-range samples, with
+    the blend weights at ``contact_mm`` (the contact the runtime estimates from the
+    electrodes, when the calibration has a contact section). A location blended into less
+    than ``BLEND_MIN_WEIGHT`` samples, or whose refitted slope is not positive, keeps its own.
+
+    Args:
+        fit: The per-location fit.
+        pdc, force_n: The samples' normalized pdc and true normal force.
+        contact_mm: The contact of each sample eq. 3.14 is to be used at (m x 3).
+    """
+    from biotac_calib.estimators.force_idw import EXACT_HIT_MM, idw_neighbours
+
+    p = np.asarray(pdc, dtype=np.float64).reshape(-1)
+    f = np.asarray(force_n, dtype=np.float64).reshape(-1)
+    idx, dist = idw_neighbours(contact_mm)
+    lin = (f >= fit.min_force_n) & (f <= fit.fit_max_newton) & np.all(np.isfinite(dist), axis=1)
+    idx, dist, p, f = idx[lin], dist[lin], p[lin], f[lin]
+    hit = dist[:, :1] <= EXACT_HIT_MM
+    with np.errstate(divide="ignore"):
+        w = np.where(hit, 0.0, 1.0 / np.maximum(dist, EXACT_HIT_MM))
+    w[:, 0] = np.where(hit[:, 0], 1.0, w[:, 0])
+    w /= w.sum(axis=1, keepdims=True)
+    m = p.size
+    design = np.zeros((m, N_ELECTRODES))
+    rows = np.repeat(np.arange(m), idx.shape[1])
+    np.add.at(design, (rows, idx.ravel()), (w * p[:, None]).ravel())
+    weight = np.zeros(N_ELECTRODES)
+    np.add.at(weight, idx.ravel(), w.ravel())
+    target = f - np.sum(w * fit.intercept_newton[idx], axis=1)
+    free = weight >= BLEND_MIN_WEIGHT
+    npc = fit.newtons_per_count.copy()
+    if free.any():
+        fixed = design[:, ~free] @ npc[~free]
+        sol, *_ = np.linalg.lstsq(design[:, free], target - fixed, rcond=None)
+        ok = np.isfinite(sol) & (sol > 0)
+        npc[np.flatnonzero(free)[ok]] = sol[ok]
+    return _replace_slopes(fit, npc)
+
+
+def _replace_slopes(fit: PdcFit, npc: FloatArray) -> PdcFit:
+    import dataclasses
+
+    return dataclasses.replace(fit, newtons_per_count=npc, gain_counts_per_n=1.0 / npc,
+                               offset_counts=-fit.intercept_newton / npc,
+                               slopes_for="estimated contact")
+
+
 def pdc_section(fit: PdcFit) -> dict[str, Any]:
     """The ``sensors.<id>.pdc`` section: the 19 transfers (F = newtons_per_count * pdc +
     intercept_newton), the knee, the samples and RMSE per location, and where each came from."""
@@ -300,6 +362,7 @@ def pdc_section(fit: PdcFit) -> dict[str, Any]:
         "rmse_newton": json_floats(fit.rmse_newton, 6),
         "knee_source": fit.knee_source,
         "source": list(fit.source),
+        **({"slopes_for": fit.slopes_for} if fit.slopes_for != "nearest electrode" else {}),
     }
 
 

@@ -31,6 +31,7 @@ from biotac_calib.options import SimulateGraspOptions
 
 if TYPE_CHECKING:
     from biotac_calib.calibration import Calibration
+    from biotac_calib.sim.sensor_model import SensorModel
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -48,6 +49,9 @@ STEADY_WINDOW_S = 1.0
 """The steady state is the mean over the last second."""
 HOLD_BAND_REL = 0.05
 """The holding phase starts where the controller's estimate enters this band for good."""
+NEAR_PAD_PRESSES = 12
+"""With a sensor model, a grasp touches at one of this many probe presses nearest the pad
+centre."""
 
 
 @dataclass(frozen=True)
@@ -60,15 +64,25 @@ class GraspSetup:
     pdc_press_gain: FloatArray   # 2
 
     @classmethod
-    def draw(cls, seed: int) -> GraspSetup:
+    def draw(cls, seed: int, model: SensorModel | None = None) -> GraspSetup:
+        """The built-in hand's touch: around the pad centre (E17), as a pinch touches, with
+        the forward model's press-to-press gains. With a sensor model: one of the probe's
+        press points among the ``NEAR_PAD_PRESSES`` nearest the pad centre (the model has
+        data there), with the model's press-to-press spread."""
         from biotac_calib.core.geometry import ELECTRODE_SURFACE_MM, project_to_surface
 
         rng = np.random.default_rng([seed, 0x6A5])
-        # around the pad centre (E17) or the centre-side electrode E10, as a pinch touches
-        centre = np.array([16, 16])
-        point = project_to_surface(ELECTRODE_SURFACE_MM[centre] + 1.5 * rng.standard_normal((2, 3)))
-        return cls(contact_mm=point, press_gain=np.exp(0.15 * rng.standard_normal(2)),
-                   pdc_press_gain=np.exp(0.05 * rng.standard_normal(2)))
+        pad = ELECTRODE_SURFACE_MM[16]
+        if model is None:
+            point = project_to_surface(pad[None, :] + 1.5 * rng.standard_normal((2, 3)))
+            spread = (0.15, 0.05)
+        else:
+            near = np.argsort(np.linalg.norm(model.press_points_mm - pad, axis=1),
+                              kind="stable")[:NEAR_PAD_PRESSES]
+            point = model.press_points_mm[rng.choice(near, size=2)]
+            spread = model.gain_spread
+        return cls(contact_mm=point, press_gain=np.exp(spread[0] * rng.standard_normal(2)),
+                   pdc_press_gain=np.exp(spread[1] * rng.standard_normal(2)))
 
 
 @dataclass(frozen=True)
@@ -133,6 +147,7 @@ class GraspSimRun(SavedRun):
                         for f, v in m["contact_latency_ms"].items())
         lines = [f"grasp: {m['object']} object, target {target}, seed {m['seed']}"
                  + (", cold start" if m["cold_start"] else ""),
+                 f"sensor: {m.get('sensor', 'built-in hand')}",
                  "phases: " + ", ".join(f"{p['name']} {p['start_s']:.2f} s" if p["start_s"]
                                         is not None else f"{p['name']} -" for p in self.phases),
                  f"held force (true, last 1 s): {m['steady_state_force_n']:.3f} N"
@@ -156,14 +171,15 @@ class _Finger:
     estimator: Any | None
 
 
-def _fingers(calibration: Calibration, options: SimulateGraspOptions
-             ) -> tuple[list[_Finger], list[str]]:
+def _fingers(calibration: Calibration, options: SimulateGraspOptions,
+             model: SensorModel | None = None) -> tuple[list[_Finger], list[str]]:
     from biotac_calib.calibration import temperature_alphas
     from biotac_calib.core.geometry import N_ELECTRODES
     from biotac_calib.estimators import ForceEstimator
     from biotac_calib.pipeline.contact_detector import ContactDetector
     from biotac_calib.pipeline.streaming import StreamingPipeline, sample_steps_from_sections
     from biotac_calib.sim.model import sample_hand
+    from biotac_calib.sim.sensor_model import SensorModelStepper
     from biotac_calib.sim.sensor_stream import SensorStepper
 
     hand = sample_hand(options.hand_seed)
@@ -173,6 +189,21 @@ def _fingers(calibration: Calibration, options: SimulateGraspOptions
     alphas, notes = temperature_alphas(calibration, dict.fromkeys(options.fingers, N_ELECTRODES),
                                        source="the calibration",
                                        subject="the simulated grasp uses")
+    if model is not None:
+        if options.cold_start:
+            from biotac_calib.core.errors import OptionError
+
+            raise OptionError("cold_start", "needs the built-in hand: a sensor model holds the "
+                                            "probe session's temperature (no warm-up)")
+        others = [c for c in options.fingers if c != model.sensor]
+        if others:
+            notes.append(f"{' and '.join(others)} {'was' if len(others) == 1 else 'were'} not "
+                         f"probed: {'it responds' if len(others) == 1 else 'they respond'} as "
+                         f"the probed {model.sensor} ({model.describe()})")
+    else:
+        notes.append(f"the grasp ran on the built-in simulated hand (hand seed "
+                     f"{options.hand_seed}), not on the sensor the calibration was made for: "
+                     "give a sensor model (fit-sensor-model) to verify on that sensor")
     for i, (sid, cal_id) in enumerate(zip(FINGERS, options.fingers, strict=True)):
         sections = calibration.sensors.get(cal_id, {})
         alpha = alphas[cal_id]
@@ -185,9 +216,13 @@ def _fingers(calibration: Calibration, options: SimulateGraspOptions
             else:
                 estimator = ForceEstimator.from_calibration(
                     sections, kind="learned" if options.estimator == "learned" else "idw")
+        stepper: Any = (
+            SensorStepper(hand[sid], seed=[options.seed, i, 0xB10], t0_s=t0,
+                          dt_s=TACTILE_EVERY / CONTROL_HZ) if model is None else
+            SensorModelStepper(model, seed=[options.seed, i, 0xB10],
+                               dt_s=TACTILE_EVERY / CONTROL_HZ))
         out.append(_Finger(
-            stepper=SensorStepper(hand[sid], seed=[options.seed, i, 0xB10], t0_s=t0,
-                                  dt_s=TACTILE_EVERY / CONTROL_HZ),
+            stepper=stepper,
             pipeline=StreamingPipeline(alpha=alpha, calibration_steps=sample_steps_from_sections(
                 sections)),
             detector=ContactDetector(), estimator=estimator))
@@ -203,21 +238,27 @@ def _fingers(calibration: Calibration, options: SimulateGraspOptions
 
 
 def simulate_grasp_job(calibration: Calibration, options: SimulateGraspOptions | None = None,
-                       *, progress: Callable[[float], None] | None = None) -> GraspSimRun:
+                       *, sensor_model: SensorModel | None = None,
+                       progress: Callable[[float], None] | None = None) -> GraspSimRun:
     """Run the closed-loop grasp with ``calibration`` and score it.
 
     Args:
         calibration: The calibration under test (temperature, and for a target in newtons the
             sections of ``options.estimator``: contact + pdc, or learned) of ff and/or th.
         options: Target, estimator, object, seeds, duration.
+        sensor_model: The fingertips respond as this probed sensor did
+            (``sim.sensor_model``; both fingers, a finger that was not probed as the probed
+            one), touching where its probe pressed; None: the built-in hand of
+            ``options.hand_seed``.
         progress: Called with the simulated seconds done, about every simulated 0.5 s.
 
     Raises:
         CalibrationFileError: No finger has the sections the estimator needs.
+        OptionError: A cold start with a sensor model.
     """
     options = options if options is not None else SimulateGraspOptions()
-    fingers, notes = _fingers(calibration, options)
-    setup = GraspSetup.draw(options.seed)
+    fingers, notes = _fingers(calibration, options, sensor_model)
+    setup = GraspSetup.draw(options.seed, sensor_model)
     obj = OBJECTS[options.object]
     plant = Plant(obj=obj, dt_s=1.0 / CONTROL_HZ)
     ctl = TactileController(plant.joints, target=options.target,
@@ -281,6 +322,8 @@ def simulate_grasp_job(calibration: Calibration, options: SimulateGraspOptions |
     phases = _phases(options, tt, contact, grip_est)
     metrics, reasons = _score(options, t_s, force, x_obj, tt, contact, phases, grip_est, state,
                               broken=plant.state.broken)
+    metrics["sensor"] = (f"built-in hand (seed {options.hand_seed})" if sensor_model is None
+                         else sensor_model.describe())
     return GraspSimRun(t_s=t_s, q_rad=q, effort_nm=eff, true_force_n=force, object_mm=x_obj,
                        tactile_t_s=tt, pdc=pdc, force_estimate_n=est, contact=contact,
                        state_contact=state, phases=phases, metrics=metrics, reasons=reasons,

@@ -188,25 +188,31 @@ def _analytic_contact(samples: ProbeSamples, fold: IntArray, held_out: bool,
 
 def _pdc_sections(samples: ProbeSamples, fold: IntArray, held_out: bool,
                   cal: Calibration | None, whole: Mapping[str, Any], options: PdcOptions,
-                  *, nearest: IntArray
+                  *, nearest: IntArray, contact_secs: Mapping[int, Mapping[str, Any]]
                   ) -> tuple[list[tuple[npt.NDArray[np.bool_], Mapping[str, Any]]], float]:
     """(test mask, pdc section) per fold, or one stored section for all; and the knee.
 
     ``whole`` is the section fitted on every sample (its knee bounds the linear range when
     the models are refitted per fold); ``nearest`` the electrode nearest each sample's true
-    contact (0-based).
+    contact (0-based); ``contact_secs`` each fold's contact section: the fold's slopes are
+    fitted for eq. 3.14's blend at the contact it estimates, as ``fit-pdc`` fits them.
     """
-    from biotac_calib.fit.pdc_fit import fit_pdc, pdc_section
+    from biotac_calib.estimators.force_idw import estimated_contact
+    from biotac_calib.fit.pdc_fit import blend_slopes, fit_pdc, pdc_section
 
     stored = None if held_out or cal is None else cal.section(samples.sensor_id, "pdc")
     if stored is not None:
         return [(np.ones(len(samples), bool), stored)], float(stored["linear_max_newton"])
-    parts: list[tuple[npt.NDArray[np.bool_], Mapping[str, Any]]] = [
-        (np.asarray(fold == f), pdc_section(fit_pdc(
-            samples.subset(fold != f), electrode=nearest[fold != f],
-            min_samples=options.min_samples, knee_grid_n=options.knee_grid(),
-            linear_fraction=options.linear_fraction)))
-        for f in np.unique(fold[fold >= 0])]
+    parts: list[tuple[npt.NDArray[np.bool_], Mapping[str, Any]]] = []
+    for f in np.unique(fold[fold >= 0]).tolist():
+        train = samples.subset(fold != f)
+        fit = fit_pdc(train, electrode=nearest[fold != f], min_samples=options.min_samples,
+                      knee_grid_n=options.knee_grid(), linear_fraction=options.linear_fraction)
+        sec = contact_secs.get(int(f), contact_secs.get(-1))
+        if sec is not None:
+            fit = blend_slopes(fit, train.pdc, train.normal_force_n,
+                               estimated_contact(train.electrodes, sec))
+        parts.append((np.asarray(fold == f), pdc_section(fit)))
     return parts, float(whole["linear_max_newton"])
 
 
@@ -291,7 +297,7 @@ def evaluate_samples(
     near_true = idw_neighbours(samples.contact_mm)
     pdc_view = pdc_run(samples, pdc_opts, nearest=near_true)  # figs. 3.24/3.25, linear range
     parts, knee = _pdc_sections(samples, fold, held_out, calibration, pdc_view.section(),
-                                pdc_opts, nearest=near_true[0][:, 0])
+                                pdc_opts, nearest=near_true[0][:, 0], contact_secs=contact_secs)
     learned_force, learned_contact = _learned(samples, calibration, options, held_out, knee)
     contact_errors = {name: np.full(len(samples), np.nan) for name in CONTACT_METHODS}
     for name, err in analytic.items():

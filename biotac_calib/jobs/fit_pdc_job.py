@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.core.saved_runs import SavedRun
-from biotac_calib.fit.pdc_fit import PdcFit, fit_pdc, pdc_section
+from biotac_calib.fit.pdc_fit import PdcFit, blend_slopes, fit_pdc, pdc_section
 from biotac_calib.options import PdcOptions
 
 if TYPE_CHECKING:
@@ -176,11 +176,15 @@ def pdc_run(samples: ProbeSamples, options: PdcOptions | None = None, *,
     idx, dist = idw_neighbours(samples.contact_mm) if nearest is None else nearest
     fit = fit_pdc(samples, min_samples=options.min_samples, knee_grid_n=options.knee_grid(),
                   linear_fraction=options.linear_fraction, electrode=idx[:, 0])
-    section = pdc_section(fit)
     est = None
     if contact is not None:
-        est = normal_force_idw(samples.pdc, estimated_contact(samples.electrodes, contact),
-                               section)
+        # the runtime blends the slopes at the contact it estimates: fit them for that
+        at = estimated_contact(samples.electrodes, contact)
+        fit = blend_slopes(fit, samples.pdc, samples.normal_force_n, at)
+        section = pdc_section(fit)
+        est = normal_force_idw(samples.pdc, at, section)
+    else:
+        section = pdc_section(fit)
     presses = len(samples.truth.presses) if samples.truth is not None else int(
         np.unique(samples.press_id).size)
     return PdcRun(fit=fit, t_ns=np.asarray(samples.t_ns), force_n=samples.normal_force_n,

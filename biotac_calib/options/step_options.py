@@ -186,6 +186,37 @@ class CameraTagOptions:
 
 
 @dataclass(frozen=True)
+class SensorModelOptions:
+    """Options of ``fit_sensor_model_job`` (``biotac-calib fit-sensor-model``): a model of the
+    probed sensor's response for the simulated grasp (``fit.sensor_model_fit``).
+
+    Attributes:
+        sensor: The probed BioTac.
+        min_force_n: Press threshold of the ground truth (N).
+        max_offset_mm: Tip-to-skin limit of the ground truth (mm).
+        kernel_mm: Width of the model's point kernels on the skin (mm).
+        folds: Press folds of the held-out fidelity.
+        seed: Seed of the press folds.
+    """
+
+    sensor: str = "ff"
+    min_force_n: float = 0.3
+    max_offset_mm: float = 5.0
+    kernel_mm: float = 2.5
+    folds: int = 5
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        check_positive(min_force_n=self.min_force_n, max_offset_mm=self.max_offset_mm,
+                       kernel_mm=self.kernel_mm)
+        if self.kernel_mm > 20.0:
+            raise OptionError("kernel_mm", f"must be at most 20 mm (the skin's size), not "
+                                           f"{self.kernel_mm:g}")
+        check_int_at_least("folds", self.folds, 2, 20)
+        check_int_at_least("seed", self.seed, 0)
+
+
+@dataclass(frozen=True)
 class PdcOptions:
     """Options of ``fit_pdc_job`` (``biotac-calib fit-pdc``), the pdc transfer functions of 3.5.2.
 

@@ -16,6 +16,7 @@ import numpy as np
 
 from biotac_calib.report.verdicts import (
     ATTENTION,
+    BUILTIN_SENSOR,
     NOT_CALIBRATED,
     PASS,
     Metric,
@@ -87,7 +88,8 @@ def fmt(x: Any, digits: int = 3) -> str:
     return str(x)
 
 
-STATUS_TEXT = {PASS: "pass", ATTENTION: "attention", NOT_CALIBRATED: "not calibrated"}
+STATUS_TEXT = {PASS: "pass", ATTENTION: "attention", NOT_CALIBRATED: "not calibrated",
+               BUILTIN_SENSOR: "built-in sensor"}
 
 
 def verdict_value(v: Verdict) -> str:
@@ -287,12 +289,36 @@ SECTIONS = [
      "Linear pdc transfer functions per electrode location, blended by inverse distance over "
      "the three nearest electrodes (eq. 3.14), and the learned estimator."),
     ("grasp", "Grasp verification", "grasp",
-     "The thesis' two-finger grasp (algorithm 1) run in closed loop on the built-in simulated "
-     "hand with this calibration, one grasp per seed."),
+     "The thesis' two-finger grasp (algorithm 1) run in closed loop, one grasp per seed: on a "
+     "model of the probed sensor fitted from the probe session where there is one, else on "
+     "the built-in simulated hand."),
     ("grasp_replay", "Recorded grasps", "grasp_replay",
      "A recorded grasp replayed through the pipeline, contact() and algorithm 1's decisions, "
      "against its truth where there is one."),
 ]
+
+
+def _grasp_notes(run: ReportRun) -> list[str]:
+    """What the simulated grasps ran on, and what the verdict is about."""
+    check = run.grasp_check
+    if not check.get("sensor_model"):
+        return ["The simulated hand is the built-in samples' hand: the grasp checks that this "
+                "calibration closes the loop (contact, force, release), not your own sensor."]
+    fid = check.get("fidelity") or {}
+    notes = [f"The grasps ran on {check['sensor_model']}: both fingertips respond as the probed "
+             "sensor did and touch where the probe pressed it, near the pad centre. The "
+             f"calibration under test was fitted on the other {check['calibration_presses']} "
+             "presses (disjoint from the model's), so a calibration that only fits its own "
+             "presses cannot pass; the calibration this report writes is fitted on all of "
+             "them."]
+    if fid:
+        notes.append(f"Sensor model, held out per press fold: electrodes median RMSE "
+                     f"{fid['electrodes_median_rmse']:.1f} counts (constant response "
+                     f"{fid['electrodes_median_constant_rmse']:.1f}, noise "
+                     f"{fid['electrodes_median_noise']:.2f}); pdc RMSE {fid['pdc_rmse']:.1f} "
+                     f"counts (constant {fid['pdc_constant_rmse']:.1f}, noise "
+                     f"{fid['pdc_noise']:.2f}).")
+    return notes
 
 
 def report_document(run: ReportRun, drawn: DrawnFigures, *, provenance: Mapping[str, Any],
@@ -326,9 +352,7 @@ def report_document(run: ReportRun, drawn: DrawnFigures, *, provenance: Mapping[
             if _section_of(step) == key:
                 sec.notes.append(f"{STEP_TITLES[step]} refused the inputs: {text}")
         if key == "grasp":
-            sec.notes.append("The simulated hand is the built-in samples' hand: the grasp checks "
-                             "that this calibration closes the loop (contact, force, release), "
-                             "not the user's own hand.")
+            sec.notes += _grasp_notes(run)
             if run.grasp_sims and run.grasp_sims[0].options.target_force_n is None:
                 sec.notes.append("No force calibration: the grasp holds a pdc target, as the "
                                  "thesis ran it; the force in newtons is not verified.")
@@ -352,5 +376,5 @@ def report_document(run: ReportRun, drawn: DrawnFigures, *, provenance: Mapping[
 def _section_of(step: str) -> str:
     return {"temperature": "temperature", "replay": "replay", "sweep": "contact",
             "electrodes": "electrodes", "pdc": "force", "learned": "force",
-            "evaluate": "contact", "simulate_grasp": "grasp",
+            "evaluate": "contact", "sensor_model": "grasp", "simulate_grasp": "grasp",
             "replay_grasp": "grasp_replay"}[step]

@@ -44,9 +44,10 @@ if TYPE_CHECKING:
     from biotac_calib.jobs.fit_pdc_job import PdcRun
     from biotac_calib.jobs.replay_job import ReplayRun
     from biotac_calib.jobs.sweep_exponent_job import SweepRun
+    from biotac_calib.sim.sensor_model import SensorModel
 
 STEPS = ("temperature", "replay", "sweep", "electrodes", "pdc", "learned", "evaluate",
-         "simulate_grasp", "replay_grasp")
+         "sensor_model", "simulate_grasp", "replay_grasp")
 """The report's steps, in the order they run."""
 
 STEP_TITLES = {
@@ -57,6 +58,7 @@ STEP_TITLES = {
     "pdc": "fit-pdc",
     "learned": "fit-learned",
     "evaluate": "evaluate (held out)",
+    "sensor_model": "fit-sensor-model (half the presses)",
     "simulate_grasp": "simulate-grasp",
     "replay_grasp": "replay-grasp",
 }
@@ -114,6 +116,10 @@ class ReportRun(SavedRun):
         failed: Per step whose fit refused the inputs, its message.
         log: The steps as they ran (times are not saved: same input, same files).
         inputs: Per input role (coldstart, probe, rig, grasp), the file names.
+        grasp_check: What the simulated grasps ran on: ``sensor_model`` (its description;
+            absent: the built-in hand), the presses of the calibration under test and of the
+            model (disjoint), and the calibration under test's sections.
+        sensor_model: The sensor model's file content (``sim.sensor_model``; empty: none).
         builtin: The inputs were the built-in samples.
         options: The run's options.
     """
@@ -135,6 +141,8 @@ class ReportRun(SavedRun):
     failed: dict[str, str] = field(default_factory=dict)
     log: list[StepLog] = field(default_factory=list)
     inputs: dict[str, list[str]] = field(default_factory=dict)
+    grasp_check: dict[str, Any] = field(default_factory=dict)
+    sensor_model: dict[str, Any] = field(default_factory=dict)
     builtin: bool = False
     options: ReportOptions = field(default_factory=ReportOptions)
 
@@ -470,7 +478,18 @@ def report_job(
         pdc, learned, evaluate = found["pdc"], found["learned"], found["evaluate"]
     cal = build_calibration(sensor, temperature=temperature, contact=contact, pdc=pdc,
                             learned=learned)
-    grasp_sims = _simulate(cal, options, steps)
+    check: dict[str, Any] = {}
+    model = None
+    grasp_cal = cal
+    if no_truth is None:
+        assert inputs.probe is not None and inputs.rig is not None
+        split = _grasp_check(inputs.probe, inputs.rig, sensor, alpha, temperature, options,
+                             steps)
+        if split is not None:
+            grasp_cal, model, check = split
+    else:
+        steps.skip("sensor_model", no_truth)
+    grasp_sims = _simulate(grasp_cal, options, steps, model)
     grasp_replay = None
     if inputs.grasp is None:
         steps.skip("replay_grasp", f"no grasp recording: {RECORD_GRASP}")
@@ -489,6 +508,7 @@ def report_job(
     return ReportRun(temperature=temperature, replay=replay, sweep=sweep,
                      electrodes=electrodes, pdc=pdc, learned=learned, evaluate=evaluate,
                      grasp_sims=grasp_sims, grasp_replay=grasp_replay, contact=contact,
+                     grasp_check=check, sensor_model={} if model is None else model.to_dict(),
                      skipped=steps.skipped, failed=steps.failed, log=steps.log,
                      inputs=_input_names(inputs), builtin=inputs.builtin, options=options)
 
@@ -544,7 +564,54 @@ def _electrodes(recording: Recording, rig: Rig | None, options: ReportOptions,
     return runs or {}
 
 
-def _simulate(cal: Calibration, options: ReportOptions, steps: _Runner) -> list[GraspSimRun]:
+def _grasp_check(probe: Recording, rig: Rig, sensor: str, alpha: Any,
+                 temperature: TemperatureFit | None, options: ReportOptions, steps: _Runner
+                 ) -> tuple[Calibration, SensorModel, dict[str, Any]] | None:
+    """The grasp check's calibration under test and sensor model, fitted on disjoint halves
+    of the probe's presses (a seeded press split): a model fitted on the presses the
+    calibration was fitted on would share their errors and pass any calibration of them.
+    The calibration the report writes is still fitted on every press."""
+
+    def work() -> tuple[Calibration, SensorModel, dict[str, Any]]:
+        from biotac_calib.fit.exponent import exponent_grid, press_folds, sweep_exponent
+        from biotac_calib.fit.probe_samples import probe_samples
+        from biotac_calib.fit.sensor_model_fit import fit_sensor_model
+        from biotac_calib.jobs.fit_pdc_job import pdc_run
+        from biotac_calib.jobs.sweep_exponent_job import contact_section
+
+        so, po = options.sweep(), options.pdc()
+        samples = probe_samples(probe, rig, sensor_id=sensor, alpha=alpha,
+                                min_force_n=min(so.min_force_n, po.min_force_n),
+                                max_offset_mm=po.max_offset_mm)
+        presses = np.unique(samples.press_id)
+        half = press_folds(presses, folds=2, seed=options.seed)
+        mine, theirs = presses[half == 0], presses[half == 1]
+        part = samples.subset(np.isin(samples.press_id, mine))
+        scored = part.subset(part.normal_force_n >= so.min_force_n)
+        sweep = sweep_exponent(scored.electrodes, scored.contact_mm, scored.press_id,
+                               exponents=exponent_grid(so.n_min, so.n_max, so.n_step),
+                               radius_mm=samples.radius_mm, folds=so.folds, seed=so.seed)
+        contact = contact_section(sweep)
+        pdc = pdc_run(part.subset(part.normal_force_n >= po.min_force_n), po, contact=contact)
+        model = fit_sensor_model(samples, presses=theirs, source={
+            "recording": ", ".join(sorted(s.path.name for s in probe.sources))})
+        cal = build_calibration(sensor, temperature=temperature, contact=contact, pdc=pdc,
+                                learned=None)
+        check = {"sensor_model": model.describe(), "calibration_presses": int(mine.size),
+                 "model_presses": int(model.source.get("presses", theirs.size)),
+                 "estimator": "idw", "contact_exponent": contact["exponent"],
+                 "fidelity": {k: v for k, v in model.fidelity.items() if k != "channels"}}
+        return cal, model, check
+
+    out: tuple[Calibration, SensorModel, dict[str, Any]] | None = steps.run(
+        "sensor_model", work,
+        lambda r: f"model on {r[2]['model_presses']} presses, calibration under test on "
+                  f"{r[2]['calibration_presses']}", refusals=(FitError,))
+    return out
+
+
+def _simulate(cal: Calibration, options: ReportOptions, steps: _Runner,
+              model: SensorModel | None = None) -> list[GraspSimRun]:
     from biotac_calib.grasp.closed_loop import simulate_grasp_job
 
     sims: list[GraspSimRun] = []
@@ -559,7 +626,8 @@ def _simulate(cal: Calibration, options: ReportOptions, steps: _Runner) -> list[
 
     def work() -> list[GraspSimRun]:
         for k in range(options.grasp_seeds):
-            sims.append(simulate_grasp_job(cal, options.simulate_grasp(k, force_mode=force)))
+            sims.append(simulate_grasp_job(cal, options.simulate_grasp(k, force_mode=force),
+                                           sensor_model=model))
         return sims
 
     out: list[GraspSimRun] | None = steps.run(

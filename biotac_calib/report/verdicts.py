@@ -10,6 +10,7 @@ part needs attention. The targets and why they are what they are: ``docs/decisio
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol
@@ -43,6 +44,8 @@ class ReportRun(Protocol):
     @property
     def contact(self) -> dict[str, Any]: ...
     @property
+    def grasp_check(self) -> dict[str, Any]: ...
+    @property
     def skipped(self) -> dict[str, str]: ...
     @property
     def failed(self) -> dict[str, str]: ...
@@ -54,7 +57,9 @@ class ReportRun(Protocol):
 PASS = "pass"
 ATTENTION = "attention"
 NOT_CALIBRATED = "not calibrated"
-STATUSES = (PASS, ATTENTION, NOT_CALIBRATED)
+BUILTIN_SENSOR = "built-in sensor"
+"""The grasp ran on the built-in simulated hand: no verdict on the user's calibration."""
+STATUSES = (PASS, ATTENTION, NOT_CALIBRATED, BUILTIN_SENSOR)
 
 METRICS_FORMAT = "biotac-calib-metrics/1"
 
@@ -327,10 +332,18 @@ def verdicts(run: ReportRun, metrics: Mapping[str, Metric] | None = None) -> lis
          "wrench frame of the rig")
     grasp_missing = run.skipped.get("simulate_grasp") or run.failed.get("simulate_grasp") or \
         RECORD_COLDSTART
+    check = run.grasp_check
     held("grasp", "Grasp verification (simulated, ch. 4)", "grasp.success_rate",
          TARGET_GRASP_RATE, +1, f">= {TARGET_GRASP_RATE:g}", grasp_missing,
-         "simulated grasps fail with this calibration: see the reasons under the grasp "
-         "figure; a force calibration from more presses near the pad centre helps most")
+         "simulated grasps on the model of your sensor fail with the calibration under test: "
+         "see the reasons under the grasp figure; eq. 3.14 is least accurate where the pdc "
+         "gain peaks (the pad centre), so record more presses there")
+    if out[-1].status != NOT_CALIBRATED and not check.get("sensor_model"):
+        out[-1] = dataclasses.replace(
+            out[-1], status=BUILTIN_SENSOR,
+            advice="the grasp ran on the built-in simulated hand, not on your sensor: no "
+                   "verdict on your calibration; record a probe session (with its rig) so the "
+                   "report fits a model of your sensor and verifies the grasp on it")
     if run.grasp_replay is not None or "replay_grasp" in run.failed:
         held("grasp_replay", "Recorded grasps (replay-grasp)", "grasp_replay.onset_error_ms",
              TARGET_ONSET_MS, -1, f"<= {TARGET_ONSET_MS:g} ms",

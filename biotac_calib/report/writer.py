@@ -5,6 +5,7 @@ leaves everything behind that shows how good it is)::
 
     calibration.yaml        the calibration (format biotac-calib/1, with provenance)
     lab/                    the lab runtime's temperature_calibration.yaml, force_calibration.yaml
+    sensor_model.yaml       the model of the probed sensor the simulated grasps ran on
     metrics.json            every headline figure with statistic, unit, noise; the verdicts
     results.txt             the same for people, fixed precision
     sweep.csv presses.csv electrodes_<method>.csv grasp_seeds.csv    the tables
@@ -36,7 +37,7 @@ FORMATS = ("html", "pdf")
 
 _OWN_FILES = re.compile(
     r"(calibration\.yaml|metrics\.json|results\.txt|results\.npz|options\.yaml|run\.log"
-    r"|report\.html|report\.pdf|sweep\.csv|presses\.csv|grasp_seeds\.csv"
+    r"|report\.html|report\.pdf|sweep\.csv|presses\.csv|grasp_seeds\.csv|sensor_model\.yaml"
     r"|electrodes_[a-z0-9_]+\.csv|lab/[a-z0-9_]+\.yaml|plots/[A-Za-z0-9_./-]+\.(png|svg))")
 
 
@@ -167,6 +168,11 @@ def write_report_outputs(run: ReportRun, folder: Path, *, provenance: Mapping[st
 
         lab.mkdir(parents=True, exist_ok=True)
         export_lab_force(pdc, lab)
+    if run.sensor_model:
+        from biotac_calib.sim.sensor_model import SensorModel, dump_sensor_model
+
+        atomic_write_text(folder / "sensor_model.yaml",
+                          dump_sensor_model(SensorModel.from_dict(run.sensor_model)))
     atomic_write_text(folder / "metrics.json",
                       json.dumps(metrics_document(run, provenance), indent=2, sort_keys=True)
                       + "\n")
