@@ -13,7 +13,8 @@ from conftest import REPO
 
 LIBRARY = REPO / "biotac_calib"
 WORKFLOW = ("inspect", "export", "synth", "replay", "fit-temperature", "sweep-exponent",
-            "fit-electrodes", "fit-pdc", "fit-learned", "evaluate", "simulate-grasp",
+            "fit-electrodes", "fit-pdc", "fit-sensor-model", "fit-learned", "evaluate",
+            "simulate-grasp",
             "replay-grasp", "report", "render", "compare")
 """Every command, in the order ``--help`` lists them (the workflow's)."""
 SIMULATIONS = ("simulate-grasp",)
