@@ -25,6 +25,12 @@ MinutesOpt = Annotated[float | None, typer.Option(
 PressesOpt = Annotated[int | None, typer.Option(
     "--presses", help="probe presses (default 200) or grasp grasps (default 12).",
     metavar="INT", rich_help_panel=METHOD)]
+WrenchOpt = Annotated[bool, typer.Option(
+    "--wrench", help="grasp: also record an instrumented object (an F/T inside it, 250 Hz, "
+                     "measuring the grip).", rich_help_panel=METHOD)]
+NoiseScaleOpt = Annotated[float | None, typer.Option(
+    "--noise-scale", help="grasp: the sensors' noise times this (1: the built-in sensor; "
+                          "0.5 quieter, 2 noisier).", metavar="FLOAT", rich_help_panel=METHOD)]
 UnpluggedOpt = Annotated[list[str] | None, typer.Option(
     "--unplugged", help="Finger that reads as unplugged (repeatable).", metavar="ID",
     rich_help_panel=METHOD)]
@@ -33,7 +39,8 @@ UnpluggedOpt = Annotated[list[str] | None, typer.Option(
 @app.command("synth", short_help="Write a synthetic recording with known truth (cold start, "
              "probe session or grasps).", epilog=examples(
                  "biotac-calib synth probe -o probe.bag --presses 50 --seed 1",
-                 "biotac-calib synth coldstart -o cold.mcap --minutes 10 --unplugged lf"))
+                 "biotac-calib synth coldstart -o cold.mcap --minutes 10 --unplugged lf",
+                 "biotac-calib synth grasp -o grasp.bag --wrench --noise-scale 2 --seed 4"))
 def synth_cmd(
     scenario: ScenarioArg,
     output: RecordingOutOpt,
@@ -42,6 +49,8 @@ def synth_cmd(
     minutes: MinutesOpt = None,
     presses: PressesOpt = None,
     unplugged: UnpluggedOpt = None,
+    wrench: WrenchOpt = False,
+    noise_scale: NoiseScaleOpt = None,
     json_out: JsonOpt = False,
 ) -> None:
     """Write a synthetic recording, <stem>.rig.yaml and <stem>.truth.yaml (known truth)."""
@@ -50,7 +59,7 @@ def synth_cmd(
 
     fmt = synth_format(scenario, output, fmt)
     res = synthesize(scenario, output, fmt=fmt, seed=seed, minutes=minutes, presses=presses,
-                     unplugged=tuple(unplugged or ()))
+                     unplugged=tuple(unplugged or ()), wrench=wrench, noise_scale=noise_scale)
     if json_out:
         print(json.dumps({"recording": str(res.recording), "rig": str(res.rig),
                           "truth": str(res.truth), "messages": res.messages,

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
@@ -20,6 +20,7 @@ from biotac_calib.sim.model import (
     MODEL_VERSION,
     N_PAC,
     ContactTrack,
+    ModelConstants,
     SensorCounts,
     SensorParams,
     simulate_sensor,
@@ -46,22 +47,33 @@ def scenario_rng(seed: int, scenario: str, stream: int) -> np.random.Generator:
 
 
 def simulate_hand(hand: dict[str, SensorParams], t_s: FloatArray,
-                  contacts: dict[str, ContactTrack], seed: int, scenario: str
-                  ) -> dict[str, SensorCounts]:
+                  contacts: dict[str, ContactTrack], seed: int, scenario: str, *,
+                  constants: ModelConstants = DEFAULT_CONSTANTS) -> dict[str, SensorCounts]:
     """Counts of every finger of ``hand`` at times ``t_s``; ``contacts`` by touched finger."""
     return {
         s: simulate_sensor(p, t_s, contacts.get(s),
-                           seed=[seed, SCENARIO_CODE[scenario], 2, i])
+                           seed=[seed, SCENARIO_CODE[scenario], 2, i], constants=constants)
         for i, (s, p) in enumerate(hand.items())
     }
 
 
+def noise_scaled(scale: float, constants: ModelConstants = DEFAULT_CONSTANTS) -> ModelConstants:
+    """``constants`` with every white-noise constant (``noise_*``: electrodes, pdc, tdc, tac,
+    pac) times ``scale``: a quieter (< 1) or noisier (> 1) sensor than the built-in one. The
+    same seed draws the same standard normals, so only their size changes."""
+    if scale == 1.0:
+        return constants
+    return replace(constants, **{f.name: getattr(constants, f.name) * scale
+                                 for f in fields(constants) if f.name.startswith("noise_")})
+
+
 def base_truth(scenario: str, seed: int, hand: dict[str, SensorParams], n: int,
-               rate_hz: float, on_before_s: float) -> dict[str, Any]:
+               rate_hz: float, on_before_s: float, *,
+               constants: ModelConstants = DEFAULT_CONSTANTS) -> dict[str, Any]:
     """The part of the truth every scenario writes (its ``presses`` still empty)."""
     sensors = {}
     for s, p in hand.items():
-        d = p.truth(DEFAULT_CONSTANTS)
+        d = p.truth(constants)
         d["on_before_s"] = on_before_s
         sensors[s] = d
     return {
@@ -75,7 +87,7 @@ def base_truth(scenario: str, seed: int, hand: dict[str, SensorParams], n: int,
                     "messages": n, "sensors": list(FINGERS), "pac_per_message": N_PAC,
                     "pac0_pac1": "the last two of pac[] (most recent 2 kHz samples)"},
         "unplugged": [s for s, p in hand.items() if p.unplugged],
-        "model": DEFAULT_CONSTANTS.to_dict(),
+        "model": constants.to_dict(),
         "sensors": sensors,
         "presses": [],
     }

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from biotac_calib.core.errors import OptionError
 from biotac_calib.core.geometry import nearest_electrodes, project_to_surface
@@ -17,6 +18,7 @@ from biotac_calib.sim.common import (
     base_truth,
     check_count,
     check_number,
+    noise_scaled,
     press_force,
     resolve_params,
     scenario_rng,
@@ -26,14 +28,21 @@ from biotac_calib.sim.common import (
 from biotac_calib.sim.model import ContactTrack, sample_hand
 from biotac_calib.sim.synth_recording import (
     DEFAULT_RIG,
+    FT_FRAME,
     START_T_NS,
+    WRENCH_TOPIC,
     Synthesis,
     SynthResult,
+    WrenchData,
     check_format,
     grid_ns,
     log_times,
     write_synthesis,
 )
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+BoolArray = npt.NDArray[np.bool_]
 
 GRASP_SENSORS = ("ff", "th")
 """The fingers that grasp."""
@@ -47,11 +56,22 @@ class GraspParams(ScenarioParams):
         grasps: Number of grasps, 1..1000.
         rate_hz: Tactile rate, in [1, 1000].
         on_before_s: Seconds the sensors were powered before the recording.
+        noise_scale: Every white-noise constant of the forward model (electrodes, pdc, tdc,
+            tac, pac) times this, in [0.1, 10]: 1 is the built-in sensor, 0.5 a quieter one,
+            2 a noisier one.
+        wrench: Also record an instrumented object: an F/T sensor inside the grasped object
+            whose normal force is the grip (the mean of the ff and th normal forces).
+        wrench_rate_hz: The object's F/T rate, in [1, 10000].
+        ft_noise_n: The object's F/T force noise (N, standard deviation per axis), in [0, 1].
     """
 
     grasps: int = 12
     rate_hz: float = 100.0
     on_before_s: float = 3600.0
+    noise_scale: float = 1.0
+    wrench: bool = False
+    wrench_rate_hz: float = 250.0
+    ft_noise_n: float = 0.01
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -60,6 +80,11 @@ class GraspParams(ScenarioParams):
             raise OptionError("unplugged", "cannot hold ff or th: the grasp uses them")
         check_number("rate_hz", self.rate_hz, 1, 1000, unit=" Hz")
         check_number("on_before_s", self.on_before_s, 0, MAX_ON_BEFORE_S, unit=" s")
+        check_number("noise_scale", self.noise_scale, 0.1, 10)
+        if not isinstance(self.wrench, bool):
+            raise OptionError("wrench", f"must be true or false, not {self.wrench!r}")
+        check_number("wrench_rate_hz", self.wrench_rate_hz, 1, 10000, unit=" Hz")
+        check_number("ft_noise_n", self.ft_noise_n, 0, 1, unit=" N")
 
 
 def build_grasp(params: GraspParams | None = None, **fields: Any) -> Synthesis:
@@ -68,7 +93,16 @@ def build_grasp(params: GraspParams | None = None, **fields: Any) -> Synthesis:
     Per grasp: ff and th touch within 80 ms of each other near the pad centre, the grip force
     rises to 0.5-4 N, holds 2-4 s; in half the grasps a slip (force dip of 20-40 %, contact
     point sliding 1-2.5 mm at ~12 mm/s) happens mid-hold; the object (20-32 C) pulls the
-    temperature while held. The other fingers stay idle.
+    temperature while held. The other fingers stay idle. ``noise_scale`` scales the forward
+    model's noise (``sim.common.noise_scaled``); the hand itself is the seed's.
+
+    With ``wrench``: an F/T sensor inside the grasped object (250 Hz by default, its own clock
+    grid 1 ms after the tactile one) measures the grip, the mean of the two fingertips' normal
+    forces (the closed loop's true grip), as compression along one axis of its frame (its -z
+    tilted by a few degrees: it is mounted by hand), plus a constant bias of ~0.2 N per axis
+    and white noise ``ft_noise_n``; the torque is its bias and noise (the grip passes through
+    the sensor's axis). Its random stream is its own, so the tactile data are the same with or
+    without it.
 
     Args:
         params: The parameters; default ``GraspParams()``.
@@ -98,23 +132,33 @@ def build_grasp(params: GraspParams | None = None, **fields: Any) -> Synthesis:
     sensors = GRASP_SENSORS
     contacts: dict[str, ContactTrack] = {}
     presses_truth: list[dict[str, Any]] = []
+
+    def finger_force(t: FloatArray, start: FloatArray, pk: FloatArray
+                     ) -> tuple[FloatArray, IntArray, FloatArray, BoolArray]:
+        """Force at ``t``, press index, time since the slip began, in a slipping press."""
+        force, k = press_force(t, start, rise, hold, fall, pk)
+        kk = np.clip(k, 0, None)
+        # slip: force dip (raised cosine over 0.4 s) and a 0.15 s slide
+        u = t - (start[kk] + rise[kk] + slip_at[kk])
+        in_slip = (k >= 0) & slip[kk]
+        dip = np.where(in_slip & (u >= 0) & (u < 0.4),
+                       slip_depth[kk] * (1 - np.cos(2 * np.pi * np.clip(u / 0.4, 0, 1))) / 2, 0.0)
+        return force * (1 - dip), k, u, in_slip
+
+    finger_starts: list[FloatArray] = []
+    finger_peaks: list[FloatArray] = []
     for si, s in enumerate(sensors):
         start = start_ff + (delay_th if s == "th" else 0.0)
         pk = peak * np.exp(0.05 * rng.standard_normal(g))
+        finger_starts.append(start)
+        finger_peaks.append(pk)
         centre = np.where(rng.random(g) < 0.5, 16, 9)  # E17 or E10 (0-based)
         contact = surface_points_near(centre.astype(np.int64), rng, 1.5)
         shift = rng.uniform(1.0, 2.5, g)[:, None] * np.array([[1.0, 0.0, 0.0]])
         gain = np.exp(0.15 * rng.standard_normal(g))
         pgain = np.exp(0.05 * rng.standard_normal(g))
-        force, k = press_force(t_rel, start, rise, hold, fall, pk)
+        force, k, u, in_slip = finger_force(t_rel, start, pk)
         kk = np.clip(k, 0, None)
-        # slip: force dip (raised cosine over 0.4 s) and a 0.15 s slide
-        ts = start[kk] + rise[kk] + slip_at[kk]
-        u = t_rel - ts
-        in_slip = (k >= 0) & slip[kk]
-        dip = np.where(in_slip & (u >= 0) & (u < 0.4),
-                       slip_depth[kk] * (1 - np.cos(2 * np.pi * np.clip(u / 0.4, 0, 1))) / 2, 0.0)
-        force = force * (1 - dip)
         sliding = in_slip & (u >= 0) & (u < 0.15)
         frac = np.where(in_slip, np.clip(u / 0.15, 0, 1), 0.0)
         point = project_to_surface(contact[kk] + frac[:, None] * shift[kk])
@@ -141,15 +185,44 @@ def build_grasp(params: GraspParams | None = None, **fields: Any) -> Synthesis:
                 entry["slip_depth"] = slip_depth[i]
             presses_truth.append(entry)
     hand = sample_hand(p.seed, unplugged=tuple(p.unplugged))
-    counts = simulate_hand(hand, p.on_before_s + t_rel, contacts, p.seed, "grasp")
+    constants = noise_scaled(p.noise_scale)
+    counts = simulate_hand(hand, p.on_before_s + t_rel, contacts, p.seed, "grasp",
+                           constants=constants)
     stamps = grid_ns(n, p.rate_hz)
     log = log_times(stamps, scenario_rng(p.seed, "grasp", 4), 0.0015, 0.0003)
-    truth = base_truth("grasp", p.seed, hand, n, p.rate_hz, p.on_before_s)
+    truth = base_truth("grasp", p.seed, hand, n, p.rate_hz, p.on_before_s, constants=constants)
     truth["presses"] = presses_truth
     truth["grasp"] = {"sensors": list(sensors), "grasps": g, "thermal_coupling_per_s": GRASP_COUPLING_PER_S,
                       "slip_dip_s": 0.4, "slip_slide_s": 0.15,
                       "press_shape": "raised cosine rise/hold/fall, times the slip dip"}
-    return Synthesis("grasp", stamps, log, counts, truth, DEFAULT_RIG, contacts=contacts)
+    if p.noise_scale != 1.0:
+        truth["grasp"]["noise_scale"] = p.noise_scale
+    wrench = None
+    if p.wrench:
+        nw = int(np.ceil(duration * p.wrench_rate_hz))
+        tw = 0.001 + np.arange(nw) / p.wrench_rate_hz
+        grip = np.mean([finger_force(tw, st, pk)[0]
+                        for st, pk in zip(finger_starts, finger_peaks, strict=True)], axis=0)
+        rng_w = scenario_rng(p.seed, "grasp", 6)
+        tilt = np.deg2rad(rng_w.uniform(2.0, 6.0)) * np.array([1.0, 0.0])
+        axis = np.array([np.sin(tilt[0]), np.sin(tilt[1]), -1.0])
+        axis = np.round(axis / np.linalg.norm(axis), 6)
+        bias_f = np.round(0.2 * rng_w.standard_normal(3), 6)
+        bias_t = np.round(0.002 * rng_w.standard_normal(3), 6)
+        f_meas = grip[:, None] * axis[None, :] + bias_f + p.ft_noise_n * rng_w.standard_normal(
+            (nw, 3))
+        t_meas = bias_t + p.ft_noise_n * 0.01 * rng_w.standard_normal((nw, 3))
+        w_stamps = START_T_NS + np.rint(tw * 1e9).astype(np.int64)
+        wrench = WrenchData(w_stamps, log_times(w_stamps, rng_w, 0.003, 0.0005), f_meas, t_meas)
+        truth["wrench"] = {
+            "topic": WRENCH_TOPIC, "frame_id": FT_FRAME, "rate_hz": p.wrench_rate_hz,
+            "messages": nw, "axis": axis, "bias_force_n": bias_f, "bias_torque_nm": bias_t,
+            "noise_force_n": p.ft_noise_n, "noise_torque_nm": p.ft_noise_n * 0.01,
+            "meaning": "an F/T sensor inside the grasped object: the grip (mean of the ff and "
+                       "th normal forces) as compression along axis, F/T frame",
+        }
+    return Synthesis("grasp", stamps, log, counts, truth, DEFAULT_RIG, contacts=contacts,
+                     wrench=wrench)
 
 
 def grasp(path: Path | str, *, fmt: str = "bag", params: GraspParams | None = None,

@@ -39,19 +39,31 @@ SCENARIO_TABLE: dict[str, Scenario] = {
 }
 
 
+GRASP_ONLY = ("wrench", "noise_scale")
+"""``synthesize`` arguments only the grasp scenario takes (``GraspParams`` fields)."""
+
+
 def scenario_params(scenario: str, *, seed: int = 0, minutes: float | None = None,
-                    presses: int | None = None, unplugged: Sequence[str] = ()
+                    presses: int | None = None, unplugged: Sequence[str] = (),
+                    wrench: bool = False, noise_scale: float | None = None
                     ) -> ScenarioParams:
     """The parameters ``synthesize`` builds for ``scenario`` (unset sizes keep the defaults).
 
     Raises:
         UsageError: Unknown scenario.
-        OptionError: A size that does not apply to the scenario, or a value out of range.
+        OptionError: A size, ``wrench`` or ``noise_scale`` that does not apply to the
+            scenario, or a value out of range.
     """
     entry = SCENARIO_TABLE.get(scenario)
     if entry is None:
         raise UsageError(f"unknown scenario {scenario!r}; choose one of {', '.join(SCENARIOS)}")
     fields: dict[str, Any] = {"seed": seed, "unplugged": unplugged}
+    for name, value in (("wrench", wrench or None), ("noise_scale", noise_scale)):
+        if value is None:
+            continue
+        if scenario != "grasp":
+            raise OptionError(name, f"does not apply to {scenario} (only to grasp)")
+        fields[name] = value
     for option, value in (("minutes", minutes), ("presses", presses)):
         if value is None:
             continue
@@ -78,14 +90,18 @@ def synthesize(
     minutes: float | None = None,
     presses: int | None = None,
     unplugged: Sequence[str] = (),
+    wrench: bool = False,
+    noise_scale: float | None = None,
 ) -> SynthResult:
     """Write one scenario (``coldstart``, ``probe`` or ``grasp``); the ``synth`` command.
 
     ``minutes`` is the cold start's length; ``presses`` the probe's presses or the grasp's
-    grasps; unset, they keep the parameters' defaults (``ColdstartParams`` etc.). Options that
-    do not apply to the scenario are an ``OptionError``.
+    grasps; unset, they keep the parameters' defaults (``ColdstartParams`` etc.). ``wrench``
+    (an instrumented object's F/T) and ``noise_scale`` (the sensor's noise against the
+    built-in one) are the grasp's (``GraspParams``). Options that do not apply to the
+    scenario are an ``OptionError``.
     """
     params = scenario_params(scenario, seed=seed, minutes=minutes, presses=presses,
-                             unplugged=unplugged)
+                             unplugged=unplugged, wrench=wrench, noise_scale=noise_scale)
     check_format(fmt)
     return write_synthesis(SCENARIO_TABLE[scenario].build(params), path, fmt=fmt)
