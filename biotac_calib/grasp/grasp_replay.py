@@ -8,9 +8,34 @@ needs the gripper command, which a tactile recording does not hold) and the mode
 each finger would have been given (position control: no effort without the joint states;
 stopped: 0; force control: the PI grip command times the finger's lever).
 
-On a ``synth grasp`` recording the truth file beside it gives the true contact times (the
-force crossing the skin's touch threshold, 0.05 N, on the raised-cosine press shape it
-records) and forces: the run reports the onset and release errors against them.
+contact()'s thresholds follow each finger's own noise: the standard deviation of its tared
+pdc over the samples the normalization state machine calls idle
+(``pipeline.contact_detector.idle_noise_counts``) sets ``on_counts`` at 5 of them, never
+below the defaults (``contact_config_for_noise``); the summary says the thresholds used.
+
+The phase track has hysteresis. ``holding`` begins once both fingers have been in contact and
+the grip estimate (the pdc mean without a force calibration) has stayed within
+``hold_band_rel`` of its mean over the last ``HOLD_WINDOW_S``; that mean is the held level.
+It ends at once when a finger loses contact, and otherwise only when the grip has been
+farther than ``HOLD_EXIT_FACTOR`` x ``hold_band_rel`` from the held level for
+``HOLD_WINDOW_S`` in a row. The track is causal (what a controller knows at that sample).
+
+What the run is scored against:
+
+* a ``synth grasp`` truth file beside the recording: the true contact times (the force
+  crossing the skin's touch threshold, 0.05 N, on the raised-cosine press shape it records)
+  and forces: onset and release errors per finger, force error in contact;
+* a wrench topic (an instrumented object: an F/T sensor in the grasped object): the grip
+  estimate against its measured normal force while holding (mean |error|, N) and the grasp's
+  first contact() onset and last release against the wrench's rise and fall (ms). The normal
+  force is the tared force along the object's grip axis: tare = the median force over the
+  wrench samples with neither finger in contact (``WRENCH_IDLE_GUARD_S`` away from any
+  contact), axis = the principal direction of the tared force while a finger is in contact
+  (sign: compression positive), so the F/T frame's orientation is not needed. A rise is a run
+  of ``WRENCH_RUN_S`` above ``max(WRENCH_TOUCH_N, 5 sigma)`` (sigma: the normal force's idle
+  noise, trimmed as contact()'s), walked back to the first sample above ``2 sigma`` before it
+  (where the load leaves the F/T's noise); a fall is its end walked forward likewise;
+* neither: replayed and shown, not scored (``summary["scored_by"]`` None).
 """
 
 from __future__ import annotations
@@ -31,7 +56,7 @@ from biotac_calib.options import ReplayGraspOptions
 
 if TYPE_CHECKING:
     from biotac_calib.calibration import Calibration
-    from biotac_calib.ingest.recording import Recording
+    from biotac_calib.ingest.recording import Recording, Wrench
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -40,7 +65,26 @@ IntArray = npt.NDArray[np.int64]
 TOUCH_N = 0.05
 """The touch threshold of the forward model (the truth's contact begins above it)."""
 HOLD_WINDOW_S = 0.3
-"""The grip counts as held once it has stayed within the band over this long."""
+"""The grip counts as held once it has stayed within the band over this long, and stops
+counting once it has been outside the wider band this long."""
+HOLD_EXIT_FACTOR = 2.0
+"""Holding ends only when the grip leaves this many times the entry band (hysteresis)."""
+WRENCH_TOUCH_N = 0.05
+"""Least rise threshold of the wrench's normal force (the skin's touch threshold)."""
+WRENCH_SIGMAS = 5.0
+"""Rise threshold of the wrench in standard deviations of its idle normal force."""
+WRENCH_EDGE_SIGMAS = 2.0
+"""A rise is walked back (a fall forward) to where the normal force is within this many
+standard deviations of its tare."""
+WRENCH_RUN_S = 0.02
+"""A rise needs the normal force above its threshold this long (a spike is no touch)."""
+WRENCH_IDLE_GUARD_S = 0.5
+"""Wrench samples this close to a contact() contact are not idle (tare, noise)."""
+EVENT_WINDOW_S = 0.5
+"""An event more than this far from every true (or wrench) event is not its detection."""
+NO_FORCE_TRUTH = ("no force truth in this recording: record with an instrumented object to "
+                  "score it")
+"""What a recording without a truth file or a wrench topic says (it is replayed, not scored)."""
 MODES = ("position", "stopped", "force")
 """A finger's controller mode per sample (``mode`` arrays hold the index)."""
 
@@ -109,6 +153,28 @@ class GraspReplayRun(SavedRun):
                 fe = s["force_error_n"]
                 lines.append(f"{f}: force error in contact: mean {fe['mean_abs']:.3f} N, median "
                              f"{fe['median_abs']:.3f} N")
+            th = s.get("contact_thresholds")
+            if th:
+                noise = ("no idle noise measured" if th["idle_noise_counts"] is None else
+                         f"idle noise {th['idle_noise_counts']:.2f} counts")
+                lines.append(f"{f}: contact() thresholds on {th['on_counts']:g} / off "
+                             f"{th['off_counts']:g} counts ({noise})")
+        w = self.summary.get("wrench")
+        if w:
+            lines.append(f"wrench {w['topic']}: {w['rises']} rises above {w['threshold_n']:.3f} N "
+                         f"(idle noise {w['noise_n']:.4f} N)")
+            ge = w.get("grip_error_n")
+            if ge:
+                lines.append(f"grip vs the wrench while holding: mean {ge['mean_abs']:.3f} N, "
+                             f"median {ge['median_abs']:.3f} N ({ge['samples']} samples)")
+            for key, what in (("onset_error_ms", "first onset"), ("release_error_ms",
+                                                                  "last release")):
+                e = w.get(key)
+                if e and e["median_abs"] is not None:
+                    lines.append(f"{what} vs the wrench: median {e['median_abs']:.0f} ms, max "
+                                 f"{e['max_abs']:.0f} ms, {e['missed']} of {e['events']} missed")
+        if not self.summary.get("scored_by"):
+            lines.append(NO_FORCE_TRUTH)
         counts: dict[str, int] = {}
         for p in self.phases:
             counts[p["name"]] = counts.get(p["name"], 0) + 1
@@ -128,20 +194,42 @@ def _intervals_s(states: BoolArray, t_ns: IntArray, t0_ns: int) -> list[list[flo
 
 
 def _phase_track(contact: BoolArray, grip: FloatArray, band: float, hold_n: int) -> IntArray:
-    """Phase index per sample from the contacts and the grip's steadiness."""
+    """Phase index per sample from the contacts and the grip, with hysteresis.
+
+    ``holding`` (4) begins at the sample where both fingers have been in contact and the grip
+    has stayed within ``band`` of its mean over the last ``hold_n`` samples (that mean is the
+    held level); it ends when a finger lets go, or after ``hold_n`` samples in a row farther
+    than ``HOLD_EXIT_FACTOR * band`` from the held level.
+    """
     one = np.asarray(contact.any(axis=1), dtype=bool)
     both = np.asarray(contact.all(axis=1), dtype=bool)
     phase = np.where(both, 3, np.where(one, 2, 0)).astype(np.int64)
-    if hold_n < grip.size:
-        g = np.nan_to_num(grip, nan=0.0)
-        ref = np.concatenate([np.full(hold_n, np.nan), g[:-hold_n]])
-        win = np.lib.stride_tricks.sliding_window_view(np.concatenate(
-            [np.full(hold_n - 1, np.nan), g]), hold_n)
-        with np.errstate(invalid="ignore"):
-            steady = np.asarray((np.nanmax(np.abs(win - ref[:, None]), axis=1, initial=0.0)
-                                 <= band * np.abs(ref)) & (np.abs(ref) > 0), dtype=bool)
-        held = np.concatenate([np.zeros(hold_n, bool), both[hold_n:] & both[:-hold_n]])
-        phase[np.flatnonzero(both & steady & held)] = 4
+    m = grip.size
+    if hold_n > m or not both.any():
+        return phase
+    g = np.nan_to_num(np.asarray(grip, dtype=np.float64), nan=0.0)
+    win = np.lib.stride_tricks.sliding_window_view(g, hold_n)  # window k ends at k + hold_n - 1
+    level = win.mean(axis=1)
+    spread = np.max(np.abs(win - level[:, None]), axis=1)
+    both_run = np.convolve(both.astype(np.int64), np.ones(hold_n, np.int64), "valid") == hold_n
+    enter = np.zeros(m, dtype=bool)
+    enter[hold_n - 1:] = both_run & (spread <= band * np.abs(level)) & (np.abs(level) > 0)
+    held_level = np.full(m, np.nan)
+    held_level[hold_n - 1:] = level
+    exit_band = HOLD_EXIT_FACTOR * band
+    holding, ref, out_run = False, 0.0, 0
+    for k in np.flatnonzero(both).tolist():  # holding needs both in contact
+        if k == 0 or not both[k - 1]:  # a finger had let go: holding ended there
+            holding, out_run = False, 0
+        if not holding:
+            if enter[k]:
+                holding, ref, out_run = True, float(held_level[k]), 0
+        else:
+            out_run = out_run + 1 if abs(g[k] - ref) > exit_band * abs(ref) else 0
+            if out_run >= hold_n:
+                holding, out_run = False, 0
+        if holding:
+            phase[k] = 4
     return phase
 
 
@@ -217,6 +305,142 @@ def _errors_ms(found: list[float], true: list[float]) -> dict[str, float | int |
             "events": len(true), "missed": missed}
 
 
+def _rate_hz(t_ns: IntArray) -> float:
+    """The median sample rate of a stream (100 Hz for fewer than two samples)."""
+    if t_ns.size < 2:
+        return 100.0
+    return 1e9 / max(float(np.median(np.diff(t_ns))), 1.0)
+
+
+def _runs(b: BoolArray) -> list[tuple[int, int]]:
+    """(first, last + 1) of every run of True."""
+    d = np.diff(b.astype(np.int8), prepend=np.int8(0), append=np.int8(0))
+    return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist(),
+                    strict=True))
+
+
+def wrench_normal_force(force_n: FloatArray, idle: BoolArray, loaded: BoolArray
+                        ) -> tuple[FloatArray, FloatArray] | None:
+    """The normal force of an instrumented object's F/T: tared, along its grip axis.
+
+    Args:
+        force_n: The F/T's force, n x 3 (its own frame).
+        idle: n booleans: nothing touches the object (the tare's samples).
+        loaded: n booleans: a finger is in contact (the axis' samples).
+
+    Returns:
+        The normal force (N, compression positive), n, and the axis (unit, F/T frame); None
+        with fewer than 100 idle samples or no loaded one.
+    """
+    f = np.asarray(force_n, dtype=np.float64)
+    ok = np.isfinite(f).all(axis=1)
+    idle, loaded = idle & ok, loaded & ok
+    if idle.sum() < 100 or not loaded.any():
+        return None
+    tared = f - np.median(f[idle], axis=0)
+    _, _, vt = np.linalg.svd(tared[loaded], full_matrices=False)
+    axis = vt[0]
+    if float(np.mean(tared[loaded] @ axis)) < 0:
+        axis = -axis
+    normal = np.where(ok, np.nan_to_num(tared) @ axis, np.nan)
+    return normal, axis
+
+
+def wrench_events(normal_n: FloatArray, idle: BoolArray, rate_hz: float
+                  ) -> tuple[list[int], list[int | None], float, float] | None:
+    """Rises and falls of a wrench's normal force (sample indices), its noise and threshold.
+
+    A rise: a run of at least ``WRENCH_RUN_S`` above ``max(WRENCH_TOUCH_N, WRENCH_SIGMAS *
+    sigma)`` (sigma: the idle normal force's trimmed standard deviation), walked back to the
+    first sample of the stretch above ``WRENCH_EDGE_SIGMAS * sigma`` that leads into it; its
+    fall: the first sample after it at or below that level (None: the recording ends loaded).
+    Runs that share such a stretch are one event.
+    """
+    from biotac_calib.pipeline.contact_detector import idle_noise_counts
+
+    sigma = idle_noise_counts(normal_n, idle)
+    if sigma is None:
+        return None
+    x = np.nan_to_num(normal_n, nan=0.0)
+    threshold = max(WRENCH_TOUCH_N, WRENCH_SIGMAS * sigma)
+    need = max(1, round(WRENCH_RUN_S * rate_hz))
+    edge = x > WRENCH_EDGE_SIGMAS * sigma
+    rises: list[int] = []
+    falls: list[int | None] = []
+    for a, b in _runs(edge):
+        above = _runs(x[a:b] > threshold)
+        if any(e - s >= need for s, e in above):
+            rises.append(a)
+            falls.append(b if b < x.size else None)
+    return rises, falls, sigma, threshold
+
+
+def _grasp_errors_ms(found: list[float], true: list[float], *, first: bool
+                     ) -> dict[str, float | int | None] | None:
+    """Per true event, the earliest (``first``) or the latest found event within
+    ``EVENT_WINDOW_S``: the same statistics as ``_errors_ms``."""
+    if not true:
+        return None
+    f = np.asarray(found, dtype=np.float64)
+    errs, missed = [], 0
+    for t in true:
+        near = f[np.abs(f - t) <= EVENT_WINDOW_S]
+        if near.size == 0:
+            missed += 1
+            continue
+        errs.append(float((near.min() if first else near.max()) - t) * 1000.0)
+    a = np.abs(np.asarray(errs)) if errs else np.zeros(0)
+    return {"median_abs": round(float(np.median(a)), 1) if a.size else None,
+            "max_abs": round(float(a.max()), 1) if a.size else None,
+            "mean": round(float(np.mean(errs)), 1) if errs else None,
+            "events": len(true), "missed": missed}
+
+
+def _wrench_score(wrench: Wrench, t_ns: IntArray, t0: int, contact: BoolArray, grip: FloatArray,
+                  phase: IntArray, fingers: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The grasp scored against an instrumented object's wrench (None: it cannot be tared)."""
+    tw = np.asarray(wrench.t_ns, dtype=np.int64)
+    rate = _rate_hz(tw)
+    # contact() of either finger at each wrench sample, and near it (the tare's guard)
+    k = np.clip(np.searchsorted(t_ns, tw, side="right") - 1, 0, t_ns.size - 1)
+    touching = np.asarray(contact.any(axis=1), dtype=bool)
+    loaded = touching[k] & (tw >= t_ns[0])
+    guard = round(WRENCH_IDLE_GUARD_S * rate)
+    near = np.convolve(loaded.astype(np.int64), np.ones(2 * guard + 1, np.int64), "same") > 0
+    idle = ~near
+    got = wrench_normal_force(np.asarray(wrench.force_n), idle, loaded)
+    if got is None:
+        return None
+    normal, axis = got
+    events = wrench_events(normal, idle, rate)
+    if events is None:
+        return None
+    rises, falls, sigma, threshold = events
+    t_rel = (tw - t0) * 1e-9
+    onsets = [t for e in fingers.values() for t in e["contact_onsets_s"]]
+    releases = [t for e in fingers.values() for t in e["contact_releases_s"]]
+    out: dict[str, Any] = {
+        "topic": wrench.topic, "rate_hz": round(rate, 3), "samples": int(tw.size),
+        "axis": [round(float(a), 4) for a in axis], "noise_n": round(sigma, 5),
+        "threshold_n": round(threshold, 4), "rises": len(rises),
+        "rises_s": [round(float(t_rel[i]), 3) for i in rises],
+        "falls_s": [None if i is None else round(float(t_rel[i]), 3) for i in falls],
+        "onset_error_ms": _grasp_errors_ms(onsets, [float(t_rel[i]) for i in rises],
+                                           first=True),
+        "release_error_ms": _grasp_errors_ms(releases, [float(t_rel[i]) for i in falls
+                                                        if i is not None], first=False),
+        "grip_error_n": None}
+    measured = np.interp(t_ns.astype(np.float64), tw.astype(np.float64),
+                         np.nan_to_num(normal, nan=0.0), left=np.nan, right=np.nan)
+    held = (phase == PHASES.index("holding")) & np.isfinite(grip) & np.isfinite(measured)
+    if held.any():
+        e = grip[held] - measured[held]
+        out["grip_error_n"] = {"mean_abs": round(float(np.mean(np.abs(e))), 4),
+                               "median_abs": round(float(np.median(np.abs(e))), 4),
+                               "mean": round(float(np.mean(e)), 4), "samples": int(e.size)}
+    return out
+
+
 def replay_grasp_job(recording: Recording, calibration: Calibration,
                      options: ReplayGraspOptions | None = None, *,
                      truth: Mapping[str, Any] | None = None) -> GraspReplayRun:
@@ -235,7 +459,14 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
     from biotac_calib.core.errors import UnknownSensorError, param
     from biotac_calib.estimators import ForceEstimator
     from biotac_calib.options.pipeline_config import DEFAULT_CONFIG
-    from biotac_calib.pipeline.contact_detector import contact_states
+    from biotac_calib.pipeline.contact_detector import (
+        DEFAULT_CONTACT,
+        IDLE_GUARD_S,
+        contact_config_for_noise,
+        contact_states,
+        idle_noise_counts,
+        idle_samples,
+    )
     from biotac_calib.pipeline.electrode_stage import steps_from_sections
     from biotac_calib.pipeline.replay import replay
 
@@ -271,7 +502,20 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
         idx = np.clip(np.searchsorted(t_f, t_s, side="right") - 1, 0, t_f.size - 1)
         pdc = np.asarray(r.normalized_pdc)[idx]
         cols["pdc"][:, i] = pdc
-        contact[:, i] = contact_states(np.asarray(r.normalized_pdc))[idx]
+        # contact()'s thresholds from this finger's own idle noise
+        rate = _rate_hz(np.asarray(s.t_ns, dtype=np.int64))
+        noise = idle_noise_counts(r.normalized_pdc, idle_samples(
+            r.contact, guard_samples=round(IDLE_GUARD_S * rate)))
+        cfg = contact_config_for_noise(noise)
+        if noise is None:
+            notes.append(f"{f}: too few idle samples to measure its noise: contact() uses the "
+                         f"default thresholds ({DEFAULT_CONTACT.on_counts:g} / "
+                         f"{DEFAULT_CONTACT.off_counts:g} counts)")
+        elif cfg != DEFAULT_CONTACT:
+            notes.append(f"{f}: idle tared pdc noise {noise:.2f} counts, above the built-in "
+                         f"sensor's: contact() thresholds raised to {cfg.on_counts:g} / "
+                         f"{cfg.off_counts:g} counts")
+        contact[:, i] = contact_states(np.asarray(r.normalized_pdc), cfg)[idx]
         state[:, i] = np.asarray(r.contact)[idx]
         missing = [x for x in needs if sections.get(x) is None]
         if missing:
@@ -285,8 +529,12 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
         spans = _intervals_s(contact[:, i], t_ns, t0)
         onsets = [float(a) for a, _ in spans if a is not None]
         releases = [float(b) for _, b in spans if b is not None]
-        entry: dict[str, Any] = {"contact_onsets_s": onsets, "contact_releases_s": releases,
-                                 "state_contacts_s": _intervals_s(state[:, i], t_ns, t0)}
+        entry: dict[str, Any] = {
+            "contact_onsets_s": onsets, "contact_releases_s": releases,
+            "state_contacts_s": _intervals_s(state[:, i], t_ns, t0),
+            "contact_thresholds": {"idle_noise_counts": None if noise is None else
+                                   round(noise, 4), "on_counts": cfg.on_counts,
+                                   "off_counts": cfg.off_counts}}
         tr = _truth_forces(truth, f, t_s - shift) if truth is not None else None
         if tr is not None:
             cols["true"][:, i], t_on, t_off = tr
@@ -300,18 +548,30 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
                                           "median_abs": round(float(np.median(e)), 4),
                                           "samples": int(e.size)}
         fingers_out[f] = entry
-    with np.errstate(invalid="ignore"):
-        have = np.isfinite(cols["force"])
-        grip = np.where(have.any(axis=1), np.nanmean(np.where(have, cols["force"], np.nan),
-                                                     axis=1), np.nan) if have.any() else (
-            np.full(m, np.nan))
+    have = np.isfinite(cols["force"])
+    count = have.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        grip = np.where(count > 0, np.where(have, cols["force"], 0.0).sum(axis=1) / count,
+                        np.nan)
     dt = float(np.median(np.diff(t_s))) if m > 1 else 0.01
     hold_n = max(1, round(HOLD_WINDOW_S / dt))
     steady_source = grip if np.isfinite(grip).any() else cols["pdc"].mean(axis=1)
     phase = _phase_track(contact, steady_source, opts.hold_band_rel, hold_n)
     mode, effort = _offline_efforts(contact, grip, opts, dt)
+    wrench = None
+    if recording.wrench is not None and len(recording.wrench):
+        wrench = _wrench_score(recording.wrench, t_ns, t0, contact, grip, phase, fingers_out)
+        if wrench is None:
+            notes.append(f"wrench {recording.wrench.topic}: too few samples without contact to "
+                         "tare it, so the grasp is not scored against it")
+    scored = "truth file" if truth is not None and any(
+        "onset_error_ms" in e for e in fingers_out.values()) else (
+        "wrench" if wrench is not None else None)
+    if scored is None:
+        notes.append(NO_FORCE_TRUTH)
     summary = {"fingers": fingers_out, "phases": _phase_list(phase, t_s),
-               "estimator": opts.estimator, "samples": m}
+               "estimator": opts.estimator, "samples": m, "scored_by": scored,
+               "wrench": wrench}
     return GraspReplayRun(fingers=opts.fingers, t_s=t_s, pdc=cols["pdc"],
                           force_estimate_n=cols["force"], contact=contact, state_contact=state,
                           phase=phase, mode=mode, effort_nm=effort, true_force_n=cols["true"],

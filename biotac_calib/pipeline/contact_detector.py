@@ -26,12 +26,22 @@ machine's contact state") has the measurements behind the defaults.
 ``contact_states`` is the batch form (vectorized; a loop over contacts, not samples),
 ``ContactDetector`` the streaming one (one sample per call); both give the same states.
 ``contact_intervals`` turns states into (onset, release) times.
+
+Thresholds from the sensor's own noise (issue 22): the defaults are about 5 standard deviations
+of the built-in sensor's idle tared pdc (2.25 counts at 0.44), so a noisier sensor crosses them
+while nothing touches it. ``idle_noise_counts`` measures that standard deviation on the
+samples the normalization state machine calls idle (not within ``IDLE_GUARD_S`` before one of
+its contact onsets, which come late; trimmed at ``TRIM_SIGMAS``), and ``contact_config_for_noise``
+gives ``on_counts = max(default, ON_SIGMAS * sigma)`` with ``off_counts`` in the defaults' ratio
+(2/3 of it). The defaults are a floor: a quieter sensor keeps them (lower thresholds would only
+see touches earlier than the 0.05 N the truth counts from; the onsets are already -10 ms in the
+median), so the built-in sensor keeps its behaviour unless it measures noisier than 0.45 counts.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -83,6 +93,95 @@ class ContactConfig:
 
 DEFAULT_CONTACT = ContactConfig()
 """The defaults, chosen from the simulator's and the Penn recordings' pdc (docs/pipeline.md)."""
+
+ON_SIGMAS = 5.0
+"""``on_counts`` in standard deviations of the idle tared pdc (the defaults: 2.25 / 0.44)."""
+TRIM_SIGMAS = 5.0
+"""Idle samples farther than this many standard deviations from the median are left out of
+the noise (a touch the guard missed); repeated until none is."""
+IDLE_GUARD_S = 0.5
+"""Idle samples this long before a state-machine contact onset are left out (the state
+machine flags a touch up to 270 ms after it began)."""
+MIN_IDLE_SAMPLES = 100
+"""Fewer idle samples than this give no noise figure (the defaults are used)."""
+
+
+def idle_samples(state_contact: npt.ArrayLike, *, guard_samples: int) -> BoolArray:
+    """The samples the normalization state machine calls idle, but the ``guard_samples``
+    before each of its contact onsets (a touch is under way there before it flags it).
+
+    Args:
+        state_contact: The state machine's contact state (``ReplayResult.contact``), n.
+        guard_samples: Samples left out before each onset (``IDLE_GUARD_S`` at the rate).
+    """
+    st = np.asarray(state_contact, dtype=bool).reshape(-1)
+    idle = ~st
+    onsets = np.flatnonzero(np.diff(st.astype(np.int8), prepend=np.int8(0)) == 1)
+    if onsets.size and guard_samples > 0:
+        # a sample is left out when an onset follows within guard_samples
+        cover = np.zeros(st.size + 1, dtype=np.int64)
+        np.add.at(cover, np.maximum(onsets - guard_samples, 0), 1)
+        np.add.at(cover, onsets, -1)
+        idle &= np.cumsum(cover[:-1]) == 0
+    return idle
+
+
+def idle_noise_counts(normalized_pdc: npt.ArrayLike, idle: npt.ArrayLike) -> float | None:
+    """Standard deviation of the tared pdc over the ``idle`` samples (counts), trimmed.
+
+    The deviation is taken about the median; samples beyond ``TRIM_SIGMAS`` of it are left
+    out until none is (a touch among the idle samples), so a stray press does not count as
+    noise. Not the MAD: tared pdc takes few distinct values on a quiet sensor (integer raw
+    counts through the EMA), where the MAD reads a third of the standard deviation.
+
+    Args:
+        normalized_pdc: Tared pdc, n.
+        idle: n booleans, True where nothing touches (``idle_samples``).
+
+    Returns:
+        The standard deviation, or None with fewer than ``MIN_IDLE_SAMPLES`` finite idle
+        samples.
+    """
+    x = np.asarray(normalized_pdc, dtype=np.float64).reshape(-1)
+    keep = np.asarray(idle, dtype=bool).reshape(-1) & np.isfinite(x)
+    v = x[keep]
+    for _ in range(20):
+        if v.size < MIN_IDLE_SAMPLES:
+            return None
+        med = float(np.median(v))
+        sigma = float(np.sqrt(np.mean((v - med) ** 2)))
+        inside = np.abs(v - med) <= TRIM_SIGMAS * sigma
+        if inside.all():
+            break
+        v = v[inside]
+    return sigma
+
+
+def contact_config_for_noise(noise_counts: float | None,
+                             base: ContactConfig = DEFAULT_CONTACT) -> ContactConfig:
+    """contact()'s thresholds for a sensor whose idle tared pdc has this standard deviation.
+
+    ``on_counts = max(base.on_counts, ON_SIGMAS * noise_counts)``, ``off_counts`` in the
+    ratio of ``base``'s (2/3 with the defaults); the debounce is ``base``'s. ``base`` is a
+    floor, so the built-in sensor (0.40-0.49 counts) keeps or nearly keeps the defaults and a
+    quieter one keeps them. None (no noise figure) gives ``base``.
+
+    Raises:
+        OptionError: A noise that is not a finite number >= 0 (``noise_counts``).
+    """
+    if noise_counts is None:
+        return base
+    sigma = noise_counts
+    if isinstance(sigma, bool) or not isinstance(sigma, (int, float)) or not (
+            math.isfinite(sigma) and sigma >= 0):
+        raise OptionError("noise_counts", f"must be a finite number of counts >= 0, not "
+                                          f"{sigma!r}")
+    on = ON_SIGMAS * float(sigma)
+    if on <= base.on_counts:
+        return base
+    on = round(on, 3)
+    return replace(base, on_counts=on,
+                   off_counts=round(on * base.off_counts / base.on_counts, 3))
 
 
 def _run_lengths(b: BoolArray) -> IntArray:
@@ -144,14 +243,24 @@ class ContactDetector:
                  "_release_n", "config", "contact")
 
     def __init__(self, config: ContactConfig = DEFAULT_CONTACT) -> None:
+        self.contact = False
+        self._above = self._below = self._age = 0
+        self.configure(config)
+
+    @classmethod
+    def for_noise(cls, noise_counts: float | None) -> ContactDetector:
+        """A detector with thresholds for this idle noise (``contact_config_for_noise``)."""
+        return cls(contact_config_for_noise(noise_counts))
+
+    def configure(self, config: ContactConfig) -> None:
+        """Use ``config`` from the next sample on, keeping the state and the counts (a
+        controller that measured the sensor's idle noise after it started)."""
         self.config = config
         self._on = float(config.on_counts)
         self._off = float(config.off_counts)
         self._onset_n = int(config.onset_samples)
         self._release_n = int(config.release_samples)
         self._hold = int(config.min_contact_samples)
-        self.contact = False
-        self._above = self._below = self._age = 0
 
     def reset(self) -> None:
         """Back to the start: no contact, no counts."""
