@@ -18,7 +18,8 @@ the grip estimate (the pdc mean without a force calibration) has stayed within
 ``hold_band_rel`` of its mean over the last ``HOLD_WINDOW_S``; that mean is the held level.
 It ends at once when a finger loses contact, and otherwise only when the grip has been
 farther than ``HOLD_EXIT_FACTOR`` x ``hold_band_rel`` from the held level for
-``HOLD_WINDOW_S`` in a row. The track is causal (what a controller knows at that sample).
+``HOLD_WINDOW_S`` in a row; holding again then needs a steady window wholly after that
+moment. The track is causal (what a controller knows at that sample).
 
 What the run is scored against:
 
@@ -173,12 +174,12 @@ class GraspReplayRun(SavedRun):
                 if e and e["median_abs"] is not None:
                     lines.append(f"{what} vs the wrench: median {e['median_abs']:.0f} ms, max "
                                  f"{e['max_abs']:.0f} ms, {e['missed']} of {e['events']} missed")
-        if not self.summary.get("scored_by"):
-            lines.append(NO_FORCE_TRUTH)
         counts: dict[str, int] = {}
         for p in self.phases:
             counts[p["name"]] = counts.get(p["name"], 0) + 1
         lines.append("phases: " + ", ".join(f"{n} x{c}" for n, c in counts.items()))
+        if not self.summary.get("scored_by"):
+            lines.append(NO_FORCE_TRUTH)
         return lines
 
 
@@ -199,7 +200,9 @@ def _phase_track(contact: BoolArray, grip: FloatArray, band: float, hold_n: int)
     ``holding`` (4) begins at the sample where both fingers have been in contact and the grip
     has stayed within ``band`` of its mean over the last ``hold_n`` samples (that mean is the
     held level); it ends when a finger lets go, or after ``hold_n`` samples in a row farther
-    than ``HOLD_EXIT_FACTOR * band`` from the held level.
+    than ``HOLD_EXIT_FACTOR * band`` from the held level, and then begins again only on a
+    window wholly after that sample (a grip that settled at another level is held again
+    ``hold_n`` samples later, not at once).
     """
     one = np.asarray(contact.any(axis=1), dtype=bool)
     both = np.asarray(contact.all(axis=1), dtype=bool)
@@ -217,17 +220,18 @@ def _phase_track(contact: BoolArray, grip: FloatArray, band: float, hold_n: int)
     held_level = np.full(m, np.nan)
     held_level[hold_n - 1:] = level
     exit_band = HOLD_EXIT_FACTOR * band
-    holding, ref, out_run = False, 0.0, 0
+    holding, ref, out_run, left = False, 0.0, 0, -hold_n
     for k in np.flatnonzero(both).tolist():  # holding needs both in contact
         if k == 0 or not both[k - 1]:  # a finger had let go: holding ended there
             holding, out_run = False, 0
         if not holding:
-            if enter[k]:
+            # after the grip left its level, the new window must lie wholly after that
+            if enter[k] and k - left >= hold_n:
                 holding, ref, out_run = True, float(held_level[k]), 0
         else:
             out_run = out_run + 1 if abs(g[k] - ref) > exit_band * abs(ref) else 0
             if out_run >= hold_n:
-                holding, out_run = False, 0
+                holding, out_run, left = False, 0, k
         if holding:
             phase[k] = 4
     return phase
@@ -512,9 +516,10 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
                          f"default thresholds ({DEFAULT_CONTACT.on_counts:g} / "
                          f"{DEFAULT_CONTACT.off_counts:g} counts)")
         elif cfg != DEFAULT_CONTACT:
-            notes.append(f"{f}: idle tared pdc noise {noise:.2f} counts, above the built-in "
-                         f"sensor's: contact() thresholds raised to {cfg.on_counts:g} / "
-                         f"{cfg.off_counts:g} counts")
+            notes.append(f"{f}: idle tared pdc noise {noise:.2f} counts: contact() thresholds "
+                         f"raised to {cfg.on_counts:g} / {cfg.off_counts:g} counts (5 of its "
+                         f"standard deviations; the defaults {DEFAULT_CONTACT.on_counts:g} / "
+                         f"{DEFAULT_CONTACT.off_counts:g} are the floor)")
         contact[:, i] = contact_states(np.asarray(r.normalized_pdc), cfg)[idx]
         state[:, i] = np.asarray(r.contact)[idx]
         missing = [x for x in needs if sections.get(x) is None]

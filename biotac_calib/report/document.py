@@ -17,6 +17,7 @@ import numpy as np
 from biotac_calib.report.verdicts import (
     ATTENTION,
     NOT_CALIBRATED,
+    NOT_SCORED,
     PASS,
     Metric,
     Verdict,
@@ -87,7 +88,8 @@ def fmt(x: Any, digits: int = 3) -> str:
     return str(x)
 
 
-STATUS_TEXT = {PASS: "pass", ATTENTION: "attention", NOT_CALIBRATED: "not calibrated"}
+STATUS_TEXT = {PASS: "pass", ATTENTION: "attention", NOT_CALIBRATED: "not calibrated",
+               NOT_SCORED: "not scored"}
 
 
 def verdict_value(v: Verdict) -> str:
@@ -264,10 +266,31 @@ def _grasp_replay(run: ReportRun) -> list[Table]:
                      fmt(on.get("median_abs"), 1), fmt(on.get("max_abs"), 1),
                      fmt(off.get("median_abs"), 1), fmt(off.get("max_abs"), 1),
                      fmt(force.get("median_abs"))])
-    return [Table("Recorded grasps replayed through the pipeline and algorithm 1",
-                  ["finger", "contacts", "onset error median (ms)", "onset max (ms)",
-                   "release median (ms)", "release max (ms)", "force error median (N)"],
-                  rows)]
+    tables = [Table("Recorded grasps replayed through the pipeline and algorithm 1",
+                    ["finger", "contacts", "onset error median (ms)", "onset max (ms)",
+                     "release median (ms)", "release max (ms)", "force error median (N)"],
+                    rows)]
+    thresholds = [[finger, fmt((f.get("contact_thresholds") or {}).get("idle_noise_counts"), 2),
+                   fmt((f.get("contact_thresholds") or {}).get("on_counts"), 2),
+                   fmt((f.get("contact_thresholds") or {}).get("off_counts"), 2)]
+                  for finger, f in gr.summary["fingers"].items()]
+    tables.append(Table("contact() thresholds from each finger's idle noise (tared pdc)",
+                        ["finger", "idle noise (counts)", "on (counts)", "off (counts)"],
+                        thresholds))
+    w = gr.summary.get("wrench")
+    if w:
+        ge, on, off = (w.get("grip_error_n") or {}, w.get("onset_error_ms") or {},
+                       w.get("release_error_ms") or {})
+        tables.append(Table(
+            f"Against the instrumented object's wrench ({w['topic']}, {w['rate_hz']:g} Hz, "
+            f"idle noise {w['noise_n']:.4f} N, rise above {w['threshold_n']:.3f} N)",
+            ["rises", "grip error mean (N)", "grip error median (N)", "grip bias (N)",
+             "first onset median (ms)", "first onset max (ms)", "last release median (ms)",
+             "missed"],
+            [[fmt(w["rises"]), fmt(ge.get("mean_abs")), fmt(ge.get("median_abs")),
+              fmt(ge.get("mean")), fmt(on.get("median_abs"), 1), fmt(on.get("max_abs"), 1),
+              fmt(off.get("median_abs"), 1), fmt(on.get("missed"))]]))
+    return tables
 
 
 SECTIONS = [
@@ -291,7 +314,7 @@ SECTIONS = [
      "hand with this calibration, one grasp per seed."),
     ("grasp_replay", "Recorded grasps", "grasp_replay",
      "A recorded grasp replayed through the pipeline, contact() and algorithm 1's decisions, "
-     "against its truth where there is one."),
+     "scored against its truth file or an instrumented object's wrench where there is one."),
 ]
 
 

@@ -26,7 +26,7 @@ th{background:#f6f8fa}td.num{text-align:right;font-variant-numeric:tabular-nums}
 .wide{display:block;overflow-x:auto;max-width:100%}
 .badge{display:inline-block;padding:.05em .6em;border-radius:1em;color:#fff;font-weight:600;
 white-space:nowrap}
-.pass{background:var(--ok)}.attention{background:var(--warn)}.not-calibrated{background:var(--none)}
+.pass{background:var(--ok)}.attention{background:var(--warn)}.not-calibrated{background:var(--none)}.not-scored{background:var(--none)}
 figure{margin:1em 0;break-inside:avoid}figure img{max-width:100%;height:auto;
 border:1px solid var(--line)}figcaption{font-size:.9em;color:#444}
 .note{background:#fff8c5;border-left:4px solid #d4a72c;padding:.4em .8em;margin:.6em 0}

@@ -22,7 +22,8 @@ PAGE_W, PAGE_H = 8.27, 11.69  # A4, inches
 MARGIN = 0.6
 LINE = 0.19  # inches per line of 8.5 pt text
 PDF_WIDTH_PX = 1000
-STATUS_COLOURS = {"pass": "#1a7f37", "attention": "#b35900", "not calibrated": "#57606a"}
+STATUS_COLOURS = {"pass": "#1a7f37", "attention": "#b35900", "not calibrated": "#57606a",
+                  "not scored": "#57606a"}
 
 
 class _Pages:

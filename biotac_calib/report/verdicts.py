@@ -54,7 +54,10 @@ class ReportRun(Protocol):
 PASS = "pass"
 ATTENTION = "attention"
 NOT_CALIBRATED = "not calibrated"
-STATUSES = (PASS, ATTENTION, NOT_CALIBRATED)
+NOT_SCORED = "not scored"
+"""A part that ran on the user's data but has nothing to score it against (a recorded grasp
+without a truth file or an instrumented object): neither a pass nor a missing input."""
+STATUSES = (PASS, ATTENTION, NOT_CALIBRATED, NOT_SCORED)
 
 METRICS_FORMAT = "biotac-calib-metrics/1"
 
@@ -77,7 +80,12 @@ TARGET_GRASP_RATE = 0.8
 """Simulated grasps whose verification passes (fraction of seeds)."""
 
 TARGET_ONSET_MS = 50.0
-"""Replayed grasps: median contact onset error against the truth (ms), five 100 Hz samples."""
+"""Replayed grasps: median contact onset error against the truth (ms), five 100 Hz samples;
+against an instrumented object's wrench, the grasp's first onset against its rise."""
+
+TARGET_GRIP_N = TARGET_FORCE_N
+"""Replayed grasps with an instrumented object: mean |grip estimate - measured normal force|
+while holding (N), the force part's target (the thesis' fig. 3.27)."""
 
 
 @dataclass(frozen=True)
@@ -275,6 +283,17 @@ def _headline_metrics(run: ReportRun) -> dict[str, Metric]:
         "grasp_replay", "contact onset error vs the truth")
     put("grasp_replay.release_error_ms", release, "ms", "median, worst finger", "lower",
         "grasp_replay", "release error vs the truth")
+    wrench = (run.grasp_replay.summary.get("wrench") if run.grasp_replay is not None
+              else None) or {}
+    put("grasp_replay.wrench_grip_error_n", (wrench.get("grip_error_n") or {}).get("mean_abs"),
+        "N", "mean while holding", "lower", "grasp_replay",
+        "grip estimate vs the instrumented object's normal force")
+    put("grasp_replay.wrench_onset_error_ms",
+        (wrench.get("onset_error_ms") or {}).get("median_abs"), "ms", "median over grasps",
+        "lower", "grasp_replay", "first contact onset vs the wrench's rise")
+    put("grasp_replay.wrench_release_error_ms",
+        (wrench.get("release_error_ms") or {}).get("median_abs"), "ms", "median over grasps",
+        "lower", "grasp_replay", "last release vs the wrench's fall")
     return dict(sorted(out.items()))
 
 
@@ -332,11 +351,45 @@ def verdicts(run: ReportRun, metrics: Mapping[str, Metric] | None = None) -> lis
          "simulated grasps fail with this calibration: see the reasons under the grasp "
          "figure; a force calibration from more presses near the pad centre helps most")
     if run.grasp_replay is not None or "replay_grasp" in run.failed:
-        held("grasp_replay", "Recorded grasps (replay-grasp)", "grasp_replay.onset_error_ms",
-             TARGET_ONSET_MS, -1, f"<= {TARGET_ONSET_MS:g} ms",
-             run.failed.get("replay_grasp") or RECORD_GRASP,
-             "contact onsets come late: check the recording's rate and the contact thresholds")
+        out.append(_grasp_replay_verdict(run, m, RECORD_GRASP))
     return out
+
+
+def _grasp_replay_verdict(run: ReportRun, m: Mapping[str, Metric], record: str) -> Verdict:
+    """The recorded grasps' verdict: against a truth file (onsets), else against an
+    instrumented object's wrench (grip while holding and the first onsets), else not scored."""
+    from biotac_calib.grasp.grasp_replay import NO_FORCE_TRUTH
+
+    title = "Recorded grasps (replay-grasp)"
+    onset = m["grasp_replay.onset_error_ms"]
+    if run.grasp_replay is None:
+        return Verdict("grasp_replay", title, NOT_CALIBRATED, "grasp_replay.onset_error_ms",
+                       None, onset.unit, f"<= {TARGET_ONSET_MS:g} ms",
+                       run.failed.get("replay_grasp") or record)
+    late = "contact onsets come late: check the recording's rate and the contact thresholds"
+    if onset.value is not None:
+        ok = onset.value <= TARGET_ONSET_MS
+        return Verdict("grasp_replay", title, PASS if ok else ATTENTION,
+                       "grasp_replay.onset_error_ms", onset.value, onset.unit,
+                       f"<= {TARGET_ONSET_MS:g} ms", "" if ok else late)
+    grip, w_onset = m["grasp_replay.wrench_grip_error_n"], m["grasp_replay.wrench_onset_error_ms"]
+    if grip.value is not None or w_onset.value is not None:
+        advice = []
+        if grip.value is None:
+            advice.append("the grip was never held steady, so the force is not scored: hold "
+                          "each grasp still for a second")
+        elif grip.value > TARGET_GRIP_N:
+            advice.append("the grip estimate is off the instrumented object's force: fit the "
+                          "force on more presses per region up to the grasp's force")
+        if w_onset.value is not None and w_onset.value > TARGET_ONSET_MS:
+            advice.append(late)
+        key = ("grasp_replay.wrench_grip_error_n" if grip.value is not None
+               else "grasp_replay.wrench_onset_error_ms")
+        return Verdict("grasp_replay", title, ATTENTION if advice else PASS, key, m[key].value,
+                       m[key].unit, f"<= {TARGET_GRIP_N:g} N, first onsets <= "
+                       f"{TARGET_ONSET_MS:g} ms", "; ".join(advice))
+    return Verdict("grasp_replay", title, NOT_SCORED, "grasp_replay.onset_error_ms", None,
+                   onset.unit, f"<= {TARGET_ONSET_MS:g} ms", NO_FORCE_TRUTH)
 
 
 def metrics_document(run: ReportRun, provenance: Mapping[str, Any]) -> dict[str, Any]:
