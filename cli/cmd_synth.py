@@ -27,7 +27,7 @@ PressesOpt = Annotated[int | None, typer.Option(
     metavar="INT", rich_help_panel=METHOD)]
 WrenchOpt = Annotated[bool, typer.Option(
     "--wrench", help="grasp: also record an instrumented object (an F/T inside it, 250 Hz, "
-                     "measuring the grip).", rich_help_panel=METHOD)]
+                     "measuring the grip).", metavar="", rich_help_panel=METHOD)]
 NoiseScaleOpt = Annotated[float | None, typer.Option(
     "--noise-scale", help="grasp: the sensors' noise times this (1: the built-in sensor; "
                           "0.5 quieter, 2 noisier).", metavar="FLOAT", rich_help_panel=METHOD)]

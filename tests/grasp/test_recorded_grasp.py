@@ -26,9 +26,8 @@ from biotac_calib.grasp.grasp_replay import (
     _phase_track,
     grasp_truth,
     replay_grasp_job,
-    wrench_events,
-    wrench_normal_force,
 )
+from biotac_calib.grasp.grasp_wrench import wrench_events, wrench_normal_force
 from biotac_calib.ingest import read_recording
 from biotac_calib.outputs.sample_calibration import sample_calibration
 from biotac_calib.pipeline.contact_detector import DEFAULT_CONTACT
