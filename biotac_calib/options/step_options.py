@@ -502,8 +502,8 @@ class ReplayGraspOptions:
         estimator: Force estimate of the fingers that have one (``idw`` or ``learned``).
         target_force_n: Grip target of the offline controller (N), for the efforts it would
             have commanded.
-        hold_band_rel: The grip counts as held while it stays within this fraction of its
-            value 0.3 s before.
+        hold_band_rel: The grip counts as held once it has stayed within this fraction of
+            its mean over 0.3 s, and until it has been beyond twice that for 0.3 s.
     """
 
     fingers: tuple[str, str] = ("ff", "th")

@@ -375,7 +375,12 @@ def _grasp_replay_verdict(run: ReportRun, m: Mapping[str, Metric], record: str) 
     grip, w_onset = m["grasp_replay.wrench_grip_error_n"], m["grasp_replay.wrench_onset_error_ms"]
     if grip.value is not None or w_onset.value is not None:
         advice = []
-        if grip.value is None:
+        estimated = bool(np.isfinite(run.grasp_replay.force_estimate_n).any())
+        target = f"<= {TARGET_GRIP_N:g} N, first onsets <= {TARGET_ONSET_MS:g} ms"
+        if grip.value is None and not estimated:
+            target = (f"first onsets <= {TARGET_ONSET_MS:g} ms (no force calibration of the "
+                      "grasping fingers: the grip is not scored)")
+        elif grip.value is None:
             advice.append("the grip was never held steady, so the force is not scored: hold "
                           "each grasp still for a second")
         elif grip.value > TARGET_GRIP_N:
@@ -386,8 +391,7 @@ def _grasp_replay_verdict(run: ReportRun, m: Mapping[str, Metric], record: str) 
         key = ("grasp_replay.wrench_grip_error_n" if grip.value is not None
                else "grasp_replay.wrench_onset_error_ms")
         return Verdict("grasp_replay", title, ATTENTION if advice else PASS, key, m[key].value,
-                       m[key].unit, f"<= {TARGET_GRIP_N:g} N, first onsets <= "
-                       f"{TARGET_ONSET_MS:g} ms", "; ".join(advice))
+                       m[key].unit, target, "; ".join(advice))
     return Verdict("grasp_replay", title, NOT_SCORED, "grasp_replay.onset_error_ms", None,
                    onset.unit, f"<= {TARGET_ONSET_MS:g} ms", NO_FORCE_TRUTH)
 

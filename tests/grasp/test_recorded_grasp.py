@@ -253,3 +253,21 @@ def test_a_grip_that_settles_at_another_level_is_held_again_a_window_later() -> 
     # window 330..359
     assert _phases(both, grip) == [("both_in_contact", 0.0), ("holding", 1.29),
                                    ("both_in_contact", 3.29), ("holding", 3.59)]
+
+
+def test_a_wrench_without_a_force_calibration_is_scored_on_its_onsets(
+        recordings: dict[str, Path], tmp_path: Path) -> None:
+    from biotac_calib.report.run import ReportRun
+    from biotac_calib.report.verdicts import PASS, headline_metrics, verdicts
+
+    cal = tmp_path / "temperature-only.yaml"
+    cal.write_text("format: biotac-calib/1\nsensors:\n  ff: {}\n  th: {}\n")
+    run = replay_grasp_job(read_recording([recordings["seed1"]]), load_calibration(cal),
+                           truth=None)
+    w = run.summary["wrench"]
+    assert w["grip_error_n"] is None and w["onset_error_ms"]["missed"] == 0
+    report = ReportRun(grasp_replay=run)
+    v = {x.part: x for x in verdicts(report, headline_metrics(report))}["grasp_replay"]
+    assert v.figure == "grasp_replay.wrench_onset_error_ms"
+    assert v.value == w["onset_error_ms"]["median_abs"] <= 30.0
+    assert v.status == PASS and "no force calibration" in v.target and v.advice == ""
