@@ -28,6 +28,7 @@ from biotac_calib.core.saved_runs import SavedRun
 from biotac_calib.grasp.controller import PHASES, TactileController, gains_for_unit
 from biotac_calib.grasp.plant import OBJECTS, Plant
 from biotac_calib.options import SimulateGraspOptions
+from biotac_calib.pipeline.contact_detector import contact_config_for_noise, idle_noise_counts
 
 if TYPE_CHECKING:
     from biotac_calib.calibration import Calibration
@@ -45,6 +46,10 @@ TOUCH_N = 0.05
 """True touch: the force above which the skin touches (the forward model's threshold)."""
 ON_BEFORE_WARM_S = 3600.0
 """Seconds the sensors have been on without ``cold_start`` (warm: no drift left to speak of)."""
+OPEN_NOISE_SKIP = 5
+"""Tactile samples at the start left out of the open phase's noise (the first offset)."""
+OPEN_NOISE_MIN = 30
+"""Fewest open-phase samples for the noise that sets contact()'s thresholds."""
 STEADY_WINDOW_S = 1.0
 """The steady state is the mean over the last second."""
 HOLD_BAND_REL = 0.05
@@ -283,8 +288,17 @@ def simulate_grasp_job(calibration: Calibration, options: SimulateGraspOptions |
     points = [setup.contact_mm[i] for i in range(2)]
     gains = [(float(setup.press_gain[i]), float(setup.pdc_press_gain[i])) for i in range(2)]
     state_q, state_dq = plant.state.q, plant.state.dq
+    thresholds: dict[str, float] = {}
     for k in range(n):
         if k == close_at:
+            # contact()'s thresholds follow each sensor's own noise, measured while open
+            j = k // TACTILE_EVERY
+            for i, fg in enumerate(fingers):
+                sigma = idle_noise_counts(pdc[OPEN_NOISE_SKIP:j, i],
+                                          np.ones(max(0, j - OPEN_NOISE_SKIP), bool),
+                                          min_samples=OPEN_NOISE_MIN)
+                fg.detector.configure(contact_config_for_noise(sigma))
+                thresholds[FINGERS[i]] = fg.detector.config.on_counts
             ctl.set_command(0.0)
         elif k == release_at:
             ctl.set_command(1.0)
@@ -322,6 +336,7 @@ def simulate_grasp_job(calibration: Calibration, options: SimulateGraspOptions |
     phases = _phases(options, tt, contact, grip_est)
     metrics, reasons = _score(options, t_s, force, x_obj, tt, contact, phases, grip_est, state,
                               broken=plant.state.broken)
+    metrics["contact_on_counts"] = thresholds
     metrics["sensor"] = (f"built-in hand (seed {options.hand_seed})" if sensor_model is None
                          else sensor_model.describe())
     return GraspSimRun(t_s=t_s, q_rad=q, effort_nm=eff, true_force_n=force, object_mm=x_obj,

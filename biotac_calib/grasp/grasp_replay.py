@@ -8,9 +8,29 @@ needs the gripper command, which a tactile recording does not hold) and the mode
 each finger would have been given (position control: no effort without the joint states;
 stopped: 0; force control: the PI grip command times the finger's lever).
 
-On a ``synth grasp`` recording the truth file beside it gives the true contact times (the
-force crossing the skin's touch threshold, 0.05 N, on the raised-cosine press shape it
-records) and forces: the run reports the onset and release errors against them.
+contact()'s thresholds follow each finger's own noise: the standard deviation of its tared
+pdc over the samples the normalization state machine calls idle
+(``pipeline.contact_detector.idle_noise_counts``) sets ``on_counts`` at 5 of them, never
+below the defaults (``contact_config_for_noise``); the summary says the thresholds used.
+
+The phase track has hysteresis. ``holding`` begins once both fingers have been in contact and
+the grip estimate (the pdc mean without a force calibration) has stayed within
+``hold_band_rel`` of its mean over the last ``HOLD_WINDOW_S``; that mean is the held level.
+It ends at once when a finger loses contact, and otherwise only when the grip has been
+farther than ``HOLD_EXIT_FACTOR`` x ``hold_band_rel`` from the held level for
+``HOLD_WINDOW_S`` in a row; holding again then needs a steady window wholly after that
+moment. The track is causal (what a controller knows at that sample).
+
+What the run is scored against:
+
+* a ``synth grasp`` truth file beside the recording: the true contact times (the force
+  crossing the skin's touch threshold, 0.05 N, on the raised-cosine press shape it records)
+  and forces: onset and release errors per finger, force error in contact;
+* a wrench topic (an instrumented object: an F/T sensor in the grasped object): the grip
+  estimate against its measured normal force while holding (mean |error|, N) and the grasp's
+  first contact() onset and last release against the wrench's rise and fall (ms); how the
+  normal force, the rises and the falls are found: ``grasp.grasp_wrench``;
+* neither: replayed and shown, not scored (``summary["scored_by"]`` None).
 """
 
 from __future__ import annotations
@@ -40,7 +60,13 @@ IntArray = npt.NDArray[np.int64]
 TOUCH_N = 0.05
 """The touch threshold of the forward model (the truth's contact begins above it)."""
 HOLD_WINDOW_S = 0.3
-"""The grip counts as held once it has stayed within the band over this long."""
+"""The grip counts as held once it has stayed within the band over this long, and stops
+counting once it has been outside the wider band this long."""
+HOLD_EXIT_FACTOR = 2.0
+"""Holding ends only when the grip leaves this many times the entry band (hysteresis)."""
+NO_FORCE_TRUTH = ("no force truth in this recording: record with an instrumented object to "
+                  "score it")
+"""What a recording without a truth file or a wrench topic says (it is replayed, not scored)."""
 MODES = ("position", "stopped", "force")
 """A finger's controller mode per sample (``mode`` arrays hold the index)."""
 
@@ -109,10 +135,32 @@ class GraspReplayRun(SavedRun):
                 fe = s["force_error_n"]
                 lines.append(f"{f}: force error in contact: mean {fe['mean_abs']:.3f} N, median "
                              f"{fe['median_abs']:.3f} N")
+            th = s.get("contact_thresholds")
+            if th:
+                noise = ("no idle noise measured" if th["idle_noise_counts"] is None else
+                         f"idle noise {th['idle_noise_counts']:.2f} counts")
+                lines.append(f"{f}: contact() thresholds on {th['on_counts']:g} / off "
+                             f"{th['off_counts']:g} counts ({noise})")
+        w = self.summary.get("wrench")
+        if w:
+            lines.append(f"wrench {w['topic']}: {w['rises']} rises above {w['threshold_n']:.3f} N "
+                         f"(idle noise {w['noise_n']:.4f} N)")
+            ge = w.get("grip_error_n")
+            if ge:
+                lines.append(f"grip vs the wrench while holding: mean {ge['mean_abs']:.3f} N, "
+                             f"median {ge['median_abs']:.3f} N ({ge['samples']} samples)")
+            for key, what in (("onset_error_ms", "first onset"), ("release_error_ms",
+                                                                  "last release")):
+                e = w.get(key)
+                if e and e["median_abs"] is not None:
+                    lines.append(f"{what} vs the wrench: median {e['median_abs']:.0f} ms, max "
+                                 f"{e['max_abs']:.0f} ms, {e['missed']} of {e['events']} missed")
         counts: dict[str, int] = {}
         for p in self.phases:
             counts[p["name"]] = counts.get(p["name"], 0) + 1
         lines.append("phases: " + ", ".join(f"{n} x{c}" for n, c in counts.items()))
+        if not self.summary.get("scored_by"):
+            lines.append(NO_FORCE_TRUTH)
         return lines
 
 
@@ -128,20 +176,45 @@ def _intervals_s(states: BoolArray, t_ns: IntArray, t0_ns: int) -> list[list[flo
 
 
 def _phase_track(contact: BoolArray, grip: FloatArray, band: float, hold_n: int) -> IntArray:
-    """Phase index per sample from the contacts and the grip's steadiness."""
+    """Phase index per sample from the contacts and the grip, with hysteresis.
+
+    ``holding`` (4) begins at the sample where both fingers have been in contact and the grip
+    has stayed within ``band`` of its mean over the last ``hold_n`` samples (that mean is the
+    held level); it ends when a finger lets go, or after ``hold_n`` samples in a row farther
+    than ``HOLD_EXIT_FACTOR * band`` from the held level, and then begins again only on a
+    window wholly after that sample (a grip that settled at another level is held again
+    ``hold_n`` samples later, not at once).
+    """
     one = np.asarray(contact.any(axis=1), dtype=bool)
     both = np.asarray(contact.all(axis=1), dtype=bool)
     phase = np.where(both, 3, np.where(one, 2, 0)).astype(np.int64)
-    if hold_n < grip.size:
-        g = np.nan_to_num(grip, nan=0.0)
-        ref = np.concatenate([np.full(hold_n, np.nan), g[:-hold_n]])
-        win = np.lib.stride_tricks.sliding_window_view(np.concatenate(
-            [np.full(hold_n - 1, np.nan), g]), hold_n)
-        with np.errstate(invalid="ignore"):
-            steady = np.asarray((np.nanmax(np.abs(win - ref[:, None]), axis=1, initial=0.0)
-                                 <= band * np.abs(ref)) & (np.abs(ref) > 0), dtype=bool)
-        held = np.concatenate([np.zeros(hold_n, bool), both[hold_n:] & both[:-hold_n]])
-        phase[np.flatnonzero(both & steady & held)] = 4
+    m = grip.size
+    if hold_n > m or not both.any():
+        return phase
+    g = np.nan_to_num(np.asarray(grip, dtype=np.float64), nan=0.0)
+    win = np.lib.stride_tricks.sliding_window_view(g, hold_n)  # window k ends at k + hold_n - 1
+    level = win.mean(axis=1)
+    spread = np.max(np.abs(win - level[:, None]), axis=1)
+    both_run = np.convolve(both.astype(np.int64), np.ones(hold_n, np.int64), "valid") == hold_n
+    enter = np.zeros(m, dtype=bool)
+    enter[hold_n - 1:] = both_run & (spread <= band * np.abs(level)) & (np.abs(level) > 0)
+    held_level = np.full(m, np.nan)
+    held_level[hold_n - 1:] = level
+    exit_band = HOLD_EXIT_FACTOR * band
+    holding, ref, out_run, left = False, 0.0, 0, -hold_n
+    for k in np.flatnonzero(both).tolist():  # holding needs both in contact
+        if k == 0 or not both[k - 1]:  # a finger had let go: holding ended there
+            holding, out_run = False, 0
+        if not holding:
+            # after the grip left its level, the new window must lie wholly after that
+            if enter[k] and k - left >= hold_n:
+                holding, ref, out_run = True, float(held_level[k]), 0
+        else:
+            out_run = out_run + 1 if abs(g[k] - ref) > exit_band * abs(ref) else 0
+            if out_run >= hold_n:
+                holding, out_run, left = False, 0, k
+        if holding:
+            phase[k] = 4
     return phase
 
 
@@ -234,8 +307,16 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
     from biotac_calib.calibration import temperature_alphas
     from biotac_calib.core.errors import UnknownSensorError, param
     from biotac_calib.estimators import ForceEstimator
+    from biotac_calib.grasp.grasp_wrench import rate_hz, wrench_score
     from biotac_calib.options.pipeline_config import DEFAULT_CONFIG
-    from biotac_calib.pipeline.contact_detector import contact_states
+    from biotac_calib.pipeline.contact_detector import (
+        DEFAULT_CONTACT,
+        IDLE_GUARD_S,
+        contact_config_for_noise,
+        contact_states,
+        idle_noise_counts,
+        idle_samples,
+    )
     from biotac_calib.pipeline.electrode_stage import steps_from_sections
     from biotac_calib.pipeline.replay import replay
 
@@ -271,7 +352,21 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
         idx = np.clip(np.searchsorted(t_f, t_s, side="right") - 1, 0, t_f.size - 1)
         pdc = np.asarray(r.normalized_pdc)[idx]
         cols["pdc"][:, i] = pdc
-        contact[:, i] = contact_states(np.asarray(r.normalized_pdc))[idx]
+        # contact()'s thresholds from this finger's own idle noise
+        rate = rate_hz(np.asarray(s.t_ns, dtype=np.int64))
+        noise = idle_noise_counts(r.normalized_pdc, idle_samples(
+            r.contact, guard_samples=round(IDLE_GUARD_S * rate)))
+        cfg = contact_config_for_noise(noise)
+        if noise is None:
+            notes.append(f"{f}: too few idle samples to measure its noise: contact() uses the "
+                         f"default thresholds ({DEFAULT_CONTACT.on_counts:g} / "
+                         f"{DEFAULT_CONTACT.off_counts:g} counts)")
+        elif cfg != DEFAULT_CONTACT:
+            notes.append(f"{f}: idle tared pdc noise {noise:.2f} counts: contact() thresholds "
+                         f"raised to {cfg.on_counts:g} / {cfg.off_counts:g} counts (5 of its "
+                         f"standard deviations; the defaults {DEFAULT_CONTACT.on_counts:g} / "
+                         f"{DEFAULT_CONTACT.off_counts:g} are the floor)")
+        contact[:, i] = contact_states(np.asarray(r.normalized_pdc), cfg)[idx]
         state[:, i] = np.asarray(r.contact)[idx]
         missing = [x for x in needs if sections.get(x) is None]
         if missing:
@@ -285,8 +380,12 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
         spans = _intervals_s(contact[:, i], t_ns, t0)
         onsets = [float(a) for a, _ in spans if a is not None]
         releases = [float(b) for _, b in spans if b is not None]
-        entry: dict[str, Any] = {"contact_onsets_s": onsets, "contact_releases_s": releases,
-                                 "state_contacts_s": _intervals_s(state[:, i], t_ns, t0)}
+        entry: dict[str, Any] = {
+            "contact_onsets_s": onsets, "contact_releases_s": releases,
+            "state_contacts_s": _intervals_s(state[:, i], t_ns, t0),
+            "contact_thresholds": {"idle_noise_counts": None if noise is None else
+                                   round(noise, 4), "on_counts": cfg.on_counts,
+                                   "off_counts": cfg.off_counts}}
         tr = _truth_forces(truth, f, t_s - shift) if truth is not None else None
         if tr is not None:
             cols["true"][:, i], t_on, t_off = tr
@@ -300,18 +399,30 @@ def replay_grasp_job(recording: Recording, calibration: Calibration,
                                           "median_abs": round(float(np.median(e)), 4),
                                           "samples": int(e.size)}
         fingers_out[f] = entry
-    with np.errstate(invalid="ignore"):
-        have = np.isfinite(cols["force"])
-        grip = np.where(have.any(axis=1), np.nanmean(np.where(have, cols["force"], np.nan),
-                                                     axis=1), np.nan) if have.any() else (
-            np.full(m, np.nan))
+    have = np.isfinite(cols["force"])
+    count = have.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        grip = np.where(count > 0, np.where(have, cols["force"], 0.0).sum(axis=1) / count,
+                        np.nan)
     dt = float(np.median(np.diff(t_s))) if m > 1 else 0.01
     hold_n = max(1, round(HOLD_WINDOW_S / dt))
     steady_source = grip if np.isfinite(grip).any() else cols["pdc"].mean(axis=1)
     phase = _phase_track(contact, steady_source, opts.hold_band_rel, hold_n)
     mode, effort = _offline_efforts(contact, grip, opts, dt)
+    wrench = None
+    if recording.wrench is not None and len(recording.wrench):
+        wrench = wrench_score(recording.wrench, t_ns, t0, contact, grip, phase, fingers_out)
+        if wrench is None:
+            notes.append(f"wrench {recording.wrench.topic}: too few samples without contact to "
+                         "tare it, so the grasp is not scored against it")
+    scored = "truth file" if truth is not None and any(
+        "onset_error_ms" in e for e in fingers_out.values()) else (
+        "wrench" if wrench is not None else None)
+    if scored is None:
+        notes.append(NO_FORCE_TRUTH)
     summary = {"fingers": fingers_out, "phases": _phase_list(phase, t_s),
-               "estimator": opts.estimator, "samples": m}
+               "estimator": opts.estimator, "samples": m, "scored_by": scored,
+               "wrench": wrench}
     return GraspReplayRun(fingers=opts.fingers, t_s=t_s, pdc=cols["pdc"],
                           force_estimate_n=cols["force"], contact=contact, state_contact=state,
                           phase=phase, mode=mode, effort_nm=effort, true_force_n=cols["true"],

@@ -23,7 +23,7 @@ MARGIN = 0.6
 LINE = 0.19  # inches per line of 8.5 pt text
 PDF_WIDTH_PX = 1000
 STATUS_COLOURS = {"pass": "#1a7f37", "attention": "#b35900", "not calibrated": "#57606a",
-                  "built-in sensor": "#57606a"}
+                  "built-in sensor": "#57606a", "not scored": "#57606a"}
 
 
 class _Pages:
