@@ -59,8 +59,12 @@ def fit_sensor_model_cmd(
     """Fit the probed sensor's response to the rig's contact and force, score it on held-out
     presses (next to the sensor's noise and a constant response) and write the model file."""
     from biotac_calib.jobs.fit_sensor_model_job import fit_sensor_model_job
-    from biotac_calib.outputs.sensor_model_outputs import write_sensor_model_outputs
+    from biotac_calib.outputs.sensor_model_outputs import (
+        check_model_target,
+        write_sensor_model_outputs,
+    )
 
+    check_model_target(output, option="-o")
     opts = options(SensorModelOptions, sensor=sensor or SensorModelOptions.sensor,
                    max_offset_mm=max_offset_mm, kernel_mm=kernel_mm, folds=folds)
     run_command(

@@ -169,7 +169,8 @@ class IdwEstimator(ForceEstimator):
         self._radius = float(contact_section.get("radius_mm", SKIN_RADIUS_MM))
         self._n32 = np.float32(exponent)
         self._p4 = positions4(ELECTRODE_POSITIONS_MM)  # as contact.iter_weighted_sums
-        npc, intercept, top = transfer_arrays(pdc_section)
+        # the contact is estimated: the slopes fitted for the blend there, where given
+        npc, intercept, top = transfer_arrays(pdc_section, blend=True)
         self._npc = npc.tolist()
         self._intercept = intercept.tolist()
         self._top = top
@@ -264,7 +265,7 @@ class IdwEstimator(ForceEstimator):
         """``force.normal_force_idw`` at ``force.estimated_contact`` of m samples."""
         c = estimated_contact(normalized_electrodes, self.contact_section)
         p = np.asarray(normalized_pdc, dtype=np.float64).reshape(-1)
-        return normal_force_idw(p, c, self.pdc_section), c
+        return normal_force_idw(p, c, self.pdc_section, blend=True), c
 
 
 class LearnedEstimator(ForceEstimator):

@@ -76,8 +76,9 @@ class PdcFit:
         knee_source: ``data``, ``regions`` or ``thesis`` (``KNEE_SOURCES``).
         knee_grid_n: Knees tried (N).
         knee_sse: Hinge residual sum of squares at each (counts^2; NaN if not tried).
-        slopes_for: ``nearest electrode`` (each slope from its location's samples) or
-            ``estimated contact`` (refitted for eq. 3.14's blend there, ``blend_slopes``).
+        blend_newtons_per_count: The slopes refitted for eq. 3.14's blend at the estimated
+            contact (``blend_slopes``; None: not fitted), 19; ``newtons_per_count`` stays the
+            location's own line, the sensor's gain there.
     """
 
     newtons_per_count: FloatArray
@@ -93,7 +94,7 @@ class PdcFit:
     knee_source: str
     knee_grid_n: FloatArray
     knee_sse: FloatArray
-    slopes_for: str = "nearest electrode"
+    blend_newtons_per_count: FloatArray | None = None
 
     def transfer(self, pdc: npt.ArrayLike) -> FloatArray:
         """Force (N) of every location's transfer for each pdc: m x 19, unclipped."""
@@ -296,7 +297,8 @@ BLEND_MIN_WEIGHT = 20.0
 
 def blend_slopes(fit: PdcFit, pdc: npt.ArrayLike, force_n: npt.ArrayLike,
                  contact_mm: npt.ArrayLike) -> PdcFit:
-    """The slopes refitted for eq. 3.14's blend at the contacts it will be given.
+    """``fit`` with the slopes refitted for eq. 3.14's blend at the contacts it will be given
+    (``blend_newtons_per_count``; the per-location lines are kept).
 
     Eq. 3.14 blends the transfers of the 3 electrodes nearest the contact by inverse
     distance, but ``fit_pdc`` fits each location's line on the samples nearest it: where the
@@ -332,21 +334,15 @@ def blend_slopes(fit: PdcFit, pdc: npt.ArrayLike, force_n: npt.ArrayLike,
     np.add.at(weight, idx.ravel(), w.ravel())
     target = f - np.sum(w * fit.intercept_newton[idx], axis=1)
     free = weight >= BLEND_MIN_WEIGHT
+    import dataclasses
+
     npc = fit.newtons_per_count.copy()
     if free.any():
         fixed = design[:, ~free] @ npc[~free]
         sol, *_ = np.linalg.lstsq(design[:, free], target - fixed, rcond=None)
-        ok = np.isfinite(sol) & (sol > 0)
+        ok = np.isfinite(sol) & (sol > 0) & (sol <= PLAUSIBLE_NEWTONS_PER_COUNT)
         npc[np.flatnonzero(free)[ok]] = sol[ok]
-    return _replace_slopes(fit, npc)
-
-
-def _replace_slopes(fit: PdcFit, npc: FloatArray) -> PdcFit:
-    import dataclasses
-
-    return dataclasses.replace(fit, newtons_per_count=npc, gain_counts_per_n=1.0 / npc,
-                               offset_counts=-fit.intercept_newton / npc,
-                               slopes_for="estimated contact")
+    return dataclasses.replace(fit, blend_newtons_per_count=npc)
 
 
 def pdc_section(fit: PdcFit) -> dict[str, Any]:
@@ -362,7 +358,8 @@ def pdc_section(fit: PdcFit) -> dict[str, Any]:
         "rmse_newton": json_floats(fit.rmse_newton, 6),
         "knee_source": fit.knee_source,
         "source": list(fit.source),
-        **({"slopes_for": fit.slopes_for} if fit.slopes_for != "nearest electrode" else {}),
+        **({"blend_newtons_per_count": json_floats(fit.blend_newtons_per_count)}
+           if fit.blend_newtons_per_count is not None else {}),
     }
 
 

@@ -317,7 +317,7 @@ def evaluate_samples(
         idw_true[test] = idw_of_nearest(samples.pdc[test], near_true[0][test],
                                         near_true[1][test], pdc_sec)
         idw_est[test] = idw_of_nearest(samples.pdc[test], near_est[0][test], near_est[1][test],
-                                       pdc_sec)
+                                       pdc_sec, blend=True)
     estimates = {"idw_true_contact": idw_true, "idw_estimated_contact": idw_est,
                  "learned": learned_force}
 

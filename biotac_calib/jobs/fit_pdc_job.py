@@ -182,7 +182,7 @@ def pdc_run(samples: ProbeSamples, options: PdcOptions | None = None, *,
         at = estimated_contact(samples.electrodes, contact)
         fit = blend_slopes(fit, samples.pdc, samples.normal_force_n, at)
         section = pdc_section(fit)
-        est = normal_force_idw(samples.pdc, at, section)
+        est = normal_force_idw(samples.pdc, at, section, blend=True)
     else:
         section = pdc_section(fit)
     presses = len(samples.truth.presses) if samples.truth is not None else int(

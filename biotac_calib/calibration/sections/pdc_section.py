@@ -70,6 +70,10 @@ def check_pdc_section(value: Any, *, where: str) -> None:
                  max_abs=PLAUSIBLE_NEWTONS_PER_COUNT)
     _number_list(value["intercept_newton"], where=where, key="intercept_newton",
                  max_abs=PLAUSIBLE_INTERCEPT_NEWTON)
+    if "blend_newtons_per_count" in value:
+        _number_list(value["blend_newtons_per_count"], where=where,
+                     key="blend_newtons_per_count", positive=True,
+                     max_abs=PLAUSIBLE_NEWTONS_PER_COUNT)
     for key in ("linear_max_newton", "fit_max_newton", "min_force_n"):
         x = value.get(key, 1.0)
         if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0 \
@@ -89,14 +93,20 @@ def check_pdc_section(value: Any, *, where: str) -> None:
                                    f"{', '.join(LINE_SOURCES)}")
 
 
-def transfer_arrays(section: Mapping[str, Any], *, where: str = "pdc section"
-                    ) -> tuple[FloatArray, FloatArray, float]:
+def transfer_arrays(section: Mapping[str, Any], *, where: str = "pdc section",
+                    blend: bool = False) -> tuple[FloatArray, FloatArray, float]:
     """(newtons_per_count 19, intercept_newton 19, linear_max_newton) of a checked section.
+
+    With ``blend``, the slopes are ``blend_newtons_per_count`` where the section has them (the
+    slopes refitted for eq. 3.14's blend at the estimated contact, ``fit.pdc_fit.blend_slopes``)
+    and ``newtons_per_count`` otherwise.
 
     Raises:
         CalibrationFileError: A malformed section.
     """
     check_pdc_section(section, where=where)
-    return (np.asarray(section["newtons_per_count"], dtype=np.float64),
+    slopes = section.get("blend_newtons_per_count") if blend else None
+    return (np.asarray(section["newtons_per_count"] if slopes is None else slopes,
+                       dtype=np.float64),
             np.asarray(section["intercept_newton"], dtype=np.float64),
             float(section["linear_max_newton"]))
