@@ -36,7 +36,7 @@ def transfer_forces(pdc: npt.ArrayLike, section: Mapping[str, Any]) -> FloatArra
 
 
 def normal_force_idw(pdc: npt.ArrayLike, contact_mm: npt.ArrayLike, section: Mapping[str, Any],
-                     *, k: int = 3, blend: bool = False) -> FloatArray:
+                     *, k: int = 3, contact: Mapping[str, Any] | None = None) -> FloatArray:
     """Eq. 3.14: F_N = sum_i trans_i(pdc) / d_i / sum_i 1 / d_i over the k nearest electrodes,
     or trans_1(pdc) alone when the contact is on electrode 1's location (d_1 = 0).
 
@@ -46,8 +46,9 @@ def normal_force_idw(pdc: npt.ArrayLike, contact_mm: npt.ArrayLike, section: Map
             estimate) give NaN forces.
         section: The ``pdc`` calibration section.
         k: Electrodes blended (3 in the thesis).
-        blend: Use the slopes fitted for the blend at the estimated contact where the
-            section has them (``transfer_arrays``): the contact is an estimate.
+        contact: The contact section that estimated ``contact_mm``: the slopes fitted for
+            the blend at its estimate are used where the section has them
+            (``transfer_arrays``); None (a true contact): the per-location lines.
 
     Returns:
         Normal force, m (N), each transfer clipped to [0, linear_max_newton].
@@ -60,7 +61,7 @@ def normal_force_idw(pdc: npt.ArrayLike, contact_mm: npt.ArrayLike, section: Map
     c = np.asarray(contact_mm, dtype=np.float64).reshape(-1, 3)
     if c.shape[0] != p.shape[0]:
         raise ValueError(f"{p.shape[0]} pdc values but {c.shape[0]} contact points")
-    return idw_of_nearest(p, *idw_neighbours(c, k=k), section, blend=blend)
+    return idw_of_nearest(p, *idw_neighbours(c, k=k), section, contact=contact)
 
 
 def idw_neighbours(contact_mm: npt.ArrayLike, *, k: int = 3) -> tuple[IntArray, FloatArray]:
@@ -85,11 +86,12 @@ def idw_neighbours(contact_mm: npt.ArrayLike, *, k: int = 3) -> tuple[IntArray, 
 
 
 def idw_of_nearest(pdc: npt.ArrayLike, idx: npt.ArrayLike, dist_mm: npt.ArrayLike,
-                   section: Mapping[str, Any], *, blend: bool = False) -> FloatArray:
+                   section: Mapping[str, Any], *, contact: Mapping[str, Any] | None = None
+                   ) -> FloatArray:
     """Eq. 3.14 from the nearest electrodes already found (``geometry.nearest_electrodes``:
     0-based indices m x k, nearest first, and their distances m x k in mm; NaN distances give
     NaN forces). ``normal_force_idw`` without the search, for callers that have it."""
-    npc, intercept, top = transfer_arrays(section, blend=blend)
+    npc, intercept, top = transfer_arrays(section, contact=contact)
     p = np.asarray(pdc, dtype=np.float64).reshape(-1, 1)
     i = np.asarray(idx, dtype=np.int64)
     d = np.asarray(dist_mm, dtype=np.float64)

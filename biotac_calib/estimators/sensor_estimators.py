@@ -170,7 +170,7 @@ class IdwEstimator(ForceEstimator):
         self._n32 = np.float32(exponent)
         self._p4 = positions4(ELECTRODE_POSITIONS_MM)  # as contact.iter_weighted_sums
         # the contact is estimated: the slopes fitted for the blend there, where given
-        npc, intercept, top = transfer_arrays(pdc_section, blend=True)
+        npc, intercept, top = transfer_arrays(pdc_section, contact=contact_section)
         self._npc = npc.tolist()
         self._intercept = intercept.tolist()
         self._top = top
@@ -265,7 +265,7 @@ class IdwEstimator(ForceEstimator):
         """``force.normal_force_idw`` at ``force.estimated_contact`` of m samples."""
         c = estimated_contact(normalized_electrodes, self.contact_section)
         p = np.asarray(normalized_pdc, dtype=np.float64).reshape(-1)
-        return normal_force_idw(p, c, self.pdc_section, blend=True), c
+        return normal_force_idw(p, c, self.pdc_section, contact=self.contact_section), c
 
 
 class LearnedEstimator(ForceEstimator):

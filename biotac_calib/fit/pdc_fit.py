@@ -23,7 +23,7 @@ flattening above it) the thesis' 2 N is taken (``knee_source: thesis``).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -79,6 +79,8 @@ class PdcFit:
         blend_newtons_per_count: The slopes refitted for eq. 3.14's blend at the estimated
             contact (``blend_slopes``; None: not fitted), 19; ``newtons_per_count`` stays the
             location's own line, the sensor's gain there.
+        blend_contact: The contact estimate (method, exponent) the blend's slopes were fitted
+            at: the estimator uses them only with that estimate (``transfer_arrays``).
     """
 
     newtons_per_count: FloatArray
@@ -95,6 +97,7 @@ class PdcFit:
     knee_grid_n: FloatArray
     knee_sse: FloatArray
     blend_newtons_per_count: FloatArray | None = None
+    blend_contact: dict[str, Any] | None = None
 
     def transfer(self, pdc: npt.ArrayLike) -> FloatArray:
         """Force (N) of every location's transfer for each pdc: m x 19, unclipped."""
@@ -296,7 +299,7 @@ BLEND_MIN_WEIGHT = 20.0
 
 
 def blend_slopes(fit: PdcFit, pdc: npt.ArrayLike, force_n: npt.ArrayLike,
-                 contact_mm: npt.ArrayLike) -> PdcFit:
+                 contact_mm: npt.ArrayLike, contact: Mapping[str, Any]) -> PdcFit:
     """``fit`` with the slopes refitted for eq. 3.14's blend at the contacts it will be given
     (``blend_newtons_per_count``; the per-location lines are kept).
 
@@ -313,6 +316,8 @@ def blend_slopes(fit: PdcFit, pdc: npt.ArrayLike, force_n: npt.ArrayLike,
         fit: The per-location fit.
         pdc, force_n: The samples' normalized pdc and true normal force.
         contact_mm: The contact of each sample eq. 3.14 is to be used at (m x 3).
+        contact: The contact section that estimated ``contact_mm`` (its method and exponent
+            are kept with the slopes).
     """
     from biotac_calib.estimators.force_idw import EXACT_HIT_MM, idw_neighbours
 
@@ -342,7 +347,13 @@ def blend_slopes(fit: PdcFit, pdc: npt.ArrayLike, force_n: npt.ArrayLike,
         sol, *_ = np.linalg.lstsq(design[:, free], target - fixed, rcond=None)
         ok = np.isfinite(sol) & (sol > 0) & (sol <= PLAUSIBLE_NEWTONS_PER_COUNT)
         npc[np.flatnonzero(free)[ok]] = sol[ok]
-    return dataclasses.replace(fit, blend_newtons_per_count=npc)
+    return dataclasses.replace(fit, blend_newtons_per_count=npc,
+                               blend_contact=blend_key(contact))
+
+
+def blend_key(contact: Mapping[str, Any]) -> dict[str, Any]:
+    """What of a contact section the blend's slopes depend on: its method and exponent."""
+    return {"method": str(contact["method"]), "exponent": round(float(contact["exponent"]), 6)}
 
 
 def pdc_section(fit: PdcFit) -> dict[str, Any]:
@@ -358,7 +369,8 @@ def pdc_section(fit: PdcFit) -> dict[str, Any]:
         "rmse_newton": json_floats(fit.rmse_newton, 6),
         "knee_source": fit.knee_source,
         "source": list(fit.source),
-        **({"blend_newtons_per_count": json_floats(fit.blend_newtons_per_count)}
+        **({"blend_newtons_per_count": json_floats(fit.blend_newtons_per_count),
+            "blend_contact": dict(fit.blend_contact or {})}
            if fit.blend_newtons_per_count is not None else {}),
     }
 

@@ -189,8 +189,10 @@ def _analytic_contact(samples: ProbeSamples, fold: IntArray, held_out: bool,
 def _pdc_sections(samples: ProbeSamples, fold: IntArray, held_out: bool,
                   cal: Calibration | None, whole: Mapping[str, Any], options: PdcOptions,
                   *, nearest: IntArray, contact_secs: Mapping[int, Mapping[str, Any]]
-                  ) -> tuple[list[tuple[npt.NDArray[np.bool_], Mapping[str, Any]]], float]:
-    """(test mask, pdc section) per fold, or one stored section for all; and the knee.
+                  ) -> tuple[list[tuple[npt.NDArray[np.bool_], Mapping[str, Any],
+                                        Mapping[str, Any] | None]], float]:
+    """(test mask, pdc section, its contact section) per fold, or one stored section for all;
+    and the knee.
 
     ``whole`` is the section fitted on every sample (its knee bounds the linear range when
     the models are refitted per fold); ``nearest`` the electrode nearest each sample's true
@@ -202,8 +204,9 @@ def _pdc_sections(samples: ProbeSamples, fold: IntArray, held_out: bool,
 
     stored = None if held_out or cal is None else cal.section(samples.sensor_id, "pdc")
     if stored is not None:
-        return [(np.ones(len(samples), bool), stored)], float(stored["linear_max_newton"])
-    parts: list[tuple[npt.NDArray[np.bool_], Mapping[str, Any]]] = []
+        return ([(np.ones(len(samples), bool), stored, contact_secs.get(-1))],
+                float(stored["linear_max_newton"]))
+    parts: list[tuple[npt.NDArray[np.bool_], Mapping[str, Any], Mapping[str, Any] | None]] = []
     for f in np.unique(fold[fold >= 0]).tolist():
         train = samples.subset(fold != f)
         fit = fit_pdc(train, electrode=nearest[fold != f], min_samples=options.min_samples,
@@ -211,8 +214,8 @@ def _pdc_sections(samples: ProbeSamples, fold: IntArray, held_out: bool,
         sec = contact_secs.get(int(f), contact_secs.get(-1))
         if sec is not None:
             fit = blend_slopes(fit, train.pdc, train.normal_force_n,
-                               estimated_contact(train.electrodes, sec))
-        parts.append((np.asarray(fold == f), pdc_section(fit)))
+                               estimated_contact(train.electrodes, sec), sec)
+        parts.append((np.asarray(fold == f), pdc_section(fit), sec))
     return parts, float(whole["linear_max_newton"])
 
 
@@ -313,11 +316,11 @@ def evaluate_samples(
         rows = np.ones(len(samples), bool) if f == -1 else fold == f
         est_contact[rows] = estimated_contact(samples.electrodes[rows], sec)
     near_est = idw_neighbours(est_contact)  # once for every fold's rows
-    for test, pdc_sec in parts:
+    for test, pdc_sec, sec_f in parts:
         idw_true[test] = idw_of_nearest(samples.pdc[test], near_true[0][test],
                                         near_true[1][test], pdc_sec)
         idw_est[test] = idw_of_nearest(samples.pdc[test], near_est[0][test], near_est[1][test],
-                                       pdc_sec, blend=True)
+                                       pdc_sec, contact=sec_f)
     estimates = {"idw_true_contact": idw_true, "idw_estimated_contact": idw_est,
                  "learned": learned_force}
 

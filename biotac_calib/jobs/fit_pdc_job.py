@@ -180,9 +180,9 @@ def pdc_run(samples: ProbeSamples, options: PdcOptions | None = None, *,
     if contact is not None:
         # the runtime blends the slopes at the contact it estimates: fit them for that
         at = estimated_contact(samples.electrodes, contact)
-        fit = blend_slopes(fit, samples.pdc, samples.normal_force_n, at)
+        fit = blend_slopes(fit, samples.pdc, samples.normal_force_n, at, contact)
         section = pdc_section(fit)
-        est = normal_force_idw(samples.pdc, at, section, blend=True)
+        est = normal_force_idw(samples.pdc, at, section, contact=contact)
     else:
         section = pdc_section(fit)
     presses = len(samples.truth.presses) if samples.truth is not None else int(

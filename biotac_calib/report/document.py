@@ -248,11 +248,23 @@ def _grasp(run: ReportRun) -> list[Table]:
     first = run.grasp_sims[0].options
     target = (f"{first.target_force_n:g} N" if first.target_force_n is not None
               else f"{first.target_pdc:g} pdc counts")
-    return [Table(f"Simulated grasps ({first.object} object, target {target}, estimator "
-                  f"{first.estimator})", ["seed", "verdict", "held force (N)",
-                                          "error (rel.)", "settling (s)",
-                                          "latency ff / th (ms)", "object moved (mm)",
-                                          "why it failed"], rows)]
+    on = run.grasp_sims[0].metrics.get("sensor", "the built-in hand")
+    tables = [Table(f"Simulated grasps on {on} ({first.object} object, target {target}, "
+                    f"estimator {first.estimator})",
+                    ["seed", "verdict", "held force (N)", "error (rel.)", "settling (s)",
+                     "latency ff / th (ms)", "object moved (mm)", "why it failed"], rows)]
+    channels = (run.sensor_model.get("fidelity") or {}).get("channels") or {}
+    if channels:
+        tables.append(Table(
+            "Sensor model fidelity, held out per press fold (RMSE over the samples in contact, "
+            "counts)", ["channel", "model", "constant response", "noise"],
+            [[name, fmt(c["rmse"], 1), fmt(c["constant_rmse"], 1), fmt(c["noise"], 2)]
+             for name, c in sorted(channels.items(), key=lambda kv: _channel_order(kv[0]))]))
+    return tables
+
+
+def _channel_order(name: str) -> int:
+    return int(name[1:]) if name.startswith("E") else 99
 
 
 def _grasp_replay(run: ReportRun) -> list[Table]:

@@ -20,6 +20,7 @@ import yaml
 from builders import assert_error_last
 
 from biotac_calib.calibration import NO_TEMPERATURE
+from biotac_calib.calibration.sections.pdc_section import blend_matches
 from biotac_calib.sim import scenarios
 from biotac_calib_cli._app import flags_in
 from biotac_calib_cli.app import main
@@ -59,6 +60,12 @@ def _fit(root: Path, name: str, cal: str, tag: str) -> None:
     if (root / cal).exists():
         argv += ["--calibration", cal]
     _ok(root, *argv)
+
+
+def _without_blend(sections: dict[str, Any]) -> dict[str, Any]:
+    out = {sid: dict(secs) for sid, secs in sections.items()}
+    out["ff"]["pdc"] = {k: v for k, v in out["ff"]["pdc"].items() if not k.startswith("blend_")}
+    return out
 
 
 def _sections(path: Path) -> dict[str, Any]:
@@ -106,7 +113,14 @@ def test_the_fits_give_the_same_sections_in_any_order(hand: dict[str, Any]) -> N
     for base in ("none", "temperature"):
         forward = _sections(root / f"chain_{base}_forward.yaml")
         backward = _sections(root / f"chain_{base}_backward.yaml")
-        assert forward == backward, base
+        # one key depends on the order: fit-pdc fits the blend's slopes only at a contact
+        # section it is given, and they name it; a blend of another contact is never used
+        for secs in (forward, backward):
+            pdc, contact = secs["ff"]["pdc"], secs["ff"]["contact"]
+            if "blend_newtons_per_count" in pdc:
+                assert blend_matches(pdc, contact)
+        assert "blend_newtons_per_count" in forward["ff"]["pdc"]
+        assert _without_blend(forward) == _without_blend(backward), base
         assert set(forward["ff"]) >= {"contact", "electrodes", "pdc", "learned"}
     # provenance aside: it lists every step that touched the file
     history = yaml.safe_load((root / "chain_temperature_backward.yaml").read_text())[

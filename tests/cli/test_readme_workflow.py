@@ -33,7 +33,8 @@ def readme_workflow() -> list[list[str]]:
 def test_the_block_is_the_whole_chain() -> None:
     commands = [argv[0] for argv in readme_workflow()]
     assert commands == ["synth", "synth", "fit-temperature", "sweep-exponent", "fit-electrodes",
-                        "fit-pdc", "fit-learned", "evaluate", "simulate-grasp"]
+                        "fit-pdc", "fit-learned", "evaluate", "fit-sensor-model",
+                        "simulate-grasp"]
 
 
 def test_the_readme_workflow_runs_and_builds_one_calibration(tmp_path: Path) -> None:

@@ -38,6 +38,8 @@ def run(cal: Calibration) -> GraspSimRun:
 def _scaled_pdc(cal: Calibration, factor: float) -> Calibration:
     pdc = dict(cal.section("ff", "pdc") or {})
     pdc["newtons_per_count"] = [factor * v for v in pdc["newtons_per_count"]]
+    if "blend_newtons_per_count" in pdc:  # the slopes the runtime uses at the estimated contact
+        pdc["blend_newtons_per_count"] = [factor * v for v in pdc["blend_newtons_per_count"]]
     pdc["intercept_newton"] = [factor * v for v in pdc["intercept_newton"]]
     return cal.with_section("ff", "pdc", pdc)
 

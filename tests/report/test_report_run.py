@@ -84,7 +84,8 @@ def test_the_run_folder_holds_every_file(first_run: dict[str, Any]) -> None:
     out: Path = first_run["folder"]
     top = sorted(p.name for p in out.iterdir())
     assert top == sorted([
-        "calibration.yaml", "lab", "metrics.json", "results.txt", "sweep.csv", "presses.csv",
+        "calibration.yaml", "lab", "metrics.json", "results.txt", "sensor_model.yaml",
+        "sweep.csv", "presses.csv",
         "electrodes_absolute.csv", "electrodes_partial.csv", "electrodes_minimum.csv",
         "grasp_seeds.csv", "results.npz", "options.yaml", "plots", "run.log", "report.html",
         "report.pdf"])

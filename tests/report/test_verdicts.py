@@ -10,6 +10,7 @@ import pytest
 from biotac_calib.report.run import ReportRun
 from biotac_calib.report.verdicts import (
     ATTENTION,
+    BUILTIN_SENSOR,
     NOT_CALIBRATED,
     PASS,
     TARGET_CONTACT_MM,
@@ -78,7 +79,8 @@ def test_an_empty_run_is_not_calibrated_and_says_what_to_record() -> None:
 ])
 def test_each_verdict_holds_its_figure_to_its_target(key: str, part: str, target: float,
                                                      sign: int) -> None:
-    run = ReportRun()
+    # the grasp part is a verdict only on a model of the user's sensor (else: built-in sensor)
+    run = ReportRun(grasp_check={"sensor_model": "a model of sensor ff"})
     base = headline_metrics(run)
     better, worse = target * (1 + 0.01 * sign), target * (1 - 0.01 * sign)
     for value, status in ((better, PASS), (target, PASS), (worse, ATTENTION)):
@@ -86,6 +88,17 @@ def test_each_verdict_holds_its_figure_to_its_target(key: str, part: str, target
         assert vs[part].status == status, (value, status)
         assert vs[part].value == value and vs[part].figure == key
         assert (vs[part].advice == "") == (status == PASS)
+
+
+def test_grasps_on_the_built_in_hand_are_no_verdict_either_way() -> None:
+    base = headline_metrics(ReportRun())
+    for rate in (1.0, 0.0):
+        vs = {v.part: v for v in verdicts(ReportRun(), _with(base, grasp__success_rate=rate))}
+        assert vs["grasp"].status == BUILTIN_SENSOR and vs["grasp"].value == rate
+        assert "record a probe session" in vs["grasp"].advice
+    on_model = ReportRun(grasp_check={"sensor_model": "a model of sensor ff"})
+    assert {v.part: v for v in verdicts(on_model, _with(base, grasp__success_rate=0.4))}[
+        "grasp"].status == ATTENTION
 
 
 def test_a_failed_fit_is_named_in_the_advice() -> None:

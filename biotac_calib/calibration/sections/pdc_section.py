@@ -74,6 +74,11 @@ def check_pdc_section(value: Any, *, where: str) -> None:
         _number_list(value["blend_newtons_per_count"], where=where,
                      key="blend_newtons_per_count", positive=True,
                      max_abs=PLAUSIBLE_NEWTONS_PER_COUNT)
+        bc = value.get("blend_contact")
+        if not isinstance(bc, Mapping) or not isinstance(bc.get("method"), str) or isinstance(
+                bc.get("exponent"), bool) or not isinstance(bc.get("exponent"), (int, float)):
+            raise CalibrationFileError(f"{where}.blend_contact must name the contact method and "
+                                       "exponent the blend's slopes were fitted at")
     for key in ("linear_max_newton", "fit_max_newton", "min_force_n"):
         x = value.get(key, 1.0)
         if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0 \
@@ -93,19 +98,34 @@ def check_pdc_section(value: Any, *, where: str) -> None:
                                    f"{', '.join(LINE_SOURCES)}")
 
 
+def blend_matches(section: Mapping[str, Any], contact: Mapping[str, Any] | None) -> bool:
+    """Whether ``section``'s blend slopes were fitted at ``contact``'s estimate."""
+    bc = section.get("blend_contact")
+    if contact is None or not isinstance(bc, Mapping) or "blend_newtons_per_count" not in section:
+        return False
+    try:
+        return (str(contact.get("method")) == bc.get("method")
+                and abs(float(contact.get("exponent", math.nan)) - float(bc["exponent"])) <= 1e-6)
+    except (TypeError, ValueError):
+        return False
+
+
 def transfer_arrays(section: Mapping[str, Any], *, where: str = "pdc section",
-                    blend: bool = False) -> tuple[FloatArray, FloatArray, float]:
+                    contact: Mapping[str, Any] | None = None
+                    ) -> tuple[FloatArray, FloatArray, float]:
     """(newtons_per_count 19, intercept_newton 19, linear_max_newton) of a checked section.
 
-    With ``blend``, the slopes are ``blend_newtons_per_count`` where the section has them (the
-    slopes refitted for eq. 3.14's blend at the estimated contact, ``fit.pdc_fit.blend_slopes``)
-    and ``newtons_per_count`` otherwise.
+    With the ``contact`` section that estimates the contact, the slopes are
+    ``blend_newtons_per_count`` where the section has them for that contact estimate (its
+    ``blend_contact``: the same method and exponent; the slopes refitted for eq. 3.14's blend,
+    ``fit.pdc_fit.blend_slopes``), else ``newtons_per_count``: slopes fitted for another
+    exponent are never used.
 
     Raises:
         CalibrationFileError: A malformed section.
     """
     check_pdc_section(section, where=where)
-    slopes = section.get("blend_newtons_per_count") if blend else None
+    slopes = section.get("blend_newtons_per_count") if blend_matches(section, contact) else None
     return (np.asarray(section["newtons_per_count"] if slopes is None else slopes,
                        dtype=np.float64),
             np.asarray(section["intercept_newton"], dtype=np.float64),
