@@ -34,7 +34,9 @@ CalibrationOpt = Annotated[Path | None, typer.Option(
         rich_help_panel=INPUT)]
 
 OutputOpt = Annotated[Path, typer.Option(
-        "-o", "--output", help="Output table, .parquet or .csv.", metavar="FILE",
+        "-o", "--output", help="Output: .parquet or .csv (the stages' table), or .mcap (the "
+                               "processed signals as ROS 2 messages, for Foxglove).",
+        metavar="FILE",
         rich_help_panel=OUTPUT)]
 
 StageOpt = Annotated[list[str] | None, typer.Option(
@@ -81,8 +83,9 @@ def _check_table(output: Path) -> None:
     """Refuse a table name the replay cannot write, before anything is read."""
     from biotac_calib.core.errors import UsageError
 
-    if output.suffix.lower() not in (".parquet", ".csv"):
-        raise UsageError(f"-o {output}: the output must end in .parquet or .csv")
+    if output.suffix.lower() not in (".parquet", ".csv", ".mcap"):
+        raise UsageError(f"-o {output}: the output must end in .parquet, .csv or .mcap (ROS 2 "
+                         "messages for Foxglove)")
 
 
 def _replay(recordings: list[Path] | None, reading: ReadingOptions, calibration: Path | None,
@@ -97,7 +100,7 @@ def _replay(recordings: list[Path] | None, reading: ReadingOptions, calibration:
     alphas, notes = checked_alphas(rec, opts, cal, source=str(calibration))
     run = replay_job(rec, opts, alphas=alphas, calibration=cal)
     return Done(run, notes + run.notes() + quality_notes(rec, list(run.traces), wrench=False,
-                                                         consequence=REPLAYED))
+                                                         consequence=REPLAYED), base=cal)
 
 
 @app.command("replay", short_help="Replay the preprocessing pipeline (temperature, EMA, "
@@ -141,7 +144,8 @@ def replay_cmd(
                    electrode_threshold=electrode_threshold, reset_at_s=tuple(reset_at or ()),
                    auto_reset_pushes=0 if no_auto_reset else ReplayOptions.auto_reset_pushes)
     run_command(lambda: _replay(recordings, reading, calibration, opts),
-                lambda d, out: write_replay_outputs(d.run, table=out["-o"], plots=out["--plot"]),
+                lambda d, out: write_replay_outputs(d.run, table=out["-o"], plots=out["--plot"],
+                                                    calibration=d.base),
                 [Out("-o", output, "replay.parquet"), Out("--plot", plot, run="replay")],
                 force=force, json_out=json_out, doc=lambda d, f, s: {"sensors": d.run.summary,
                                                                      "notes": s},

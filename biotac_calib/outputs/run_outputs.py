@@ -196,11 +196,17 @@ def write_replay_table(run: ReplayRun, path: Path) -> Path:
 
 
 def write_replay_outputs(run: ReplayRun, *, table: Path | None = None,
-                         plots: Path | None = None) -> Written:
-    """The stage table (needs the run's full results) and, in ``plots``, ``replay_<id>.png``
-    with the run's ``results.npz`` / ``options.yaml``."""
+                         plots: Path | None = None, calibration: Calibration | None = None
+                         ) -> Written:
+    """The stage table (needs the run's full results; ``.mcap``: the processed signals as ROS 2
+    messages, ``outputs.replay_mcap``, with ``calibration``'s force estimates) and, in
+    ``plots``, ``replay_<id>.png`` with the run's ``results.npz`` / ``options.yaml``."""
     out = Written()
-    if table is not None:
+    if table is not None and table.suffix.lower() == ".mcap":
+        from biotac_calib.outputs.replay_mcap import write_replay_mcap
+
+        out.files.append(write_replay_mcap(run, table, calibration))
+    elif table is not None:
         out.files.append(write_replay_table(run, table))
     if plots is not None:
         from biotac_calib.plots.pipeline_figures import plot_replays
