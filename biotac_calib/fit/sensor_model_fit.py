@@ -23,9 +23,10 @@ What is fitted, from the probed sensor's raw counts and the rig's ground truth:
 
 Fidelity (``fidelity``): with the dynamics fixed, the weights are fitted again on all but one
 press fold and the held-out fold predicted, at each ridge penalty of ``RIDGE_GRID``; the one
-with the least held-out error (electrodes and pdc each) gives the model's weights; per channel, the root-mean-square error over the
-held-out samples in contact (force > 0.05 N), next to the sensor's noise and next to a
-constant response (the training presses' mean response in contact).
+with the least held-out error (electrodes and pdc each) gives the model's weights. Per
+channel, the root-mean-square error over the held-out samples in contact (force > 0.05 N),
+next to the sensor's noise and next to a constant response (the training presses' mean
+response in contact).
 """
 
 from __future__ import annotations
