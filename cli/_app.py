@@ -204,7 +204,18 @@ def read(
         info(f"warning: {flags_in(warning)}")
     # said when the command has done its work: a failed run's stderr stays its one error line
     after_success(rec.counts.line())
+    read_counts = STATE.setdefault("messages", [])
+    assert isinstance(read_counts, list)
+    read_counts.append(message_counts(rec))
     return rec
+
+
+def messages_read() -> dict[str, Any]:
+    """The ``messages`` entry of a command's ``--json``: the counts of the one recording it
+    read (read, used, skipped by reason, samples left out), or {} without a recording."""
+    counts = STATE.get("messages") or []
+    assert isinstance(counts, list)
+    return dict(counts[-1]) if counts else {}
 
 
 def after_success(line: str) -> None:

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from biotac_calib.options import ReadingOptions
-from biotac_calib_cli._app import command_line, info, print_notes, read_probe
+from biotac_calib_cli._app import command_line, info, messages_read, print_notes, read_probe
 from biotac_calib_cli._flags import saved_value
 
 
@@ -148,8 +148,10 @@ def run_command(
         files = staged.commit_all(getattr(written, "files", written))
     print_notes(list(getattr(written, "notes", [])))
     if json_out:
-        print(json.dumps(doc(done, files, said) if doc is not None else {
-            **done.run.json_summary(outputs=files), "notes": said}, indent=2, sort_keys=True))
+        obj = doc(done, files, said) if doc is not None else {
+            **done.run.json_summary(outputs=files), "notes": said}
+        obj.setdefault("messages", messages_read())
+        print(json.dumps(obj, indent=2, sort_keys=True))
         if wrote_on_stderr:
             info(wrote(files))
     else:

@@ -129,11 +129,10 @@ def replay_cmd(
 ) -> None:
     """Replay temperature subtraction, EMA filter, normalization and calibration stage.
 
-    Writes every chosen stage per sensor sample to OUT (.parquet or .csv), with the
-    normalization state (contact) and the offset resets. Reports per sensor the contacts of
-    contact() (onset and release as they happen) and of the normalization state machine, and
-    warns at each automatic reset of a stuck offset.
-    """
+    Writes every chosen stage per sensor sample to OUT (.parquet or .csv; .mcap: the processed
+    signals as ROS 2 messages), with the normalization state and the offset resets. Reports
+    per sensor the contacts of contact() and of the normalization state machine, and warns at
+    each automatic reset of a stuck offset."""
     from biotac_calib.jobs.replay_job import summary_text
     from biotac_calib.outputs import write_replay_outputs
 
@@ -144,8 +143,8 @@ def replay_cmd(
                    electrode_threshold=electrode_threshold, reset_at_s=tuple(reset_at or ()),
                    auto_reset_pushes=0 if no_auto_reset else ReplayOptions.auto_reset_pushes)
     run_command(lambda: _replay(recordings, reading, calibration, opts),
-                lambda d, out: write_replay_outputs(d.run, table=out["-o"], plots=out["--plot"],
-                                                    calibration=d.base),
+                lambda d, out: write_replay_outputs(d.run, table=out["-o"],
+                                                    plots=out["--plot"], calibration=d.base),
                 [Out("-o", output, "replay.parquet"), Out("--plot", plot, run="replay")],
                 force=force, json_out=json_out, doc=lambda d, f, s: {"sensors": d.run.summary,
                                                                      "notes": s},

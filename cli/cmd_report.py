@@ -54,6 +54,9 @@ ForceOpt = Annotated[bool, typer.Option("--force", help="Replace an existing run
 JobsOpt = Annotated[int, typer.Option(
     "--jobs", help="Worker processes for the fits and the figures (0: one per CPU).",
     metavar="N", rich_help_panel=METHOD)]
+SvgOpt = Annotated[bool, typer.Option(
+    "--svg", help="Also write every figure as SVG (the report embeds PNG).", metavar="",
+    rich_help_panel=OUTPUT)]
 FailOnOpt = Annotated[str | None, typer.Option(
     "--fail-on", help="Exit 1 when a verdict is 'attention' (or 'not-calibrated': either), "
                       "after writing the whole run folder.", metavar="attention|not-calibrated",
@@ -118,6 +121,7 @@ def report_cmd(
     output: OutputOpt = None,
     force: ForceOpt = False,
     jobs: JobsOpt = 0,
+    svg: SvgOpt = False,
     fail_on: FailOnOpt = None,
     json_out: JsonOpt = False,
     seed: SeedOpt = ReportOptions.seed,
@@ -135,12 +139,11 @@ def report_cmd(
     opts = options(ReportOptions, sensor=sensor, min_tdc_range=min_tdc_range,
                    min_force_n=min_force_n, seed=seed, grasp_seeds=grasp_seeds,
                    fingers=None if fingers is None else tuple(fingers.split(",")))
-    n_jobs = _jobs(jobs)
     target, given = output or _default_output(probe or coldstart or grasp or []), [
         coldstart, probe, grasp, rig]
     check_not_inputs([("-o", target)], given)
-    run, prov, target, files, notes = _run(target, opts, reading, given, n_jobs=n_jobs,
-                                           unique=output is None, force=force)
+    run, prov, target, files, notes = _run(target, opts, reading, given, n_jobs=_jobs(jobs),
+                                           unique=output is None, force=force, svg=svg)
     print_notes(notes + (_latest(target) if output is None else []))
     _finish(run, prov, target, files, json_out=json_out, fail_on=fail_on)
 
@@ -153,7 +156,7 @@ def _check_fail_on(fail_on: str | None) -> None:
 
 
 def _run(target: Path, opts: ReportOptions, reading: ReadingOptions, given: list[Any], *,
-         n_jobs: int, unique: bool, force: bool
+         n_jobs: int, unique: bool, force: bool, svg: bool = False
          ) -> tuple[Any, dict[str, Any], Path, list[Path], list[str]]:
     """Read, run and write the run folder (staged: a failed run leaves none): the run, its
     provenance, the folder, the files written and the notes."""
@@ -171,7 +174,8 @@ def _run(target: Path, opts: ReportOptions, reading: ReadingOptions, given: list
         inputs, notes, prov, opts = _read(steps, opts, reading, *given)
         run = report_job(inputs, opts, jobs=n_jobs, progress=steps)
         written = write_report_outputs(run, staged.staging, provenance=prov, jobs=n_jobs,
-                                       started_utc=started, notes=notes, progress=steps.figure)
+                                       started_utc=started, notes=notes, progress=steps.figure,
+                                       svg=svg)
         steps.done("figures", f"{sum(p.suffix == '.png' for p in written.files)} figures, "
                    "report.html, report.pdf")
         target = staged.commit()
@@ -191,6 +195,10 @@ def _read(steps: Any, opts: ReportOptions, reading: ReadingOptions,
     inputs, files, notes = read_report_inputs(coldstart, probe, grasp, rig, reading, read=read,
                                               say=info)
     steps.done("read", f"{sum(r.counts.read for r in _recordings(inputs)):,} messages")
+    from biotac_calib_cli._app import STATE, message_counts
+
+    STATE["report_messages"] = {role: message_counts(getattr(inputs, role)) for role in (
+        "coldstart", "probe", "grasp") if getattr(inputs, role) is not None}
     opts, found = resolve_report_options(inputs, opts)
     prov = make_provenance(command_line=command_line(), inputs=files, options={
         **opts.resolved(), "input": reading.input_entry()})
@@ -212,7 +220,8 @@ def _finish(run: Any, prov: dict[str, Any], target: Path, files: list[Path], *, 
 
     doc = run.json_summary(provenance=prov)
     if json_out:
-        print(json.dumps({"run_dir": str(target), **doc}, indent=2, sort_keys=True))
+        print(json.dumps({"run_dir": str(target), **doc, "messages": _messages(run)}, indent=2,
+                         sort_keys=True))
     else:
         print_table(["part", "figure", "value", "target", "verdict"],
                     [[v["title"], v["figure"], _value(v), v["target"], v["status"]]
@@ -223,6 +232,13 @@ def _finish(run: Any, prov: dict[str, Any], target: Path, files: list[Path], *, 
     if fail_on is not None and any(s in FAIL_ON[fail_on] for s in statuses):
         info(f"--fail-on {fail_on}: a verdict is not pass")
         raise typer.Exit(1)
+
+
+def _messages(run: Any) -> dict[str, Any]:
+    """Per input role read (coldstart, probe, grasp), its messages read, used and skipped."""
+    from biotac_calib_cli._app import STATE
+
+    return dict(STATE.get("report_messages") or {})
 
 
 def _value(v: dict[str, Any]) -> str:
@@ -238,7 +254,7 @@ def _recordings(inputs: ReportInputs) -> list[Any]:
                  "biotac-calib render reports/latest",
                  "biotac-calib render reports/hand1 -o /tmp/hand1 --format pdf"))
 def render_cmd(run_dir: RunDirArg, output: RenderOutOpt = None, fmt: FormatOpt = "both",
-               jobs: JobsOpt = 0) -> None:
+               jobs: JobsOpt = 0, svg: SvgOpt = False) -> None:
     """Rebuild plots/ and the report of RUN_DIR from results.npz + options.yaml (no recording
     needed), into RUN_DIR or -o DIR."""
     from biotac_calib.core.errors import RecordingError, UsageError
@@ -254,6 +270,6 @@ def render_cmd(run_dir: RunDirArg, output: RenderOutOpt = None, fmt: FormatOpt =
     out = output or run_dir
     with StagedOutputs() as staged:  # a failed render leaves the folder as it was
         files = render_report(run_dir, staged.folder(out, option="-o"), formats=formats,
-                              jobs=_jobs(jobs))
+                              jobs=_jobs(jobs), svg=svg)
         staged.commit()
     print(f"rendered {len(files)} files into {out}")

@@ -337,12 +337,14 @@ def figure_specs() -> list[FigureSpec]:
     return FIGURES
 
 
-def _draw_one(run: ReportRun, spec: FigureSpec, plots: Path) -> tuple[str, str, bool]:
+def _draw_one(run: ReportRun, spec: FigureSpec, plots: Path, svg: bool = False
+              ) -> tuple[str, str, bool]:
     from biotac_calib.plots import figure_formats
 
     folder = plots / spec.part
     folder.mkdir(parents=True, exist_ok=True)
-    with figure_formats(("png", "svg")):
+    # the report embeds PNG; SVG (a third of the drawing time) only when asked for
+    with figure_formats(("png", "svg") if svg else ("png",)):
         out = spec.draw(run, folder)
     if isinstance(out, Path):
         return spec.key, str(out), True
@@ -352,16 +354,17 @@ def _draw_one(run: ReportRun, spec: FigureSpec, plots: Path) -> tuple[str, str, 
 _FORKED: ReportRun | None = None
 
 
-def _draw_forked(key: str, plots: str) -> tuple[str, str, bool]:
+def _draw_forked(key: str, plots: str, svg: bool) -> tuple[str, str, bool]:
     assert _FORKED is not None
-    return _draw_one(_FORKED, SPECS[key], Path(plots))
+    return _draw_one(_FORKED, SPECS[key], Path(plots), svg)
 
 
 def draw_figures(run: ReportRun, plots: Path, *, jobs: int = 1,
                  keys: Sequence[str] | None = None,
-                 progress: Callable[[str], None] | None = None) -> DrawnFigures:
-    """Draw every figure of ``run`` (or ``keys``) into ``plots``; the same files whatever
-    ``jobs`` is."""
+                 progress: Callable[[str], None] | None = None,
+                 svg: bool = False) -> DrawnFigures:
+    """Draw every figure of ``run`` (or ``keys``) into ``plots`` as PNG (and SVG with
+    ``svg``); the same files whatever ``jobs`` is."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -376,7 +379,7 @@ def draw_figures(run: ReportRun, plots: Path, *, jobs: int = 1,
         try:
             ctx = multiprocessing.get_context("fork")
             with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-                futures = [pool.submit(_draw_forked, s.key, str(plots)) for s in specs]
+                futures = [pool.submit(_draw_forked, s.key, str(plots), svg) for s in specs]
                 for f in futures:
                     results.append(f.result())
                     if progress is not None:
@@ -385,7 +388,7 @@ def draw_figures(run: ReportRun, plots: Path, *, jobs: int = 1,
             _FORKED = None
     else:
         for s in specs:
-            results.append(_draw_one(run, s, plots))
+            results.append(_draw_one(run, s, plots, svg))
             if progress is not None:
                 progress(s.key)
     drawn = DrawnFigures()

@@ -144,9 +144,11 @@ def write_documents(run: ReportRun, drawn: DrawnFigures, folder: Path, *,
 
 def write_report_outputs(run: ReportRun, folder: Path, *, provenance: Mapping[str, Any],
                          jobs: int = 1, started_utc: str = "", notes: Sequence[str] = (),
-                         progress: Callable[[str], None] | None = None) -> Written:
+                         progress: Callable[[str], None] | None = None,
+                         svg: bool = False) -> Written:
     """Every file of a report run into ``folder`` (created), from the run alone: a loaded run
-    rewrites the same files (``run.log`` aside, which has the times)."""
+    rewrites the same files (``run.log`` aside, which has the times). The figures are PNG,
+    and SVG too with ``svg``."""
     from biotac_calib.calibration import save_calibration
     from biotac_calib.core.files import atomic_write_text
     from biotac_calib.report.figures import draw_figures
@@ -179,7 +181,7 @@ def write_report_outputs(run: ReportRun, folder: Path, *, provenance: Mapping[st
     atomic_write_text(folder / "results.txt", results_text(run, provenance))
     _tables(run, folder)
     run.save(folder)
-    drawn = draw_figures(run, folder / "plots", jobs=jobs, progress=progress)
+    drawn = draw_figures(run, folder / "plots", jobs=jobs, progress=progress, svg=svg)
     atomic_write_text(folder / "run.log", run_log(run, out.notes, started_utc=started_utc))
     names = sorted({p.name for p in folder.iterdir() if p.is_file()}
                    | {"lab/", "plots/", "report.html", "report.pdf"})
@@ -189,7 +191,8 @@ def write_report_outputs(run: ReportRun, folder: Path, *, provenance: Mapping[st
 
 
 def render_report(run_dir: Path, out: Path, *, formats: Sequence[str] = FORMATS,
-                  jobs: int = 1, progress: Callable[[str], None] | None = None) -> list[Path]:
+                  jobs: int = 1, progress: Callable[[str], None] | None = None,
+                  svg: bool = False) -> list[Path]:
     """Redraw the figures and the report of the run in ``run_dir`` into ``out``, from its
     ``results.npz`` + ``options.yaml`` (and the provenance of its ``calibration.yaml``).
 
@@ -207,7 +210,7 @@ def render_report(run_dir: Path, out: Path, *, formats: Sequence[str] = FORMATS,
     provenance = _provenance(run_dir)
     out.mkdir(parents=True, exist_ok=True)
     try:
-        drawn = draw_figures(run, out / "plots", jobs=jobs, progress=progress)
+        drawn = draw_figures(run, out / "plots", jobs=jobs, progress=progress, svg=svg)
         names = sorted({p.name for p in run_dir.iterdir() if p.is_file()} | {"lab/", "plots/"})
         files = write_documents(run, drawn, out, provenance=provenance, formats=formats,
                                 files=names)

@@ -67,7 +67,7 @@ def _run_in(folder: Path, argv: list[str]) -> tuple[int, str, str]:
 def first_run(recordings: dict[str, Path]) -> dict[str, Any]:
     """One report run (the slow part of this module), shared by the tests that read it."""
     cwd = recordings["root"] / "first"
-    code, stdout, stderr = _run_in(cwd, _argv(recordings, "--jobs", "2", "--json"))
+    code, stdout, stderr = _run_in(cwd, _argv(recordings, "--jobs", "2", "--json", "--svg"))
     assert code == 0, stderr
     return {"folder": cwd / "rep", "stdout": stdout, "stderr": stderr}
 
@@ -92,7 +92,8 @@ def test_the_run_folder_holds_every_file(first_run: dict[str, Any]) -> None:
     assert sorted(p.name for p in (out / "lab").iterdir()) == [
         "force_calibration.yaml", "temperature_calibration.yaml"]
     pngs = sorted(out.rglob("plots/**/*.png"))
-    # every thesis figure these inputs allow, each as PNG and SVG (fig. 3.4 needs a slide)
+    # every thesis figure these inputs allow, each as PNG and (--svg) SVG (fig. 3.4 needs a
+    # slide)
     assert len(pngs) == 24
     for png in pngs:
         assert png.with_suffix(".svg").is_file(), png
@@ -117,7 +118,8 @@ def test_the_calibration_recovers_the_truth_and_matches_the_single_commands(
     for section in ("contact", "pdc", "learned"):
         assert cal.section("ff", section) is not None, section
     prov = cal.provenance
-    assert prov["command_line"] == ["biotac-calib", *_argv(recordings, "--jobs", "2", "--json")]
+    assert prov["command_line"] == ["biotac-calib", *_argv(recordings, "--jobs", "2", "--json",
+                                                           "--svg")]
     files = [recordings["cold"], recordings["probe"], recordings["rig"], recordings["grasp"]]
     assert prov["inputs"] == [{"name": p.name, "size": p.stat().st_size, "sha256": sha256_of(p)}
                               for p in files]
@@ -164,9 +166,12 @@ def test_metrics_json_has_every_headline_figure_and_the_verdicts(
     assert noise is not None and 0 < noise < 0.5 * m["contact.improved.mean_error_mm"]["value"]
     assert m["grasp.success_rate"]["value"] == pytest.approx(
         np.mean([s.calibration_ok for s in run.grasp_sims]))
-    # the --json the command printed is metrics.json plus the run folder
+    # the --json the command printed is metrics.json plus the run folder and the messages read
     printed = json.loads(first_run["stdout"])
     assert printed.pop("run_dir") == "rep"
+    messages = printed.pop("messages")
+    assert set(messages) == {"coldstart", "probe", "grasp"}
+    assert all(m["read"] == m["used"] + m["skipped"] > 0 for m in messages.values())
     assert printed == doc
     # the verdict follows its figure and target
     v = doc["verdicts"]["contact"]
@@ -199,7 +204,7 @@ def test_a_loaded_run_saves_the_same_bytes_and_renders_the_same_figures(
     shown = ("tdc_celsius", "all_pdc", "error_vs_exponent", "contacts_3d_improved",
              "electrode_minima", "force_traces", "grasp", "grasp_replay")
     _only_figures(monkeypatch, *shown)
-    code, stdout, err = run_cli(["render", str(copy), "--jobs", "2"], capsys)
+    code, stdout, err = run_cli(["render", str(copy), "--jobs", "2", "--svg"], capsys)
     assert code == 0, err
     assert stdout.startswith("rendered ")
     again = sorted(p.relative_to(copy) for p in copy.rglob("plots/**/*") if p.is_file())
@@ -214,6 +219,7 @@ def test_a_loaded_run_saves_the_same_bytes_and_renders_the_same_figures(
                            capsys)
     assert code == 0, err
     assert sorted(p.name for p in (tmp_path / "pdf").iterdir()) == ["plots", "report.pdf"]
+    assert not list((tmp_path / "pdf").rglob("*.svg"))  # SVG only when asked for
 
 
 def test_the_report_opens_in_chromium_with_every_figure(first_run: dict[str, Any],
@@ -269,7 +275,9 @@ def test_only_a_cold_start_calibrates_what_it_can(recordings: dict[str, Path], t
     doc = json.loads((out / "metrics.json").read_text())
     status = {k: v["status"] for k, v in doc["verdicts"].items()}
     assert status == {"temperature": "pass", "contact": "not calibrated",
-                      "force": "not calibrated", "grasp": status["grasp"]}
+                      "force": "not calibrated", "grasp": "built-in sensor"}
+    assert "record a probe session" in doc["verdicts"]["grasp"]["advice"]
+    assert list(out.rglob("*.png")) and not list(out.rglob("*.svg"))  # SVG only with --svg
     assert "probe session" in doc["verdicts"]["force"]["advice"]
     cal = load_calibration(out / "calibration.yaml")
     assert sorted(cal.sensors) == sorted(FINGERS)
