@@ -40,7 +40,8 @@ OutputOpt = Annotated[Path, typer.Option(
         rich_help_panel=OUTPUT)]
 
 StageOpt = Annotated[list[str] | None, typer.Option(
-        "--stage", help=f"Stage(s) to write: {STAGES_HELP} (default all).", metavar="STAGE",
+        "--stage", help=f"Stage(s) to write: {STAGES_HELP} (default normalized).",
+        metavar="STAGE",
         rich_help_panel=OUTPUT)]
 
 PlotOpt = Annotated[Path | None, typer.Option(

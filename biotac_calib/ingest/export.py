@@ -33,33 +33,48 @@ def recording_table(rec: Recording, *, units_columns: bool = False) -> Any:
     import pandas as pd
 
     start = rec.start_ns
-    frames = []
-    n_e = max((s.n_electrodes for s in rec.sensors.values()), default=19)
-    for order, stream in enumerate(rec.sensors.values()):
-        cols: dict[str, Any] = {
-            "t_ns": stream.t_ns,
-            "t_s": (stream.t_ns - start) / 1e9,
-            "sensor": np.full(len(stream), stream.id, dtype=object),
-            "_order": np.full(len(stream), order),
-        }
+    streams = list(rec.sensors.values())
+    if not streams:
+        return pd.DataFrame()
+    n_e = max(s.n_electrodes for s in streams)
+    parts: dict[str, list[Any]] = {}
+
+    def add(name: str, value: Any) -> None:
+        parts.setdefault(name, []).append(value)
+
+    for stream in streams:
+        n = len(stream)
+        add("t_ns", stream.t_ns)
         for i in range(n_e):
             # A 19-electrode BioTac beside a 24-electrode SP has no e20..e24: NaN, not a count.
-            cols[f"e{i + 1}"] = (stream.electrodes[:, i] if i < stream.n_electrodes
-                                 else np.full(len(stream), np.nan))
+            add(f"e{i + 1}", stream.electrodes[:, i] if i < stream.n_electrodes
+                else np.full(n, np.nan))
         for name in ("pdc", "tdc", "tac", "pac0", "pac1"):
-            cols[name] = getattr(stream, name)
+            add(name, getattr(stream, name))
         if units_columns:
-            cols["pdc_kpa"] = units.pdc_kpa(stream.pdc, stream.pdc[0] if len(stream) else 0)
-            cols["tdc_c"] = units.tdc_celsius(stream.tdc)
-            cols["tac_c_per_s"] = units.tac_celsius_per_s(stream.tac)
-            for i in range(stream.n_electrodes):
-                cols[f"e{i + 1}_kohm"] = units.electrode_impedance_ohm(stream.electrodes[:, i]) / 1000.0
-        frames.append(pd.DataFrame(cols))
-    if not frames:
-        return pd.DataFrame()
-    table = pd.concat(frames, ignore_index=True)
-    table = table.sort_values(["t_ns", "_order"], kind="stable").drop(columns="_order")
-    return table.reset_index(drop=True)
+            add("pdc_kpa", units.pdc_kpa(stream.pdc, stream.pdc[0] if n else 0))
+            add("tdc_c", units.tdc_celsius(stream.tdc))
+            add("tac_c_per_s", units.tac_celsius_per_s(stream.tac))
+            for i in range(n_e):
+                add(f"e{i + 1}_kohm", units.electrode_impedance_ohm(stream.electrodes[:, i]) / 1000.0
+                    if i < stream.n_electrodes else np.full(n, np.nan))
+    # by time, then by sensor order: one stable sort of the index, then each column taken once
+    t_ns = np.concatenate(parts["t_ns"])
+    order_of = np.concatenate([np.full(len(s), k) for k, s in enumerate(streams)])
+    order = np.lexsort((order_of, t_ns))
+    cols: dict[str, Any] = {"t_ns": t_ns[order], "t_s": (t_ns[order] - start) / 1e9,
+                            # one string per sensor, not per row (a fifth of a parquet write)
+                            "sensor": pd.Categorical.from_codes(
+                                np.asarray(order_of[order], np.int64),
+                                pd.Index([s.id for s in streams]))}
+    for name, values in parts.items():
+        if name != "t_ns":
+            cols[name] = np.concatenate(values)[order]
+    names = ["t_ns", "t_s", "sensor", *[f"e{i + 1}" for i in range(n_e)], "pdc", "tdc", "tac",
+             "pac0", "pac1"]
+    if units_columns:
+        names += ["pdc_kpa", "tdc_c", "tac_c_per_s"] + [f"e{i + 1}_kohm" for i in range(n_e)]
+    return pd.DataFrame({k: cols[k] for k in names})
 
 
 def export_table(rec: Recording, path: Path, *, units: bool = False, fmt: str | None = None) -> int:
@@ -70,5 +85,9 @@ def export_table(rec: Recording, path: Path, *, units: bool = False, fmt: str | 
         if fmt == "csv":
             table.to_csv(tmp, index=False, float_format=CSV_FLOAT_FORMAT)
         else:
-            table.to_parquet(tmp, index=False)
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+
+            # pyarrow directly: pandas' to_parquet adds a third to the write of an hour
+            pq.write_table(pa.Table.from_pandas(table, preserve_index=False), tmp)
     return len(table)

@@ -78,7 +78,9 @@ class ReplayTrace:
     temperature_compensated: bool = field(metadata=saved_as(array=True))
 
     @classmethod
-    def of(cls, result: ReplayResult, *, t0_ns: int) -> ReplayTrace:
+    def of(cls, result: ReplayResult, *, t0_ns: int,
+           touches: list[tuple[int, int]] | None = None) -> ReplayTrace:
+        """The trace of ``result`` (``touches``: its ``touch_intervals``, if known)."""
         t = (result.t_ns - t0_ns) / 1e9
         sel = thin(len(result), FIGURE_POINTS)
         resets = result.offset_reset_indices
@@ -90,7 +92,7 @@ class ReplayTrace:
             raw_pdc=np.asarray(result.raw_pdc[sel], np.float64),
             filtered_pdc=np.asarray(result.filtered_pdc[sel], np.float64),
             normalized_pdc=np.asarray(result.normalized_pdc[sel], np.float64),
-            contacts_s=_spans_s(t, touch_intervals(result)),
+            contacts_s=_spans_s(t, touch_intervals(result) if touches is None else touches),
             state_contacts_s=_spans_s(t, contact_intervals(result)),
             reset_t_s=np.asarray(t[resets], np.float64),
             reset_pdc=np.asarray(result.normalized_pdc[resets], np.float64),
@@ -125,13 +127,16 @@ def _rounded(spans: FloatArray) -> list[list[float]]:
     return [[round(float(a), 6), round(float(b), 6)] for a, b in spans]
 
 
-def replay_summary(result: ReplayResult, *, t0_ns: int) -> dict[str, Any]:
+def replay_summary(result: ReplayResult, *, t0_ns: int,
+                   touches: list[tuple[int, int]] | None = None) -> dict[str, Any]:
     """Contacts of contact() and of the state machine (s), offset resets, resets of a stuck
-    offset (count and s) and the idle normalized pdc median of one sensor."""
+    offset (count and s) and the idle normalized pdc median of one sensor (``touches``: its
+    ``touch_intervals``, if known)."""
     t = (result.t_ns - t0_ns) / 1e9
     idle = result.normalized_pdc[~result.contact]
     return {
-        "contacts_s": _rounded(_spans_s(t, touch_intervals(result))),
+        "contacts_s": _rounded(_spans_s(t, touch_intervals(result) if touches is None
+                                        else touches)),
         "state_contacts_s": _rounded(_spans_s(t, contact_intervals(result))),
         "offset_resets": int(result.offset_reset_indices.size),
         "auto_resets": int(result.auto_reset_indices.size),
@@ -258,10 +263,13 @@ def replay_job(
              if calibration is not None else None)
     results = replay_all(streams, alphas=alphas or {}, config=options.config(t0),
                          calibration_steps=steps)
+    touches = {sid: touch_intervals(r) for sid, r in results.items()}  # once per sensor
     return ReplayRun(
         t0_ns=t0,
-        traces={sid: ReplayTrace.of(r, t0_ns=t0) for sid, r in results.items()},
-        summary={sid: replay_summary(r, t0_ns=t0) for sid, r in results.items()},
+        traces={sid: ReplayTrace.of(r, t0_ns=t0, touches=touches[sid])
+                for sid, r in results.items()},
+        summary={sid: replay_summary(r, t0_ns=t0, touches=touches[sid])
+                 for sid, r in results.items()},
         options=options, results=results,
     )
 

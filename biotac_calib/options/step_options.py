@@ -108,7 +108,8 @@ class ReplayOptions:
 
     Attributes:
         sensors: Only these sensor ids (None: every plugged-in sensor).
-        stages: Stages of the exported table.
+        stages: Stages of the exported table (default the normalized one: the others on
+            request, so a long replay stays smaller than its recording).
         ema_alpha, skip, history, pdc_threshold, electrode_threshold, auto_reset_pushes:
             ``PipelineConfig`` (``auto_reset_pushes`` 0: no automatic reset of a stuck offset,
             the thesis' machine exactly).
@@ -116,7 +117,7 @@ class ReplayOptions:
     """
 
     sensors: tuple[str, ...] | None = None
-    stages: tuple[str, ...] = STAGES
+    stages: tuple[str, ...] = ("normalized",)
     ema_alpha: float = 0.5
     skip: int = 25
     history: int = 5

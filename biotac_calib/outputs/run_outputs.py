@@ -128,15 +128,14 @@ def write_sweep_outputs(
     return out
 
 
-def _frame(sid: str, r: ReplayResult, stages: tuple[str, ...], t0_ns: int,
-           k_max: int) -> pd.DataFrame:
+def _columns(sid: str, r: ReplayResult, stages: tuple[str, ...], t0_ns: int,
+             k_max: int) -> dict[str, Any]:
     """One sensor's rows: sensor, times, state, and the chosen stages' channels.
 
     Electrode columns run to ``k_max`` (NaN beyond the sensor's own count) so every sensor
     has the same columns.
     """
     import numpy as np
-    import pandas as pd
 
     n, k = len(r), r.raw_electrodes.shape[1]
     cols: dict[str, Any] = {
@@ -153,15 +152,27 @@ def _frame(sid: str, r: ReplayResult, stages: tuple[str, ...], t0_ns: int,
         "normalized": (r.normalized_electrodes, r.normalized_pdc, None),
         "calibrated": (r.calibrated_electrodes, r.calibrated_pdc, None),
     }
+    # float32: counts to 4095 and their EMA hold 7 significant digits, half the bytes of float64
+    dtype = np.float32
     for stage in stages:
         e, p, t = blocks[stage]
         for i in range(k_max):
-            cols[f"{stage}_e{i + 1}"] = np.asarray(e[:, i], np.float64) if i < k else np.nan
+            cols[f"{stage}_e{i + 1}"] = np.asarray(e[:, i], dtype) if i < k else dtype(np.nan)
         if p is not None:
-            cols[f"{stage}_pdc"] = np.asarray(p, np.float64)
+            cols[f"{stage}_pdc"] = np.asarray(p, dtype)
         if t is not None:
-            cols[f"{stage}_tdc"] = np.asarray(t, np.float64)
-    return pd.DataFrame(cols)
+            cols[f"{stage}_tdc"] = np.asarray(t, dtype)
+    for name, value in cols.items():
+        if np.ndim(value) == 0:
+            cols[name] = np.full(n, value, dtype)
+    return cols
+
+
+def _frame(sid: str, r: ReplayResult, stages: tuple[str, ...], t0_ns: int,
+           k_max: int) -> pd.DataFrame:
+    import pandas as pd
+
+    return pd.DataFrame(_columns(sid, r, stages, t0_ns, k_max))
 
 
 def write_replay_table(run: ReplayRun, path: Path) -> Path:
@@ -178,16 +189,26 @@ def write_replay_table(run: ReplayRun, path: Path) -> Path:
                     _frame(sid, r, stages, t0_ns, k_max).to_csv(
                         fh, index=False, header=i == 0, float_format="%.9g")
             return path
+        import numpy as np
         import pyarrow as pa
         import pyarrow.parquet as pq
 
         writer = None
         try:
             for sid, r in results.items():
-                table = pa.Table.from_pandas(_frame(sid, r, stages, t0_ns, k_max),
-                                             preserve_index=False)
+                cols = _columns(sid, r, stages, t0_ns, k_max)
+                # the sensor id as a dictionary column: one string per file, not per row
+                cols["sensor"] = pa.DictionaryArray.from_arrays(
+                    pa.array(np.zeros(len(r), np.int32)), pa.array([sid]))
+                table = pa.table(cols)
                 if writer is None:
-                    writer = pq.ParquetWriter(str(tmp), table.schema)
+                    # dictionaries only where values repeat: on float channels they cost more
+                    # than they save (5.2 bytes a float32 value, measured)
+                    floats = [f.name for f in table.schema if pa.types.is_floating(f.type)]
+                    writer = pq.ParquetWriter(str(tmp), table.schema, compression="zstd",
+                                              compression_level=1,
+                                              use_dictionary=["sensor"],
+                                              use_byte_stream_split=floats)
                 writer.write_table(table)
         finally:
             if writer is not None:
