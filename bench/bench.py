@@ -2,9 +2,10 @@
 
 Figures are printed, not asserted: unit tests never time anything. Recordings are generated
 into a cache folder on first use (``$BIOTAC_CALIB_BENCH_DIR`` or ``reports/bench-cache``).
-``python bench/bench.py [ingest] [memory] [pipeline] [sweep] [force] [grasp] [synth]`` runs some
-(default all); the last five live beside this script (``bench_pipeline.py``, ``bench_sweep.py``,
-``bench_force.py``, ``bench_grasp.py``, ``bench_synth.py``).
+``python bench/bench.py [ingest] [memory] [pipeline] [sweep] [force] [grasp] [commands] [synth]``
+runs some (default all); the last six live beside this script (``bench_pipeline.py``,
+``bench_sweep.py``, ``bench_force.py``, ``bench_grasp.py``, ``bench_commands.py``,
+``bench_synth.py``).
 """
 
 from __future__ import annotations
@@ -159,6 +160,10 @@ def main() -> int:
         bench_ingest()
     if not which or "memory" in which:
         bench_memory()
+    if not which or "commands" in which:
+        from bench_commands import bench_commands
+
+        bench_commands(CACHE)
     if not which or "synth" in which:
         from bench_synth import bench_synth
 

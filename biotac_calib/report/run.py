@@ -261,17 +261,28 @@ class Task:
 _FORKED_TASKS: list[Task] = []
 
 
+@dataclass(frozen=True)
+class Plain:
+    """A task's result that is plain data already (crosses from a worker as it is)."""
+
+    data: Any
+
+
 def _to_plain(result: Any) -> Any:
     """A result as arrays and plain data (what crosses from a worker, as ``save`` writes it)."""
     if isinstance(result, SavedRun):
         arrays, meta = result.to_arrays()
         return ("run", result.KIND, arrays, meta, result.options_data())
+    if isinstance(result, Plain):
+        return ("plain", result.data)
     if isinstance(result, dict):
         return ("dict", {k: _to_plain(v) for k, v in result.items()})
     raise TypeError(f"cannot send a {type(result).__name__} from a worker")
 
 
 def _from_plain(data: Any) -> Any:
+    if data[0] == "plain":
+        return Plain(data[1])
     if data[0] == "run":
         _, kind, arrays, meta, options = data
         return _part_classes()[kind].from_arrays(arrays, meta, options)
@@ -414,6 +425,7 @@ def report_job(
                                      "samples replayed")
     no_truth = inputs.ground_truth()
     sweep = pdc = learned = evaluate = None
+    split: tuple[Calibration, SensorModel, dict[str, Any]] | None = None
     electrodes: dict[str, ElectrodeRun] = {}
     contact: dict[str, Any] = {}
     if no_truth is not None:
@@ -452,18 +464,21 @@ def report_job(
                  lambda r: f"{options.folds} folds"),
             Task("evaluate", lambda: evaluate_job(probe, rig, held_cal, options.evaluate()),
                  lambda r: f"{r.metrics['samples']:,} samples, {options.folds} press folds"),
+            # the grasp check's own fits (disjoint halves): beside the others, not after them
+            Task("sensor_model", lambda: _grasp_check_plain(probe, rig, sensor, alpha,
+                                                            temperature, options),
+                 lambda r: f"model on {r.data['check']['model_presses']} presses, calibration "
+                           f"under test on {r.data['check']['calibration_presses']}"),
         ], jobs=jobs)
         electrodes = found["electrodes"] or {}
         pdc, learned, evaluate = found["pdc"], found["learned"], found["evaluate"]
+        split = _grasp_check_parts(found["sensor_model"])
     cal = build_calibration(sensor, temperature=temperature, contact=contact, pdc=pdc,
                             learned=learned)
     check: dict[str, Any] = {}
     model = None
     grasp_cal = cal
     if no_truth is None:
-        assert inputs.probe is not None and inputs.rig is not None
-        split = _grasp_check(inputs.probe, inputs.rig, sensor, alpha, temperature, options,
-                             steps)
         if split is not None:
             grasp_cal, model, check = split
     else:
@@ -543,17 +558,26 @@ def _electrodes(recording: Recording, rig: Rig | None, options: ReportOptions,
     return runs or {}
 
 
-def _grasp_check(probe: Recording, rig: Rig, sensor: str, alpha: Any,
-                 temperature: TemperatureFit | None, options: ReportOptions, steps: _Runner
-                 ) -> tuple[Calibration, SensorModel, dict[str, Any]] | None:
+def _grasp_check_plain(probe: Recording, rig: Rig, sensor: str, alpha: Any,
+                       temperature: TemperatureFit | None, options: ReportOptions) -> Plain:
+    """``grasp_check.grasp_check_parts`` as plain data (it may run in a worker)."""
     from biotac_calib.report.grasp_check import grasp_check_parts
 
-    out: tuple[Calibration, SensorModel, dict[str, Any]] | None = steps.run(
-        "sensor_model", lambda: grasp_check_parts(probe, rig, sensor, alpha, temperature,
-                                                  options),
-        lambda r: f"model on {r[2]['model_presses']} presses, calibration under test on "
-                  f"{r[2]['calibration_presses']}", refusals=(FitError,))
-    return out
+    cal, model, check = grasp_check_parts(probe, rig, sensor, alpha, temperature, options)
+    return Plain({"sensors": cal.sensors, "model": model.to_dict(), "check": check})
+
+
+def _grasp_check_parts(found: Plain | None
+                       ) -> tuple[Calibration, SensorModel, dict[str, Any]] | None:
+    """The calibration under test, the sensor model and the check, from the task's data."""
+    if found is None:
+        return None
+    from biotac_calib.calibration import Calibration
+    from biotac_calib.sim.sensor_model import SensorModel
+
+    data = found.data
+    return (Calibration(sensors=data["sensors"]), SensorModel.from_dict(data["model"]),
+            dict(data["check"]))
 
 
 def _simulate(cal: Calibration, options: ReportOptions, steps: _Runner,
