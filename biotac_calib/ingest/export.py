@@ -58,18 +58,24 @@ def recording_table(rec: Recording, *, units_columns: bool = False) -> Any:
             for i in range(n_e):
                 add(f"e{i + 1}_kohm", units.electrode_impedance_ohm(stream.electrodes[:, i]) / 1000.0
                     if i < stream.n_electrodes else np.full(n, np.nan))
-    # by time, then by sensor order: one stable sort of the index, then each column taken once
-    t_ns = np.concatenate(parts["t_ns"])
-    order_of = np.concatenate([np.full(len(s), k) for k, s in enumerate(streams)])
-    order = np.lexsort((order_of, t_ns))
-    cols: dict[str, Any] = {"t_ns": t_ns[order], "t_s": (t_ns[order] - start) / 1e9,
+    # by time, then by sensor order. The sensors of one BiotacAll topic share their stamps:
+    # then the rows interleave sensor by sensor (one stack per column); else one stable sort
+    same = all(np.array_equal(parts["t_ns"][0], t) for t in parts["t_ns"][1:])
+
+    def merged(values: list[Any]) -> Any:
+        return np.stack(values, axis=1).reshape(-1) if same else np.concatenate(values)[order]
+
+    order_of = [np.full(len(s), k, np.int64) for k, s in enumerate(streams)]
+    order = None if same else np.lexsort((np.concatenate(order_of),
+                                          np.concatenate(parts["t_ns"])))
+    t_ns = merged(parts["t_ns"])
+    cols: dict[str, Any] = {"t_ns": t_ns, "t_s": (t_ns - start) / 1e9,
                             # one string per sensor, not per row (a fifth of a parquet write)
                             "sensor": pd.Categorical.from_codes(
-                                np.asarray(order_of[order], np.int64),
-                                pd.Index([s.id for s in streams]))}
+                                merged(order_of), pd.Index([s.id for s in streams]))}
     for name, values in parts.items():
         if name != "t_ns":
-            cols[name] = np.concatenate(values)[order]
+            cols[name] = merged(values)
     names = ["t_ns", "t_s", "sensor", *[f"e{i + 1}" for i in range(n_e)], "pdc", "tdc", "tac",
              "pac0", "pac1"]
     if units_columns:
