@@ -21,6 +21,7 @@ from biotac_calib_cli._app import (
     read,
     recording_paths,
 )
+from biotac_calib_cli._batch import batch_recordings
 from biotac_calib_cli._flags import options, options_file, reading_options
 from biotac_calib_cli._run import Done, Out, run_command
 
@@ -66,6 +67,7 @@ def _evaluate(recordings: list[Path] | None, reading: ReadingOptions, rig: Path 
                  "biotac-calib evaluate probe.bag --compare-electrode-methods --json"))
 @options_file("evaluate")
 @reading_options()
+@batch_recordings("")
 def evaluate_cmd(
     reading: ReadingOptions,
     recordings: RecordingArg = None,

@@ -10,13 +10,16 @@ import typer
 
 from biotac_calib.options import ReadingOptions
 from biotac_calib_cli._app import JsonOpt, RecordingArg, app, examples, info, message_counts, read
+from biotac_calib_cli._batch import batch_recordings
 from biotac_calib_cli._flags import reading_options
 
 
 @app.command("inspect", short_help="Show container, topics, BioTac sensors, wrench and tag "
              "streams and gaps of a recording.", epilog=examples(
-                 "biotac-calib inspect session.bag", "biotac-calib inspect rosbag2_folder/ --json"))
+                 "biotac-calib inspect session.bag", "biotac-calib inspect rosbag2_folder/ --json",
+                 "biotac-calib inspect archive/ --jobs 4"))
 @reading_options()
+@batch_recordings("")
 def inspect_cmd(
     reading: ReadingOptions,
     recordings: RecordingArg = None,
@@ -93,8 +96,10 @@ UnitsOpt = Annotated[bool, typer.Option("--units", help="Add physical-unit colum
 @app.command("export", short_help="Write one tidy table (time, sensor, channels) as CSV or "
              "Parquet.", epilog=examples(
                  "biotac-calib export session.bag -o session.parquet",
-                 "biotac-calib export part_0.bag part_1.bag -o session.csv --units"))
+                 "biotac-calib export part_0.bag part_1.bag -o session.csv --units",
+                 "biotac-calib export archive/ -o tables/ --jobs 4"))
 @reading_options(wrench=False)
+@batch_recordings(".parquet")
 def export_cmd(
     reading: ReadingOptions,
     recordings: ExportRecordingsArg,

@@ -19,6 +19,7 @@ from biotac_calib_cli._app import (
     examples,
     read,
 )
+from biotac_calib_cli._batch import batch_recordings
 from biotac_calib_cli._flags import options, options_file, reading_options
 from biotac_calib_cli._run import Done, Out, run_command
 
@@ -110,6 +111,7 @@ def _replay(recordings: list[Path] | None, reading: ReadingOptions, calibration:
                  "biotac-calib replay session.bag --stage normalized --plot plots/ --json"))
 @options_file("replay")
 @reading_options(wrench=False)
+@batch_recordings(".parquet")
 def replay_cmd(
     reading: ReadingOptions,
     recordings: RecordingArg = None,
