@@ -66,7 +66,6 @@ def cold_hour(cache: Path) -> Path:
 
 def bench_commands(cache: Path) -> None:
     from bench import plain_rosbags
-
     from biotac_calib.sim.builtin import sample_recording
 
     path = cold_hour(cache)

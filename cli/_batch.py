@@ -47,9 +47,8 @@ def recordings_in(folder: Path) -> list[Path]:
     suffix and ROS 2 bag folders, sorted by name (a bag's split parts stay one each)."""
     out = []
     for p in sorted(folder.iterdir()):
-        if p.is_file() and p.suffix.lower() in RECORDING_SUFFIXES:
-            out.append(p)
-        elif p.is_dir() and (p / "metadata.yaml").is_file():
+        bag = p.is_file() and p.suffix.lower() in RECORDING_SUFFIXES
+        if bag or (p.is_dir() and (p / "metadata.yaml").is_file()):
             out.append(p)
     return out
 
@@ -80,7 +79,7 @@ def _batch_items(recordings: list[Path], each: bool) -> list[Path] | None:
 def _parse(ctx: Any) -> tuple[list[str], int | None, list[int]]:
     """The command's own arguments, the index of the ``-o`` value (None: not given) and the
     indices of the positional arguments."""
-    args = list(STATE["argv"])  # type: ignore[call-overload]
+    args = list(STATE["argv"])
     args = args[1:] if args and args[0] == ctx.info_name else args
     takes_value = {o: not p.is_flag for p in ctx.command.params
                    if p.param_type_name == "option" for o in (*p.opts, *p.secondary_opts)}

@@ -65,7 +65,7 @@ def test_replay_each_with_a_template_and_json(archive: Path, tmp_path: Path,
 def test_inspect_a_folder_names_the_damaged_recording(archive: Path,
                                                       capsys: pytest.CaptureFixture[str]) -> None:
     code, out, err = run_cli(["inspect", str(archive), "--json"], capsys)
-    assert code == 1
+    assert code == 1 and "failed: " in err
     doc = json.loads(out)
     by = {Path(r["recording"]).name: r for r in doc["recordings"]}
     assert sorted(by) == ["a.bag", "b.mcap", "c.bag"]  # notes.txt is no recording
