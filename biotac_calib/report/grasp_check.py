@@ -3,6 +3,7 @@ fitted on disjoint halves of the probe session's presses."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -62,3 +63,30 @@ def grasp_check_parts(probe: Recording, rig: Rig, sensor: str, alpha: Any,
              "estimator": "idw", "contact_exponent": contact["exponent"],
              "fidelity": {k: v for k, v in model.fidelity.items() if k != "channels"}}
     return cal, model, check
+
+
+@dataclass(frozen=True)
+class Plain:
+    """A task's result that is plain data already (crosses from a worker as it is)."""
+
+    data: Any
+
+
+def grasp_check_plain(probe: Recording, rig: Rig, sensor: str, alpha: Any,
+                       temperature: TemperatureFit | None, options: ReportOptions) -> Plain:
+    """``grasp_check.grasp_check_parts`` as plain data (it may run in a worker)."""
+    cal, model, check = grasp_check_parts(probe, rig, sensor, alpha, temperature, options)
+    return Plain({"sensors": cal.sensors, "model": model.to_dict(), "check": check})
+
+
+def grasp_check_parts_from(found: Plain | None
+                       ) -> tuple[Calibration, SensorModel, dict[str, Any]] | None:
+    """The calibration under test, the sensor model and the check, from the task's data."""
+    if found is None:
+        return None
+    from biotac_calib.calibration import Calibration
+    from biotac_calib.sim.sensor_model import SensorModel
+
+    data = found.data
+    return (Calibration(sensors=data["sensors"]), SensorModel.from_dict(data["model"]),
+            dict(data["check"]))

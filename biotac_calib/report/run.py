@@ -25,6 +25,7 @@ from biotac_calib.core.errors import BiotacCalibError, FitError, param
 from biotac_calib.core.saved_runs import SavedRun, prefixed, sub_arrays
 from biotac_calib.options import ReportOptions, options_from_dict
 from biotac_calib.report.calibration_parts import build_calibration
+from biotac_calib.report.grasp_check import Plain, grasp_check_parts_from, grasp_check_plain
 from biotac_calib.report.report_inputs import (
     RECORD_COLDSTART,
     RECORD_GRASP,
@@ -261,13 +262,6 @@ class Task:
 _FORKED_TASKS: list[Task] = []
 
 
-@dataclass(frozen=True)
-class Plain:
-    """A task's result that is plain data already (crosses from a worker as it is)."""
-
-    data: Any
-
-
 def _to_plain(result: Any) -> Any:
     """A result as arrays and plain data (what crosses from a worker, as ``save`` writes it)."""
     if isinstance(result, SavedRun):
@@ -465,14 +459,14 @@ def report_job(
             Task("evaluate", lambda: evaluate_job(probe, rig, held_cal, options.evaluate()),
                  lambda r: f"{r.metrics['samples']:,} samples, {options.folds} press folds"),
             # the grasp check's own fits (disjoint halves): beside the others, not after them
-            Task("sensor_model", lambda: _grasp_check_plain(probe, rig, sensor, alpha,
-                                                            temperature, options),
+            Task("sensor_model", lambda: grasp_check_plain(probe, rig, sensor, alpha,
+                                                           temperature, options),
                  lambda r: f"model on {r.data['check']['model_presses']} presses, calibration "
                            f"under test on {r.data['check']['calibration_presses']}"),
         ], jobs=jobs)
         electrodes = found["electrodes"] or {}
         pdc, learned, evaluate = found["pdc"], found["learned"], found["evaluate"]
-        split = _grasp_check_parts(found["sensor_model"])
+        split = grasp_check_parts_from(found["sensor_model"])
     cal = build_calibration(sensor, temperature=temperature, contact=contact, pdc=pdc,
                             learned=learned)
     check: dict[str, Any] = {}
@@ -556,28 +550,6 @@ def _electrodes(recording: Recording, rig: Rig | None, options: ReportOptions,
         lambda r: ", ".join(r) + (" fitted" if not why else
                                   " fitted (the other methods need ground truth)"))
     return runs or {}
-
-
-def _grasp_check_plain(probe: Recording, rig: Rig, sensor: str, alpha: Any,
-                       temperature: TemperatureFit | None, options: ReportOptions) -> Plain:
-    """``grasp_check.grasp_check_parts`` as plain data (it may run in a worker)."""
-    from biotac_calib.report.grasp_check import grasp_check_parts
-
-    cal, model, check = grasp_check_parts(probe, rig, sensor, alpha, temperature, options)
-    return Plain({"sensors": cal.sensors, "model": model.to_dict(), "check": check})
-
-
-def _grasp_check_parts(found: Plain | None
-                       ) -> tuple[Calibration, SensorModel, dict[str, Any]] | None:
-    """The calibration under test, the sensor model and the check, from the task's data."""
-    if found is None:
-        return None
-    from biotac_calib.calibration import Calibration
-    from biotac_calib.sim.sensor_model import SensorModel
-
-    data = found.data
-    return (Calibration(sensors=data["sensors"]), SensorModel.from_dict(data["model"]),
-            dict(data["check"]))
 
 
 def _simulate(cal: Calibration, options: ReportOptions, steps: _Runner,
