@@ -1,7 +1,9 @@
 """Camera images and intrinsics from a recording, for tag detection where no detections exist.
 
-Frames are decoded one at a time (a 30 Hz 720p stream is gigabytes), so ``read_camera``
-returns the camera description plus a lazy iterator of (t_ns, grey image).
+Frames are read and decoded one at a time (a 30 Hz 720p stream is gigabytes: the raw bytes
+are streamed message by message, never the topic at once), so ``read_camera`` returns the
+camera description plus a lazy iterator of (t_ns, grey image). A frame that cannot be decoded
+is skipped and counted (``FrameCounts``), like any other damaged message.
 """
 
 from __future__ import annotations
@@ -56,6 +58,17 @@ def decode_image(msg: Any, msgtype: str) -> npt.NDArray[np.uint8]:
     return np.asarray(cv2.cvtColor(np.ascontiguousarray(px), code), dtype=np.uint8)
 
 
+@dataclass
+class FrameCounts:
+    """The frames an iterator of ``read_camera`` read, used and skipped (damaged), and why the
+    first skipped one was."""
+
+    read: int = 0
+    used: int = 0
+    skipped: int = 0
+    first_skip: str = ""
+
+
 @dataclass(frozen=True)
 class Camera:
     """Intrinsics of one camera and the image topic its frames come from."""
@@ -75,8 +88,10 @@ def read_camera(
     image_topic: str | None = None,
     time_source: str = "header",
     msg_dirs: Sequence[Path] = (),
+    counts: FrameCounts | None = None,
 ) -> tuple[Camera, Iterator[tuple[int, npt.NDArray[np.uint8]]]]:
-    """The camera on ``camera_info_topic`` and a lazy iterator of its frames.
+    """The camera on ``camera_info_topic`` and a lazy iterator of its frames (``counts``, if
+    given, counts them as they are read: read, used, skipped).
 
     The intrinsics come from the first ``sensor_msgs/CameraInfo`` (``K``/``k``, ``D``/``d``);
     the images from ``image_topic`` (default: the image topic beside the camera info,
@@ -88,7 +103,7 @@ def read_camera(
     """
     with Source([Path(p) for p in paths], msg_dirs=msg_dirs) as src:
         camera = _describe(src, camera_info_topic, image_topic)
-    return camera, _frames(paths, camera, time_source, msg_dirs)
+    return camera, _frames(paths, camera, time_source, msg_dirs, counts or FrameCounts())
 
 
 def _describe(src: Source, camera_info_topic: str, image_topic: str | None) -> Camera:
@@ -120,23 +135,28 @@ def _describe(src: Source, camera_info_topic: str, image_topic: str | None) -> C
 
 
 def _frames(paths: Sequence[Path | str], camera: Camera, time_source: str,
-            msg_dirs: Sequence[Path]) -> Iterator[tuple[int, npt.NDArray[np.uint8]]]:
-    with Source([Path(p) for p in paths], msg_dirs=msg_dirs) as src:
+            msg_dirs: Sequence[Path], counts: FrameCounts
+            ) -> Iterator[tuple[int, npt.NDArray[np.uint8]]]:
+    from rosbags.highlevel import AnyReader
+
+    with Source([Path(p) for p in paths], msg_dirs=msg_dirs) as src, \
+            AnyReader([Path(p) for p in paths]) as reader:
         msgtype = next(t.msgtype for t in src.topics() if t.name == camera.image_topic)
         src.require_definition(camera.image_topic, msgtype)
-        batch = src.raw(camera.image_topic)
-        names = ", ".join(str(p) for p in paths)
-        for k in range(len(batch)):
-            raw = batch.data[batch.starts[k] : batch.starts[k] + batch.lengths[k]].tobytes()
+        conns = [c for c in reader.connections if c.topic == camera.image_topic]
+        # one message's bytes at a time: memory stays one frame whatever the length
+        for k, (_, log_ns, raw) in enumerate(reader.messages(connections=conns)):
+            counts.read += 1
             try:
-                msg = src.deserialize(raw, msgtype)
+                msg = src.deserialize(bytes(raw), msgtype)
                 image = decode_image(msg, msgtype)
-            except Exception as exc:  # a damaged frame: one line naming the file and the frame
-                text = " ".join(str(exc).split()) or type(exc).__name__
-                raise RecordingError(
-                    f"{names}: {camera.image_topic}: image {k} cannot be decoded ({text}); the "
-                    "recording is corrupt"
-                ) from None
+            except Exception as exc:  # a damaged frame: skipped and counted, never passed on
+                counts.skipped += 1
+                if not counts.first_skip:
+                    text = " ".join(str(exc).split()) or type(exc).__name__
+                    counts.first_skip = f"image {k} cannot be decoded ({text})"
+                continue
+            counts.used += 1
             st = msg.header.stamp
             t = int(st.sec) * 1_000_000_000 + int(st.nanosec)
-            yield (int(batch.log_ns[k]) if time_source == "log" or t == 0 else t, image)
+            yield (int(log_ns) if time_source == "log" or t == 0 else t, image)

@@ -15,7 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 from biotac_calib.core.errors import UsageError
-from biotac_calib.ingest.images import read_camera
+from biotac_calib.ingest.images import FrameCounts, read_camera
 from biotac_calib.ingest.recording import TagPoses
 from biotac_calib.options import CameraTagOptions  # noqa: F401  (also re-exported)
 
@@ -140,17 +140,19 @@ def tag_poses_from_camera(
     family: str = "16h5",
     time_source: str = "header",
     msg_dirs: Sequence[Path] = (),
+    counts: FrameCounts | None = None,
 ) -> dict[int, TagPoses]:
     """Detect the tags in a recording's camera images (no detections recorded).
 
     The frames and intrinsics come from ``biotac_calib.ingest.images.read_camera`` (one frame
-    in memory at a time); each frame goes through ``detect_tags``.
+    in memory at a time; a damaged frame is skipped and counted in ``counts``); each frame
+    goes through ``detect_tags``.
 
     Raises:
         TopicError: The camera info or image topic is missing.
     """
     camera, frames = read_camera(paths, camera_info_topic=camera_info_topic, image_topic=image_topic,
-                                 time_source=time_source, msg_dirs=msg_dirs)
+                                 time_source=time_source, msg_dirs=msg_dirs, counts=counts)
     rows: dict[int, list[tuple[int, FloatArray, FloatArray]]] = {}
     for t_ns, img in frames:
         for tag, trans, quat in detect_tags(img, camera_matrix=camera.camera_matrix,

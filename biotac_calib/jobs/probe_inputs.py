@@ -174,16 +174,21 @@ def probe_inputs(
     notes += alpha_notes
     tags = None
     if camera is not None:
+        from biotac_calib.ingest.images import FrameCounts
         from biotac_calib.ingest.tags import tag_poses_from_camera
 
         assert camera.tag_size_m is not None
+        frames = FrameCounts()
         tags = tag_poses_from_camera(
             [s.path for s in recording.sources], camera_info_topic=camera.camera_info_topic,
             image_topic=camera.image_topic, tag_size_m=camera.tag_size_m, family=camera.family,
             time_source=str(read_as.get("time_source", "header")),
-            msg_dirs=tuple(Path(d) for d in read_as.get("msg_dirs") or ()))
+            msg_dirs=tuple(Path(d) for d in read_as.get("msg_dirs") or ()), counts=frames)
         notes.append("tags detected in the camera images: " + (", ".join(
             f"id {k} ({len(v)} poses)" for k, v in tags.items()) or "none"))
+        if frames.skipped:
+            notes.append(f"{frames.skipped} of {frames.read} camera frames were damaged and "
+                         f"skipped ({frames.first_skip})")
     window = (int(stream.t_ns[0]), int(stream.t_ns[-1]))
     return ProbeInputs(rig=rig, alpha=alpha, base=base, tags=tags, files=files,
                        time_window_ns=window, notes=notes, reading=read_as, sensor=sensor)

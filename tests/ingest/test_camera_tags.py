@@ -75,3 +75,35 @@ def test_tags_from_camera_images_in_a_recording(tmp_path: Path, fmt: str) -> Non
     np.testing.assert_allclose(truth.normal_force_n[v], -z_probe[2], atol=0.03)
     with pytest.raises(TopicError, match="no sensor_msgs/CameraInfo on /cam/info"):
         tag_poses_from_camera([path], camera_info_topic="/cam/info", tag_size_m=0.04)
+
+
+def test_a_damaged_frame_is_skipped_and_counted_and_frames_stream(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import biotac_calib.ingest.images as images
+    from biotac_calib.ingest.storage.containers import Source
+
+    path = tmp_path / "cam.mcap"
+    write_camera_recording(path, fmt="mcap")
+    real = images.decode_image
+    calls = {"n": 0}
+
+    def damaged_third(msg: object, msgtype: str) -> object:
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise ValueError("truncated JPEG")
+        return real(msg, msgtype)
+
+    whole = Source.raw
+
+    def whole_topic(self: Source, topic: str) -> object:
+        assert "image" not in topic, "the frames must not be read as one batch"
+        return whole(self, topic)  # the camera info is
+
+    monkeypatch.setattr(images, "decode_image", damaged_third)
+    monkeypatch.setattr(Source, "raw", whole_topic)  # frames stream one message at a time
+    counts = images.FrameCounts()
+    tags = tag_poses_from_camera([path], camera_info_topic="/camera/camera_info",
+                                 tag_size_m=0.04, family="36h11", counts=counts)
+    assert (counts.read, counts.used, counts.skipped) == (31, 30, 1)
+    assert "image 2 cannot be decoded (truncated JPEG)" == counts.first_skip
+    assert len(tags[1]) == 30  # the damaged frame is never passed on
