@@ -105,5 +105,5 @@ def test_a_damaged_frame_is_skipped_and_counted_and_frames_stream(
     tags = tag_poses_from_camera([path], camera_info_topic="/camera/camera_info",
                                  tag_size_m=0.04, family="36h11", counts=counts)
     assert (counts.read, counts.used, counts.skipped) == (31, 30, 1)
-    assert "image 2 cannot be decoded (truncated JPEG)" == counts.first_skip
+    assert counts.first_skip == "image 2 cannot be decoded (truncated JPEG)"
     assert len(tags[1]) == 30  # the damaged frame is never passed on
