@@ -2,10 +2,10 @@
 
 Figures are printed, not asserted: unit tests never time anything. Recordings are generated
 into a cache folder on first use (``$BIOTAC_CALIB_BENCH_DIR`` or ``reports/bench-cache``).
-``python bench/bench.py [ingest] [memory] [pipeline] [sweep] [force] [grasp] [commands] [synth]``
-runs some (default all); the last six live beside this script (``bench_pipeline.py``,
-``bench_sweep.py``, ``bench_force.py``, ``bench_grasp.py``, ``bench_commands.py``,
-``bench_synth.py``).
+``python bench/bench.py [ingest] [memory] [pipeline] [sweep] [force] [grasp] [commands]
+[camera] [synth]`` runs some (default all); all but the first two live beside this script
+(``bench_pipeline.py``, ``bench_sweep.py``, ``bench_force.py``, ``bench_grasp.py``,
+``bench_commands.py`` for commands and camera, ``bench_synth.py``).
 """
 
 from __future__ import annotations
@@ -164,6 +164,10 @@ def main() -> int:
         from bench_commands import bench_commands
 
         bench_commands(CACHE)
+    if not which or "camera" in which:
+        from bench_commands import bench_camera_memory
+
+        bench_camera_memory(CACHE)
     if not which or "synth" in which:
         from bench_synth import bench_synth
 

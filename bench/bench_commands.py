@@ -91,3 +91,39 @@ def bench_commands(cache: Path) -> None:
         lambda: plain_read(samples))
     print(f"report on the built-in samples (--jobs 2): {t_rep:.1f} s, plain read of its "
           f"recordings {t_read:.1f} s, {t_rep / t_read:.2f}x the read (target <= 2x)")
+
+
+CAMERA_PROBE = """
+import resource, sys, time
+from biotac_calib.ingest.images import FrameCounts
+from biotac_calib.ingest.tags import tag_poses_from_camera
+t = time.perf_counter()
+counts = FrameCounts()
+tags = tag_poses_from_camera([sys.argv[1]], camera_info_topic="/camera/camera_info",
+                             tag_size_m=0.04, family="36h11", counts=counts)
+print(counts.used, time.perf_counter() - t, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+"""
+
+
+def bench_camera_memory(cache: Path) -> None:
+    """Tag detection in camera images of recordings 1x, 4x and 16x as long: peak RSS of a fresh
+    process each (memory must stay flat: frames are streamed), time per frame."""
+    import subprocess
+    import sys
+
+    from builders import write_camera_recording
+
+    print("== camera images: tags detected in 640x480 mono8 frames at 30 Hz, fresh process ==")
+    base = None
+    for mult in (1, 4, 16):
+        path = cache / f"camera_x{mult}.mcap"
+        if not path.exists():
+            write_camera_recording(path, fmt="mcap", seconds=2.5 * mult)
+        res = subprocess.run([sys.executable, "-c", CAMERA_PROBE, str(path)], check=True,
+                             capture_output=True, text=True)
+        frames, seconds, rss_kb = res.stdout.split()
+        rss = int(rss_kb) / 1024
+        base = base or rss
+        print(f"{mult:>2}x: {int(frames):>5} frames, recording {path.stat().st_size / 1e6:6.0f} MB, "
+              f"{1000 * float(seconds) / int(frames):5.1f} ms a frame, peak RSS {rss:6.0f} MB "
+              f"({rss / base:.2f}x the 1x run)")
