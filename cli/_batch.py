@@ -2,7 +2,8 @@
 
 ``batch_recordings(ext)`` adds ``--each`` and ``--jobs N`` to a command. It runs as a batch
 when ``--each`` is given (each RECORDING is its own recording, not a part of one split bag) or
-when a RECORDING is a folder that is not a ROS 2 bag (every recording in it, sorted by name).
+when a RECORDING is a folder of recordings, not itself a ROS 2 bag (every recording in it,
+sorted by name).
 Each recording then runs the command's own single-recording form (the same code, so a batch
 gives what the recordings give one by one), its ``-o`` taken as a folder (or a template with
 ``{stem}``): the output of ``rec.bag`` is ``DIR/rec<ext>``. A failed recording is reported
@@ -54,25 +55,18 @@ def recordings_in(folder: Path) -> list[Path]:
 
 
 def _is_batch_folder(p: Path) -> bool:
-    return p.is_dir() and not (p / "metadata.yaml").is_file()
+    """A folder of recordings (not itself a ROS 2 bag); an empty one is read as a bag (and
+    refused as not one)."""
+    return p.is_dir() and not (p / "metadata.yaml").is_file() and bool(recordings_in(p))
 
 
 def _batch_items(recordings: list[Path], each: bool) -> list[Path] | None:
     """The recordings of a batch, or None when the command runs once."""
     if not each and not any(_is_batch_folder(p) for p in recordings):
         return None
-    from biotac_calib.core.errors import UsageError
-
     items: list[Path] = []
     for p in recordings:
-        if _is_batch_folder(p):
-            found = recordings_in(p)
-            if not found:
-                raise UsageError(f"{p} holds no recording (.bag, .mcap, .db3 or a ROS 2 bag "
-                                 "folder); give recordings or a folder of them")
-            items += found
-        else:
-            items.append(p)
+        items += recordings_in(p) if _is_batch_folder(p) else [p]
     return items
 
 

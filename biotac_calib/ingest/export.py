@@ -58,9 +58,12 @@ def recording_table(rec: Recording, *, units_columns: bool = False) -> Any:
             for i in range(n_e):
                 add(f"e{i + 1}_kohm", units.electrode_impedance_ohm(stream.electrodes[:, i]) / 1000.0
                     if i < stream.n_electrodes else np.full(n, np.nan))
-    # by time, then by sensor order. The sensors of one BiotacAll topic share their stamps:
-    # then the rows interleave sensor by sensor (one stack per column); else one stable sort
-    same = all(np.array_equal(parts["t_ns"][0], t) for t in parts["t_ns"][1:])
+    # by time, then by sensor order. The sensors of one BiotacAll topic share their (rising)
+    # stamps: then the rows interleave sensor by sensor (one stack per column); else (repeated
+    # stamps, sensors of several topics) one stable sort
+    first = parts["t_ns"][0]
+    same = bool(np.all(np.diff(first) > 0)) and all(
+        np.array_equal(first, t) for t in parts["t_ns"][1:])
 
     def merged(values: list[Any]) -> Any:
         return np.stack(values, axis=1).reshape(-1) if same else np.concatenate(values)[order]

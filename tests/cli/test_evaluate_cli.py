@@ -77,7 +77,9 @@ def test_run_reloads_and_redraws_the_same_figures(evaluated: dict[str, Any],
                                                   tmp_path: Path) -> None:
     out = evaluated["out"]
     again = EvaluateRun.load(out)
-    assert again.metrics == evaluated["json"]
+    printed = dict(evaluated["json"])
+    assert printed.pop("messages")["read"] > 0  # --json also says what was read
+    assert again.metrics == printed
     names = sorted(p.name for p in out.glob("*.png"))
     assert names == ["contact_errors.png", "electrode_methods.png", "force_errors.png",
                      "force_traces.png", "pdc_force_band.png", "pdc_vs_force.png"]

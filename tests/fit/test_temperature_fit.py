@@ -371,7 +371,7 @@ def test_replay_usage_and_calibration_errors(tmp_path: Path,
     rec = tmp_path / "hand.bag"
     write_hand(rec, s.electrodes, s.pdc, s.tdc)
     code, _, err = run_cli(["replay", str(rec), "-o", str(tmp_path / "x.txt")], capsys)
-    assert code == 2 and ".parquet or .csv" in err
+    assert code == 2 and ".parquet, .csv or .mcap" in err
     code, _, err = run_cli(["replay", str(rec), "-o", str(tmp_path / "x.csv"), "--stage", "bogus"],
                        capsys)
     assert code == 2 and "unknown --stage bogus" in err
