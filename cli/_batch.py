@@ -60,7 +60,7 @@ def _is_batch_folder(p: Path) -> bool:
     return p.is_dir() and not (p / "metadata.yaml").is_file() and bool(recordings_in(p))
 
 
-def _batch_items(recordings: list[Path], each: bool) -> list[Path] | None:
+def batch_items(recordings: list[Path], each: bool) -> list[Path] | None:
     """The recordings of a batch, or None when the command runs once."""
     if not each and not any(_is_batch_folder(p) for p in recordings):
         return None
@@ -207,7 +207,7 @@ def batch_recordings(ext: str) -> Callable[[F], F]:
         each, jobs, ctx = kwargs.pop("each"), kwargs.pop("jobs"), kwargs.pop("batch_ctx")
         # typer hands the context to one parameter: --options' own where the command has it
         ctx = ctx if ctx is not None else STATE.get("ctx")
-        items = _batch_items(list(kwargs.get("recordings") or []), each)
+        items = batch_items(list(kwargs.get("recordings") or []), each)
         if items is None:
             return kwargs
         from biotac_calib.core.errors import UsageError

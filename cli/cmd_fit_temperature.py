@@ -37,26 +37,40 @@ SensorOpt = Annotated[list[str] | None, typer.Option(
         "--sensor", help="Only these sensor ids (default all).", metavar="ID",
         rich_help_panel=METHOD)]
 
+EachOpt = Annotated[bool, typer.Option(
+        "--each", help="Each RECORDING is its own cold start of this hand (a folder: every "
+                       "recording in it): one fit over all of them, an intercept each.",
+        metavar="", rich_help_panel=METHOD)]
+
 MinTdcRangeOpt = Annotated[float, typer.Option(
         "--min-tdc-range", help="Refuse when idle tdc changes less than this (counts).",
         metavar="FLOAT", rich_help_panel=METHOD)]
 
 
 def _fit(recordings: list[Path] | None, reading: ReadingOptions, opts: TemperatureOptions,
-         output: Path) -> Done:
-    """The calibration the fit merges into, the cold start read, the fit and its provenance."""
+         output: Path, each: bool) -> Done:
+    """The calibration the fit merges into, the cold start(s) read (``--each`` or a folder of
+    them: several cold starts of one hand, fitted together), the fit and its provenance."""
     from biotac_calib.calibration import Calibration, load_calibration, make_provenance
     from biotac_calib.fit.temperature_fit import fit_temperature_job
     from biotac_calib.ingest.quality import quality_notes
     from biotac_calib.options import options_dict
+    from biotac_calib_cli._batch import batch_items
 
     base = load_calibration(output) if output.exists() else Calibration()
-    rec = read(recordings, reading, default="coldstart")
-    fit = fit_temperature_job(rec, opts)
-    prov = make_provenance(command_line=command_line(), inputs=[s.path for s in rec.sources],
+    items = batch_items(list(recordings or []), each)
+    recs = [read(recordings, reading, default="coldstart")] if items is None else [
+        read([p], reading) for p in items]
+    fit = fit_temperature_job(recs, opts)
+    prov = make_provenance(command_line=command_line(),
+                           inputs=[s.path for rec in recs for s in rec.sources],
                            time_window_ns=fit.time_window_ns, options={
                                **options_dict(opts), "input": reading.input_entry()})
-    return Done(fit, quality_notes(rec, opts.sensors, wrench=False), base=base, provenance=prov)
+    notes = [n for rec in recs for n in quality_notes(rec, opts.sensors, wrench=False)]
+    if len(recs) > 1:
+        notes.append(f"{len(recs)} cold starts fitted together: one alpha per electrode, one "
+                     "intercept per recording")
+    return Done(fit, notes, base=base, provenance=prov)
 
 
 @app.command("fit-temperature", short_help="Fit the temperature coefficients alpha (eq. 3.6) on "
@@ -75,6 +89,7 @@ def fit_temperature_cmd(
     export_lab: ExportLabOpt = None,
     sensor: SensorOpt = None,
     min_tdc_range: MinTdcRangeOpt = TemperatureOptions.min_tdc_range,
+    each: EachOpt = False,
 ) -> None:
     """Fit alpha_i per sensor and electrode (e' = e - tdc * alpha, eq. 3.6) on idle samples.
 
@@ -87,7 +102,7 @@ def fit_temperature_cmd(
     opts = options(TemperatureOptions, given_by={"sensors": "sensor"},
                    sensors=tuple(sensor) if sensor else None, min_tdc_range=min_tdc_range)
     run_command(
-        lambda: _fit(recordings, reading, opts, output),
+        lambda: _fit(recordings, reading, opts, output, each),
         lambda d, out: write_temperature_outputs(
             d.run, calibration=out["-o"], base=d.base, provenance=d.provenance,
             lab=out["--export-lab"], plots=out["--plot"]),

@@ -363,23 +363,35 @@ def temperature_section(fit: SensorTemperatureFit) -> dict[str, Any]:
 
 
 def fit_temperature_job(
-    recording: Recording,
+    recording: Recording | Sequence[Recording],
     options: TemperatureOptions = TemperatureOptions(),
     *,
     progress: Callable[[str], None] | None = None,
 ) -> TemperatureFit:
     """``biotac-calib fit-temperature`` as a library call: the fits plus the figure traces.
 
+    Args:
+        recording: One cold start, or several cold starts of one hand: fitted together, one
+            alpha per electrode and one intercept per recording (``fit_temperature``), so the
+            tdc ranges of all of them fit the slope. The figures trace the first.
+        options: Sensors, tdc range, guard.
+        progress: Told when the fit starts.
+
     Raises:
         FitError, UnknownSensorError: See ``fit_temperature``.
     """
+    recordings = [recording] if isinstance(recording, Recording) else list(recording)
     for sid in options.sensors or ():
-        recording.sensor(sid)  # an unknown id is a usage error naming the ids that exist
+        for rec in recordings:
+            rec.sensor(sid)  # an unknown id is a usage error naming the ids that exist
     if progress is not None:
         progress("temperature fit")
-    fit = fit_temperature(recording, sensors=options.sensors, min_tdc_range=options.min_tdc_range,
+    streams = [s for rec in recordings for s in rec.sensors.values()]
+    fit = fit_temperature(streams, sensors=options.sensors, min_tdc_range=options.min_tdc_range,
                           guard_samples=options.guard_samples)
-    traces = {sid: CompensationTrace.of(recording.sensors[sid], f.idle_masks[0])
+    first = {sid: next(rec.sensors[sid] for rec in recordings if sid in rec.sensors)
+             for sid in fit.sensors}
+    traces = {sid: CompensationTrace.of(first[sid], f.idle_masks[0])
               for sid, f in fit.sensors.items()}
     return TemperatureFit(sensors=fit.sensors, time_window_ns=fit.time_window_ns,
                           traces=traces, options=options)

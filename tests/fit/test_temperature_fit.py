@@ -439,3 +439,36 @@ def test_fit_temperature_default_is_the_builtin_cold_start(
                                          "sha256": sha256_of(rec)}]
     assert cal.provenance["command_line"] == ["biotac-calib", "fit-temperature", "--json",
                                               "--sensor", "ff"]
+
+
+def test_several_cold_starts_of_one_hand_are_fitted_together(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``fit-temperature --each A B`` (or their folder) is one fit over both cold starts, an
+    intercept each: the library's joint fit, near the generator's alpha, both inputs named."""
+    from builders import run_cli
+
+    from biotac_calib.fit.temperature_fit import fit_temperature_job
+    from biotac_calib.ingest.reader import read_recording
+    from biotac_calib.sim import scenarios
+
+    folder = tmp_path / "colds"
+    folder.mkdir()
+    a = scenarios.coldstart(folder / "a.bag", seed=6, minutes=3.0)
+    scenarios.coldstart(folder / "b.mcap", fmt="mcap", seed=6, minutes=1.5)
+    outs = []
+    for argv in (["--each", str(folder / "a.bag"), str(folder / "b.mcap")], [str(folder)]):
+        out = tmp_path / f"cal{len(outs)}.yaml"
+        code, _, err = run_cli(["fit-temperature", *argv, "-o", str(out)], capsys)
+        assert code == 0, err
+        assert "2 cold starts fitted together" in err
+        outs.append(load_calibration(out))
+    assert outs[0].sensors == outs[1].sensors
+    assert [i["name"] for i in outs[0].provenance["inputs"]] == ["a.bag", "b.mcap"]
+    joint = fit_temperature_job([read_recording([folder / "a.bag"]),
+                                 read_recording([folder / "b.mcap"])])
+    np.testing.assert_allclose(alpha_for(outs[0], "ff"), joint.sensors["ff"].alpha, rtol=1e-6)
+    truth = yaml.safe_load(a.truth.read_text())["sensors"]["ff"]["alpha"]
+    np.testing.assert_allclose(joint.sensors["ff"].alpha, truth, atol=0.02)
+    # the joint fit holds both recordings' idle samples
+    assert joint.sensors["ff"].n_idle > fit_temperature_job(
+        read_recording([folder / "a.bag"])).sensors["ff"].n_idle
