@@ -36,7 +36,8 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
 CONTACT_METHODS = ("original", "improved", "learned")
-FORCE_METHODS = ("idw_true_contact", "idw_estimated_contact", "learned")
+FORCE_METHODS = ("idw_true_contact", "idw_estimated_contact", "learned", "plain_ridge")
+"""``plain_ridge``: the baseline of the learned force (``fit.plain_ridge``), held out the same."""
 
 
 @dataclass(frozen=True)
@@ -321,8 +322,14 @@ def evaluate_samples(
                                         near_true[1][test], pdc_sec)
         idw_est[test] = idw_of_nearest(samples.pdc[test], near_est[0][test], near_est[1][test],
                                        pdc_sec, contact=sec_f)
+    from biotac_calib.fit.plain_ridge import plain_ridge_heldout
+
     estimates = {"idw_true_contact": idw_true, "idw_estimated_contact": idw_est,
-                 "learned": learned_force}
+                 "learned": learned_force,
+                 "plain_ridge": plain_ridge_heldout(samples.electrodes, samples.pdc,
+                                                    samples.normal_force_n, fold,
+                                                    min_force_n=options.min_force_n,
+                                                    max_force_n=knee)}
 
     table: dict[str, Any] = {}
     e_errors: dict[str, FloatArray] = {}

@@ -75,9 +75,10 @@ def plot_force_traces_of(run: EvaluateRun, path: str | Path) -> Path:
     sel = np.isin(run.press_id, shown)
     title = (f"{run.sensor}: normal force in {shown.size} presses, drawn back to back "
              "(fig. 3.26)")
+    # the thesis' estimators and the learned one; the baseline is in the error histograms
     return plot_force_traces(back_to_back(run.t_s, run.press_id, shown), run.force_n[sel],
-                             {k: v[sel] for k, v in run.force_estimates_n.items()},
-                             path, title=title)
+                             {k: v[sel] for k, v in run.force_estimates_n.items()
+                              if k != "plain_ridge"}, path, title=title)
 
 
 def plot_force_errors_of(run: EvaluateRun, path: str | Path) -> Path:

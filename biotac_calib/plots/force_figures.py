@@ -30,9 +30,10 @@ DPI = 110
 PANEL_POINTS = 1500
 """Samples of one electrode a pdc-vs-force panel scatters at most (a constant stride)."""
 COLORS = {"true": "tab:red", "idw_true_contact": "tab:cyan", "idw_estimated_contact": "tab:green",
-          "learned": "tab:purple"}
+          "learned": "tab:purple", "plain_ridge": "tab:gray"}
 LABELS = {"true": "F/T sensor (truth)", "idw_true_contact": "eq. 3.14 at the true contact",
-          "idw_estimated_contact": "eq. 3.14 at the estimated contact"}
+          "idw_estimated_contact": "eq. 3.14 at the estimated contact",
+          "plain_ridge": "plain quadratic ridge (baseline)"}
 
 
 def plot_pdc_vs_force(run: PdcRun, path: str | Path) -> Path:

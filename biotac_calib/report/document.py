@@ -205,7 +205,8 @@ def _force(run: ReportRun, m: Mapping[str, Metric]) -> list[Table]:
     ev = run.evaluate
     if ev is not None:
         names = {"idw_estimated_contact": "eq. 3.14 at the estimated contact",
-                 "idw_true_contact": "eq. 3.14 at the true contact", "learned": "learned"}
+                 "idw_true_contact": "eq. 3.14 at the true contact", "learned": "learned",
+                 "plain_ridge": "plain quadratic ridge (baseline)"}
         for scope, title in (("fitted", f"over the fitted range (0-{ev.linear_max_newton:.2f} "
                                         "N)"), ("all_forces", "over all forces")):
             src = ev.metrics["force"] if scope == "fitted" else ev.metrics["force"].get(

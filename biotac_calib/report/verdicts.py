@@ -250,7 +250,7 @@ def _headline_metrics(run: ReportRun) -> dict[str, Metric]:
         best = swept[method].best_n if method in swept else None
         put(f"contact.{method}.best_n", best, "", "exponent", None, "contact",
             f"best exponent n, {method}")
-    for method in ("idw_estimated_contact", "idw_true_contact", "learned"):
+    for method in ("idw_estimated_contact", "idw_true_contact", "learned", "plain_ridge"):
         m = {} if ev is None else ev.metrics["force"].get(method, {})
         noise = mnoise = None
         if ev is not None and method in ev.force_estimates_n:
