@@ -212,6 +212,72 @@ def detect_knee(force_n: npt.ArrayLike, pdc: npt.ArrayLike, groups: npt.ArrayLik
     return knee, True, sse
 
 
+LOW_RANGE_N = 1.0
+"""The first lines of the residual knee are fitted up to here (every BioTac is linear there)."""
+KNEE_BIN_N = 0.1
+"""Width of the force bins the residual is followed in."""
+MIN_BIN_PRESSES = 3
+
+
+def _press_medians(deficit: FloatArray, press: IntArray, mask: npt.NDArray[np.bool_]
+                   ) -> FloatArray:
+    """The median deficit of each press over the samples in ``mask``."""
+    ids = np.unique(press[mask])
+    return np.array([np.median(deficit[mask & (press == i)]) for i in ids.tolist()])
+
+
+def residual_knee(force_n: npt.ArrayLike, pdc: npt.ArrayLike, groups: npt.ArrayLike,
+                  press_id: npt.ArrayLike, *, max_knee_n: float = 4.0) -> float | None:
+    """The force above which pdc falls below its line by more than the press-to-press spread.
+
+    Every press rises through the low forces, so each press gets its own line on
+    [0.3 N, ``LOW_RANGE_N``] (one location, one press gain); a sample's deficit is
+    ``1 - pdc / line(F)`` of its press. The press-to-press spread is the robust standard
+    deviation of the log of the presses' slopes about their group's median slope: below the
+    knee eq. 3.14's error is that spread, above it saturation costs more. In bins of
+    ``KNEE_BIN_N`` the median over presses (at least ``MIN_BIN_PRESSES``) of their median
+    deficit is followed up the forces; the knee is the lower edge of the first bin from
+    which it exceeds the spread in every bin above. None: it never does (no saturation in the
+    data, or too few presses).
+    """
+    f = np.asarray(force_n, dtype=np.float64)
+    p = np.asarray(pdc, dtype=np.float64)
+    g = np.asarray(groups, dtype=np.int64)
+    press = np.asarray(press_id, dtype=np.int64)
+    low = (f >= 0.3) & (f <= LOW_RANGE_N)
+    lines: dict[int, tuple[float, float, int]] = {}
+    for i in np.unique(press[low & (press >= 0)]).tolist():
+        own = low & (press == i)
+        line = _line(f[own], p[own]) if int(own.sum()) >= 10 else None
+        if line is not None:
+            lines[i] = (line[0], line[1], int(np.bincount(g[own]).argmax()))
+    if len(lines) < 3 * MIN_BIN_PRESSES:
+        return None
+    ids = np.array(list(lines), dtype=np.int64)
+    slope = np.array([lines[i][1] for i in ids.tolist()])
+    group = np.array([lines[i][2] for i in ids.tolist()])
+    rel = np.log(slope)
+    for k in np.unique(group).tolist():
+        rel[group == k] -= np.median(rel[group == k])
+    spread = max(1.4826 * float(np.median(np.abs(rel - np.median(rel)))), 0.01)
+    has = np.isin(press, ids)
+    offset = np.zeros(int(press.max()) + 1 if press.size else 1)
+    gain = np.ones_like(offset)
+    offset[ids], gain[ids] = [lines[i][0] for i in ids.tolist()], slope
+    deficit = np.where(has, 1.0 - p / np.maximum(offset[np.maximum(press, 0)]
+                                                 + gain[np.maximum(press, 0)] * f, 1e-9), np.nan)
+    above = []
+    for lo in np.arange(LOW_RANGE_N, min(max_knee_n, float(f.max())), KNEE_BIN_N).tolist():
+        m = has & (f >= lo) & (f < lo + KNEE_BIN_N)
+        med = _press_medians(deficit, press, m) if m.any() else np.zeros(0)
+        if med.size >= MIN_BIN_PRESSES:
+            above.append((lo, float(np.median(med)) > spread))
+    for i, (lo, exceeds) in enumerate(above):
+        if exceeds and all(e for _, e in above[i:]):
+            return round(lo, 6)
+    return None
+
+
 def _line(force_n: FloatArray, pdc: FloatArray) -> tuple[float, float] | None:
     """(offset counts, gain counts/N) of pdc = a + g F, or None if g is not > 0."""
     if force_n.size < 2 or np.ptp(force_n) <= 0:
@@ -253,6 +319,11 @@ def fit_pdc(
     dense = bool(np.all(per_electrode >= min_samples))
     groups = near if dense else REGION_OF[near]
     knee, placed, sse = detect_knee(f, p, groups, grid, min_samples=min_samples)
+    # the knee: where the residual outgrows the press-to-press spread (the hinge of the two
+    # lines' intersection is later than that on a soft saturation); the hinge where it cannot
+    found = residual_knee(f, p, groups, samples.press_id, max_knee_n=float(grid[-1]))
+    if found is not None:
+        knee, placed = found, True
     knee_source = "thesis" if not placed else "data" if dense else "regions"
     top = linear_fraction * knee
     low = float(f.min()) if f.size else 0.0

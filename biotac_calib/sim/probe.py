@@ -70,6 +70,10 @@ class ProbeParams(ScenarioParams):
         tag_noise_deg: Tag orientation noise (std per axis).
         tag_dropout: Probability that a tag is missed in a frame, in [0, 1).
         ft_noise_n: F/T force noise std (torque noise is 1/100 of it in N m).
+        pdc_saturation_n: Force at which the sensor's pdc saturates (the forward model's
+            ``pdc_saturation_n``): another BioTac's knee.
+        pdc_knee_per_n: Sharpness of that saturation (``pdc_knee_per_n``: 50 is a hard knee,
+            2 a soft one that bends half a newton before it).
     """
 
     presses: int = 200
@@ -82,6 +86,8 @@ class ProbeParams(ScenarioParams):
     tag_noise_deg: float = 0.3
     tag_dropout: float = 0.02
     ft_noise_n: float = 0.004
+    pdc_saturation_n: float = 2.2
+    pdc_knee_per_n: float = 8.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -97,6 +103,8 @@ class ProbeParams(ScenarioParams):
         check_number("tag_noise_deg", self.tag_noise_deg, 0, 45, unit=" deg")
         check_number("tag_dropout", self.tag_dropout, 0, 1, high_open=True)
         check_number("ft_noise_n", self.ft_noise_n, 0, 10, unit=" N")
+        check_number("pdc_saturation_n", self.pdc_saturation_n, 0.5, 10, unit=" N")
+        check_number("pdc_knee_per_n", self.pdc_knee_per_n, 0.5, 200, unit=" per N")
 
 
 @dataclass(frozen=True)
@@ -281,7 +289,14 @@ def build_probe(params: ProbeParams | None = None, **fields: Any) -> Synthesis:
         pdc_press_gain=plan.pdc_press_gain[kk], slide_mm_s=np.zeros(n),
         object_c=np.full(n, ROOM_C), coupling_per_s=np.full(n, PROBE_COUPLING_PER_S))
     hand = sample_hand(p.seed, unplugged=tuple(p.unplugged))
-    counts = simulate_hand(hand, p.on_before_s + t_rel, {p.sensor: track}, p.seed, "probe")
+    from dataclasses import replace
+
+    from biotac_calib.sim.model import DEFAULT_CONSTANTS
+
+    constants = replace(DEFAULT_CONSTANTS, pdc_saturation_n=p.pdc_saturation_n,
+                        pdc_knee_per_n=p.pdc_knee_per_n)
+    counts = simulate_hand(hand, p.on_before_s + t_rel, {p.sensor: track}, p.seed, "probe",
+                           constants=constants)
     stamps = grid_ns(n, p.rate_hz)
     log = log_times(stamps, scenario_rng(p.seed, "probe", 4), 0.0015, 0.0003)
 
@@ -335,7 +350,7 @@ def build_probe(params: ProbeParams | None = None, **fields: Any) -> Synthesis:
     t_log = log_times(t_stamps, rng_t, 0.040, 0.003)
     frames = TagFrames(t_stamps, t_log, ids, seen, pos, quat, 0.015)
 
-    truth = base_truth("probe", p.seed, hand, n, p.rate_hz, p.on_before_s)
+    truth = base_truth("probe", p.seed, hand, n, p.rate_hz, p.on_before_s, constants=constants)
     near = nearest_electrodes(plan.contact_mm)[0][:, 0] + 1
     zero_tip = plan.contact_mm + plan.tip_radius_m * 1e3 * plan.normal
     presses_truth = []
