@@ -90,6 +90,8 @@ def bench_force() -> dict[str, float]:
     out["idw_max_diff_n"] = float(np.nanmax(np.abs(plain - fast[:k])))
     out["heldout_idw_true_mean_abs_error_n"] = float(
         run.metrics["force"]["idw_true_contact"]["mean_abs_error_n"])
-    out["heldout_learned_median_abs_error_n"] = float(
-        run.metrics["force"]["learned"]["median_abs_error_n"])
+    for name in ("learned", "plain_ridge"):  # the learned force against its plain baseline
+        for stat in ("mean", "median"):
+            out[f"heldout_{name}_{stat}_abs_error_n"] = float(
+                run.metrics["force"][name][f"{stat}_abs_error_n"])
     return out
