@@ -219,11 +219,21 @@ KNEE_BIN_N = 0.1
 MIN_BIN_PRESSES = 3
 
 
+def _grouped_medians(values: FloatArray, keys: IntArray) -> tuple[IntArray, FloatArray]:
+    """The median of ``values`` per distinct key (sorted keys): one sort, no loop."""
+    order = np.lexsort((values, keys))
+    k, v = keys[order], values[order]
+    starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+    counts = np.diff(np.r_[starts, k.size])
+    lo = starts + (counts - 1) // 2
+    hi = starts + counts // 2
+    return k[starts], 0.5 * (v[lo] + v[hi])
+
+
 def _press_medians(deficit: FloatArray, press: IntArray, mask: npt.NDArray[np.bool_]
                    ) -> FloatArray:
     """The median deficit of each press over the samples in ``mask``."""
-    ids = np.unique(press[mask])
-    return np.array([np.median(deficit[mask & (press == i)]) for i in ids.tolist()])
+    return _grouped_medians(deficit[mask], press[mask])[1]
 
 
 def residual_knee(force_n: npt.ArrayLike, pdc: npt.ArrayLike, groups: npt.ArrayLike,
@@ -244,13 +254,27 @@ def residual_knee(force_n: npt.ArrayLike, pdc: npt.ArrayLike, groups: npt.ArrayL
     p = np.asarray(pdc, dtype=np.float64)
     g = np.asarray(groups, dtype=np.int64)
     press = np.asarray(press_id, dtype=np.int64)
-    low = (f >= 0.3) & (f <= LOW_RANGE_N)
-    lines: dict[int, tuple[float, float, int]] = {}
-    for i in np.unique(press[low & (press >= 0)]).tolist():
-        own = low & (press == i)
-        line = _line(f[own], p[own]) if int(own.sum()) >= 10 else None
-        if line is not None:
-            lines[i] = (line[0], line[1], int(np.bincount(g[own]).argmax()))
+    low = (f >= 0.3) & (f <= LOW_RANGE_N) & (press >= 0)
+    # each press's least-squares line from its sums (one pass, not one solve a press)
+    n_p = int(press.max()) + 1 if press.size else 1
+    pl, fl, yl = press[low], f[low], p[low]
+    cnt = np.bincount(pl, minlength=n_p).astype(np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mf = np.bincount(pl, fl, n_p) / cnt
+        my = np.bincount(pl, yl, n_p) / cnt
+        sxx = np.bincount(pl, fl * fl, n_p) - cnt * mf * mf
+        sxy = np.bincount(pl, fl * yl, n_p) - cnt * mf * my
+        b_all = sxy / sxx
+    # each press's location: the group most of its low-force samples are nearest
+    n_g = int(g.max()) + 1 if g.size else 1
+    pairs, counts = np.unique(pl * n_g + g[low], return_counts=True)
+    order = np.lexsort((-counts, pairs // n_g))
+    first = order[np.r_[True, np.diff((pairs // n_g)[order]) != 0]]
+    g_of = np.zeros(n_p, np.int64)
+    g_of[pairs[first] // n_g] = pairs[first] % n_g
+    lines: dict[int, tuple[float, float, int]] = {
+        i: (float(my[i] - b_all[i] * mf[i]), float(b_all[i]), int(g_of[i]))
+        for i in np.flatnonzero((cnt >= 10) & (sxx > 0) & (b_all > 0)).tolist()}
     if len(lines) < 3 * MIN_BIN_PRESSES:
         return None
     ids = np.array(list(lines), dtype=np.int64)
@@ -266,12 +290,20 @@ def residual_knee(force_n: npt.ArrayLike, pdc: npt.ArrayLike, groups: npt.ArrayL
     offset[ids], gain[ids] = [lines[i][0] for i in ids.tolist()], slope
     deficit = np.where(has, 1.0 - p / np.maximum(offset[np.maximum(press, 0)]
                                                  + gain[np.maximum(press, 0)] * f, 1e-9), np.nan)
+    edges = np.arange(LOW_RANGE_N, min(max_knee_n, float(f.max())), KNEE_BIN_N)
     above = []
-    for lo in np.arange(LOW_RANGE_N, min(max_knee_n, float(f.max())), KNEE_BIN_N).tolist():
-        m = has & (f >= lo) & (f < lo + KNEE_BIN_N)
-        med = _press_medians(deficit, press, m) if m.any() else np.zeros(0)
-        if med.size >= MIN_BIN_PRESSES:
-            above.append((lo, float(np.median(med)) > spread))
+    inside = has & (f >= LOW_RANGE_N) & (f < LOW_RANGE_N + edges.size * KNEE_BIN_N)
+    if inside.any():
+        # every (bin, press) median at once, then the median over the presses of each bin
+        b = np.minimum(((f[inside] - LOW_RANGE_N) / KNEE_BIN_N).astype(np.int64),
+                       edges.size - 1)
+        keys, med = _grouped_medians(deficit[inside], b * (int(press.max()) + 1)
+                                     + press[inside])
+        bins = keys // (int(press.max()) + 1)
+        for j in np.unique(bins).tolist():
+            of_bin = med[bins == j]
+            if of_bin.size >= MIN_BIN_PRESSES:
+                above.append((float(edges[j]), float(np.median(of_bin)) > spread))
     for i, (lo, exceeds) in enumerate(above):
         if exceeds and all(e for _, e in above[i:]):
             return round(lo, 6)

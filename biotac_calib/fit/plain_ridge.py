@@ -22,8 +22,14 @@ PLAIN_RIDGE = 1e-3
 def quadratic_features(electrodes: npt.ArrayLike, pdc: npt.ArrayLike) -> FloatArray:
     """m x (k + 1) inputs (electrodes, pdc), then their pairwise products (upper triangle)."""
     x = np.column_stack([np.asarray(electrodes, np.float64), np.asarray(pdc, np.float64)])
-    i, j = np.triu_indices(x.shape[1])
-    return np.column_stack([x, x[:, i] * x[:, j]])
+    k = x.shape[1]
+    out = np.empty((x.shape[0], k + k * (k + 1) // 2))
+    out[:, :k] = x
+    at = k
+    for i in range(k):  # row i of the upper triangle: one broadcast, no index arrays
+        out[:, at:at + k - i] = x[:, i:i + 1] * x[:, i:]
+        at += k - i
+    return out
 
 
 def plain_ridge_heldout(electrodes: npt.ArrayLike, pdc: npt.ArrayLike, force_n: npt.ArrayLike,
@@ -37,17 +43,25 @@ def plain_ridge_heldout(electrodes: npt.ArrayLike, pdc: npt.ArrayLike, force_n: 
     folds = np.asarray(fold)
     fitted = (f >= min_force_n) & (f <= max_force_n) & np.all(np.isfinite(x), axis=1)
     out = np.full(f.size, np.nan)
-    for k in np.unique(folds[folds >= 0]).tolist():
-        train = fitted & (folds != k) & (folds >= 0)
-        test = folds == k
-        if train.sum() <= x.shape[1]:
+    ids = np.unique(folds[folds >= 0]).tolist()
+    # sums per fold: a training set's are the total less its fold's, so the products of the
+    # features are formed once, not once per fold
+    sums = {}
+    for k in ids:
+        m = fitted & (folds == k)
+        xk, yk = x[m], f[m]
+        sums[k] = (xk.T @ xk, xk.sum(axis=0), xk.T @ yk, float(yk.sum()), int(m.sum()))
+    for k in ids:
+        g, sx, sxy, sy, n = (sum(sums[j][i] for j in ids if j != k) for i in range(5))
+        if n <= x.shape[1]:
             continue
-        mu = x[train].mean(axis=0)
-        sd = x[train].std(axis=0)
+        mu, y_mean = sx / n, sy / n
+        cov = g / n - np.outer(mu, mu)
+        sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
         sd = np.where(sd > 0, sd, 1.0)
-        z = (x[train] - mu) / sd
-        y = f[train]
-        gram = z.T @ z + ridge * z.shape[0] * np.eye(z.shape[1])
-        w = np.linalg.solve(gram, z.T @ (y - y.mean()))
-        out[test] = ((x[test] - mu) / sd) @ w + y.mean()
+        # standardized: Z'Z = n D^-1 cov D^-1, Z'(y - mean) = D^-1 (sum x y - n mu mean)
+        gram = n * cov / np.outer(sd, sd) + ridge * n * np.eye(x.shape[1])
+        w = np.linalg.solve(gram, (sxy - n * mu * y_mean) / sd)
+        test = folds == k
+        out[test] = ((x[test] - mu) / sd) @ w + y_mean
     return out
