@@ -13,6 +13,7 @@ import io
 import statistics
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -78,8 +79,7 @@ def bench_commands(cache: Path) -> None:
             ("replay (default outputs)", ["replay", str(path), "-o", str(out / "replay.parquet")],
              5.0),
             ("replay -o OUT.mcap", ["replay", str(path), "-o", str(out / "replay.mcap")], None)):
-        t_cmd, t_plain = alternate(lambda argv=argv: _command(argv),
-                                   lambda: plain_rosbags(path))
+        t_cmd, t_plain = alternate(partial(_command, argv), partial(plain_rosbags, path))
         written = Path(argv[-1]).stat().st_size
         goal = f" (target >= {target:g}x)" if target else ""
         print(f"{name}: {t_cmd:.2f} s, plain loop {t_plain:.2f} s, ratio {t_plain / t_cmd:.1f}x"

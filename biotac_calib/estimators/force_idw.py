@@ -96,11 +96,21 @@ def idw_of_nearest(pdc: npt.ArrayLike, idx: npt.ArrayLike, dist_mm: npt.ArrayLik
     i = np.asarray(idx, dtype=np.int64)
     d = np.asarray(dist_mm, dtype=np.float64)
     t = np.clip(p * npc[i] + intercept[i], 0.0, top)
+    w = idw_weights(d)
+    with np.errstate(invalid="ignore"):
+        return np.asarray(np.sum(w * t, axis=1) / np.sum(w, axis=1))
+
+
+def idw_weights(dist_mm: npt.ArrayLike) -> FloatArray:
+    """Eq. 3.14's weights of the k nearest electrodes (m x k, not normalized): 1 / d, or the
+    nearest alone (1, the others 0) when the contact is on its location (``EXACT_HIT_MM``);
+    NaN distances give NaN weights."""
+    d = np.asarray(dist_mm, dtype=np.float64)
     hit = d[:, :1] <= EXACT_HIT_MM
     with np.errstate(divide="ignore", invalid="ignore"):
         w = np.where(hit, 0.0, 1.0 / d)
-        w[:, 0] = np.where(hit[:, 0], 1.0, w[:, 0])
-        return np.asarray(np.sum(w * t, axis=1) / np.sum(w, axis=1))
+    w[:, 0] = np.where(hit[:, 0], 1.0, w[:, 0])
+    return w
 
 
 def estimated_contact(electrodes_norm: npt.ArrayLike, contact_section: Mapping[str, Any]

@@ -230,12 +230,6 @@ def _grouped_medians(values: FloatArray, keys: IntArray) -> tuple[IntArray, Floa
     return k[starts], 0.5 * (v[lo] + v[hi])
 
 
-def _press_medians(deficit: FloatArray, press: IntArray, mask: npt.NDArray[np.bool_]
-                   ) -> FloatArray:
-    """The median deficit of each press over the samples in ``mask``."""
-    return _grouped_medians(deficit[mask], press[mask])[1]
-
-
 def residual_knee(force_n: npt.ArrayLike, pdc: npt.ArrayLike, groups: npt.ArrayLike,
                   press_id: npt.ArrayLike, *, max_knee_n: float = 4.0) -> float | None:
     """The force above which pdc falls below its line by more than the press-to-press spread.
@@ -422,17 +416,14 @@ def blend_slopes(fit: PdcFit, pdc: npt.ArrayLike, force_n: npt.ArrayLike,
         contact: The contact section that estimated ``contact_mm`` (its method and exponent
             are kept with the slopes).
     """
-    from biotac_calib.estimators.force_idw import EXACT_HIT_MM, idw_neighbours
+    from biotac_calib.estimators.force_idw import idw_neighbours, idw_weights
 
     p = np.asarray(pdc, dtype=np.float64).reshape(-1)
     f = np.asarray(force_n, dtype=np.float64).reshape(-1)
     idx, dist = idw_neighbours(contact_mm)
     lin = (f >= fit.min_force_n) & (f <= fit.fit_max_newton) & np.all(np.isfinite(dist), axis=1)
     idx, dist, p, f = idx[lin], dist[lin], p[lin], f[lin]
-    hit = dist[:, :1] <= EXACT_HIT_MM
-    with np.errstate(divide="ignore"):
-        w = np.where(hit, 0.0, 1.0 / np.maximum(dist, EXACT_HIT_MM))
-    w[:, 0] = np.where(hit[:, 0], 1.0, w[:, 0])
+    w = idw_weights(dist)
     w /= w.sum(axis=1, keepdims=True)
     m = p.size
     design = np.zeros((m, N_ELECTRODES))

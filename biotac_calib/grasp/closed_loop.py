@@ -187,7 +187,7 @@ def _fingers(calibration: Calibration, options: SimulateGraspOptions,
     from biotac_calib.sim.sensor_model import SensorModelStepper
     from biotac_calib.sim.sensor_stream import SensorStepper
 
-    hand = sample_hand(options.hand_seed)
+    hand = sample_hand(options.hand_seed) if model is None else {}
     out = []
     t0 = 0.0 if options.cold_start else ON_BEFORE_WARM_S
     needs = ("contact", "pdc") if options.estimator == "idw" else ("learned",)

@@ -13,8 +13,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import numpy.typing as npt
 
+from biotac_calib.core.geometry import N_ELECTRODES
 from biotac_calib.options import SensorModelOptions
 
 if TYPE_CHECKING:
@@ -82,8 +84,8 @@ class SensorModelRun:
                              "electrode_slow_s": m.electrode_slow_s,
                              "creep_fraction": m.creep_fraction, "pdc_lag_s": m.pdc_lag_s},
                 "gain_spread": {"electrodes": m.gain_spread[0], "pdc": m.gain_spread[1]},
-                "noise": {"electrodes_median": float(sorted(m.noise[:19])[9]),
-                          "pdc": float(m.noise[19])},
+                "noise": {"electrodes_median": float(np.median(m.noise[:N_ELECTRODES])),
+                          "pdc": float(m.noise[N_ELECTRODES])},
                 "fidelity": m.fidelity, "outputs": [str(p) for p in outputs]}
 
 

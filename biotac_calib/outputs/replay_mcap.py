@@ -70,12 +70,10 @@ def _layout(k: int, sensor: str) -> Any:
     return lay
 
 
-def _estimates(r: ReplayResult, sections: dict[str, Any] | None
+def _estimates(r: ReplayResult, sections: dict[str, Any] | None, on: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray]:
     """Force (N) and contact point (m) per sample; NaN without a force calibration and out of
-    contact()."""
-    from biotac_calib.pipeline.contact_detector import contact_states
-
+    contact() (``on``)."""
     n = len(r)
     force, point = np.full(n, np.nan), np.full((n, 3), np.nan)
     if not sections:
@@ -87,7 +85,6 @@ def _estimates(r: ReplayResult, sections: dict[str, Any] | None
         est = ForceEstimator.from_calibration(sections, kind="idw")
     except CalibrationFileError:
         return force, point
-    on = contact_states(r.normalized_pdc)
     if on.any():
         f, c = est.estimate_many(np.asarray(r.normalized_electrodes)[on],
                                  np.asarray(r.normalized_pdc)[on])
@@ -105,10 +102,11 @@ def _messages(sid: str, r: ReplayResult, sections: dict[str, Any] | None) -> np.
     if k:
         arr["electrodes"] = np.asarray(r.normalized_electrodes, np.float32)
     arr["pdc"] = np.asarray(r.normalized_pdc, np.float32)
-    arr["contact"] = contact_states(r.normalized_pdc)
+    on = contact_states(r.normalized_pdc)
+    arr["contact"] = on
     arr["state_contact"] = np.asarray(r.contact, bool)
     arr["offset_reset"] = np.isin(np.arange(len(r)), r.offset_reset_indices)
-    force, point = _estimates(r, sections)
+    force, point = _estimates(r, sections, on)
     arr["contact_point"] = point
     arr["normal_force"] = force.astype(np.float32)
     return arr

@@ -54,6 +54,7 @@ def test_the_mcap_opens_in_the_mcap_reader_and_in_rosbags(
     assert summary is not None
     assert [(s.name, s.encoding) for s in summary.schemas.values()] == [(MSG_TYPE, "ros2msg")]
     assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
+    assert summary.statistics is not None
     counts = {c.topic: summary.statistics.channel_message_counts[c.id]
               for c in summary.channels.values()}
     assert counts == {TOPIC.format(sensor=sid): len(r) for sid, r in results.items()}
@@ -62,7 +63,7 @@ def test_the_mcap_opens_in_the_mcap_reader_and_in_rosbags(
     with AnyReader([out]) as reader:  # the types come from the file's own schema
         for sid, r in results.items():
             conns = [c for c in reader.connections if c.topic == TOPIC.format(sensor=sid)]
-            msgs = [reader.deserialize(raw, conns[0].msgtype)
+            msgs: list[Any] = [reader.deserialize(raw, conns[0].msgtype)
                     for _, _, raw in reader.messages(connections=conns)]
             e = np.array([m.electrodes for m in msgs])
             np.testing.assert_array_equal(e, np.asarray(r.normalized_electrodes, np.float32))

@@ -120,6 +120,7 @@ def test_the_grasp_verdict_comes_out_both_ways_on_the_users_sensor(probe: Probe)
     sample = _verified(load_calibration(sample_calibration()), model)
     assert len(sample) <= 3, sample
     pdc = cal.section("ff", "pdc")
+    assert pdc is not None
     # twice the counts per newton: every slope halved, the blend's too
     doubled = cal.with_section("ff", "pdc", {**pdc, **{
         key: [v / 2.0 for v in pdc[key]]

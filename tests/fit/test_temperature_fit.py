@@ -455,7 +455,7 @@ def test_several_cold_starts_of_one_hand_are_fitted_together(
     folder.mkdir()
     a = scenarios.coldstart(folder / "a.bag", seed=6, minutes=3.0)
     scenarios.coldstart(folder / "b.mcap", fmt="mcap", seed=6, minutes=1.5)
-    outs = []
+    outs: list[Calibration] = []
     for argv in (["--each", str(folder / "a.bag"), str(folder / "b.mcap")], [str(folder)]):
         out = tmp_path / f"cal{len(outs)}.yaml"
         code, _, err = run_cli(["fit-temperature", *argv, "-o", str(out)], capsys)
@@ -466,7 +466,10 @@ def test_several_cold_starts_of_one_hand_are_fitted_together(
     assert [i["name"] for i in outs[0].provenance["inputs"]] == ["a.bag", "b.mcap"]
     joint = fit_temperature_job([read_recording([folder / "a.bag"]),
                                  read_recording([folder / "b.mcap"])])
-    np.testing.assert_allclose(alpha_for(outs[0], "ff"), joint.sensors["ff"].alpha, rtol=1e-6)
+    alpha = alpha_for(outs[0], "ff")
+    assert alpha is not None
+    np.testing.assert_allclose(np.asarray(alpha), np.asarray(joint.sensors["ff"].alpha),
+                               rtol=1e-6)
     truth = yaml.safe_load(a.truth.read_text())["sensors"]["ff"]["alpha"]
     np.testing.assert_allclose(joint.sensors["ff"].alpha, truth, atol=0.02)
     # the joint fit holds both recordings' idle samples

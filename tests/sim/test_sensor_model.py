@@ -59,7 +59,7 @@ def test_point_kernels_sum_to_one_and_their_offsets_vanish_at_their_centre() -> 
 
 def test_force_hinges_by_hand() -> None:
     got = force_features([-1.0, 0.0, 1.0, 2.0, 6.0], KNOTS, 5.0)
-    want = [[0, 0, 0], [0, 0, 0], [1, 0.25, 0], [2, 1.25, 0.5], [5, 4.25, 3.5]]
+    want = np.array([[0, 0, 0], [0, 0, 0], [1, 0.25, 0], [2, 1.25, 0.5], [5, 4.25, 3.5]])
     np.testing.assert_allclose(got, want)
     f = features(ELECTRODE_SURFACE_MM[[0]], [1.0], 2.5, KNOTS, 5.0)
     assert f.shape == (1, N_ELECTRODES * POINT_TERMS * KNOTS.size)
