@@ -94,14 +94,16 @@ def bench_commands(cache: Path) -> None:
 
 
 CAMERA_PROBE = """
-import resource, sys, time
+import sys, time
 from biotac_calib.ingest.images import FrameCounts
 from biotac_calib.ingest.tags import tag_poses_from_camera
 t = time.perf_counter()
 counts = FrameCounts()
 tags = tag_poses_from_camera([sys.argv[1]], camera_info_topic="/camera/camera_info",
                              tag_size_m=0.04, family="36h11", counts=counts)
-print(counts.used, time.perf_counter() - t, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+# VmHWM, not ru_maxrss: Linux keeps ru_maxrss across exec, so it would be the parent's
+hwm = next(int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmHWM"))
+print(counts.used, time.perf_counter() - t, hwm)
 """
 
 
